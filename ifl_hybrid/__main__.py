@@ -1,0 +1,5 @@
+import sys
+
+from ifl_hybrid.cli import main
+
+sys.exit(main())

@@ -1,0 +1,85 @@
+"""The rigid-body prior: RNEA on the nominal URDF, optionally with Baxter's s1 spring.
+
+``tau_prior(q, dq, ddq) = RNEA(q, dq, ddq) - tau_spring(q_s1)`` (the spring term
+only for Baxter, when enabled): the torque the motors must supply according to
+the nominal rigid-body model. Shapes (T, n), N m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ifl_hybrid.data.trajectory import Trajectory
+from ifl_hybrid.errors import UnknownJointError
+from ifl_hybrid.prior.spring import S1Spring
+from ifl_hybrid.robot import Arm
+
+
+class TorqueModel(Protocol):
+    """Anything that maps joint states to joint torques, shapes (T, n) -> (T, n), N m."""
+
+    name: str
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray: ...
+
+
+def trajectory_columns(arm: Arm, traj: Trajectory) -> np.ndarray:
+    """Column index of each arm joint in the trajectory, shape (n,).
+
+    Trajectory joints may be named as in the URDF (``left_s0``) or, for a sided arm,
+    without the side prefix (``s0``, the paper's layout).
+    """
+    names = list(traj.joint_names)
+    idx = []
+    for full, short in zip(arm.joint_names, arm.short_joint_names, strict=True):
+        if full in names:
+            idx.append(names.index(full))
+        elif short in names:
+            idx.append(names.index(short))
+        else:
+            raise UnknownJointError(f"{traj.source}: arm {arm.name} joint {full!r} is not in the data")
+    extra = set(names) - {names[i] for i in idx}
+    if extra:
+        raise UnknownJointError(
+            f"{traj.source}: joint {sorted(extra)[0]!r} is not a joint of arm {arm.name} "
+            f"(joints: {', '.join(arm.joint_names)})"
+        )
+    return np.array(idx)
+
+
+@dataclass
+class RigidBodyPrior:
+    """RNEA on a URDF, plus the s1 gravity spring when ``spring`` is given (Baxter)."""
+
+    arm: Arm
+    spring: S1Spring | None = None
+    name: str = "prior"
+
+    def __post_init__(self) -> None:
+        self.s1_index: int | None = None
+        if self.spring is not None:
+            if "s1" not in self.arm.short_joint_names:
+                raise UnknownJointError(f"arm {self.arm.name} has no s1 joint for the gravity spring")
+            self.s1_index = self.arm.short_joint_names.index("s1")
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Prior torque, shape (T, n), N m, for q, dq, ddq of shape (T, n)."""
+        tau = self.arm.rnea(q, dq, ddq)
+        if self.spring is not None and self.s1_index is not None:
+            tau[:, self.s1_index] -= self.spring.torque(np.asarray(q)[:, self.s1_index])
+        return tau
+
+    def torque_trajectory(self, traj: Trajectory) -> np.ndarray:
+        """Prior torque along a trajectory in the arm's joint order, shape (T, n), N m."""
+        cols = trajectory_columns(self.arm, traj)
+        t = traj.with_accelerations()
+        assert t.ddq is not None
+        return self.torque(t.q[:, cols], t.dq[:, cols], t.ddq[:, cols])
+
+
+def baxter_priors(arm: Arm) -> list[RigidBodyPrior]:
+    """The two analytic priors of a Baxter arm: without and with the s1 spring."""
+    return [RigidBodyPrior(arm, None, "prior"), RigidBodyPrior(arm, S1Spring(), "prior+spring")]

@@ -1,0 +1,86 @@
+"""Provenance of every run: package version, git commit, and atomic result files.
+
+Every command that writes results writes, beside them, the resolved config with
+``run_metadata()`` (package version, git commit, Python, platform, time). Result
+files are written to a temporary name and renamed, so an interrupted run never
+leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def package_version() -> str:
+    """The installed ifl_hybrid version (or the source tree's when not installed)."""
+    try:
+        from importlib.metadata import version
+
+        return version("ifl_hybrid")
+    except Exception:  # noqa: BLE001 - not installed: running from a source tree
+        from ifl_hybrid import __version__
+
+        return __version__
+
+
+def git_commit() -> str | None:
+    """The commit of the source tree the package runs from, with ``+dirty`` when it has changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        sha = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return os.environ.get("IFL_HYBRID_GIT_COMMIT")
+    return sha + ("+dirty" if dirty else "") if sha else None
+
+
+def run_metadata() -> dict[str, Any]:
+    """Version, commit, interpreter and time of this run."""
+    return {
+        "package": "ifl_hybrid",
+        "version": package_version(),
+        "git_commit": git_commit(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> Path:
+    """Write JSON to ``path`` through a temporary file and a rename."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(f".{p.name}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, default=_default) + "\n")
+    os.replace(tmp, p)
+    return p
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
+    """Write text to ``path`` through a temporary file and a rename."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(f".{p.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, p)
+    return p
