@@ -14,6 +14,7 @@ All take ``target`` and ``prediction`` of shape (T, n) in N m.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -57,10 +58,20 @@ def r2_per_joint(target: np.ndarray, prediction: np.ndarray) -> np.ndarray:
         return np.where(ss_tot > 0, 1.0 - ss_res / ss_tot, np.nan)
 
 
-def error_report(target: np.ndarray, prediction: np.ndarray, joint_names: Sequence[str]) -> dict[str, object]:
+def correlation_per_joint(target: np.ndarray, prediction: np.ndarray) -> np.ndarray:
+    """Pearson correlation of prediction and target per joint, shape (n,)."""
+    t, p = _check(target, prediction)
+    tc, pc = t - t.mean(axis=0), p - p.mean(axis=0)
+    den = np.sqrt(np.sum(tc**2, axis=0) * np.sum(pc**2, axis=0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, np.sum(tc * pc, axis=0) / den, np.nan)
+
+
+def error_report(target: np.ndarray, prediction: np.ndarray, joint_names: Sequence[str]) -> dict[str, Any]:
     """One model's figures in the toolkit's JSON shape.
 
-    ``{"mae": {joint: v}, "rmse": {joint: v}, "r2": {joint: v}, "mean_mae": v, "r2_pooled": v, "samples": T}``
+    ``{"mae": {joint: v}, "rmse": {joint: v}, "r2": {joint: v}, "corr": {joint: v},
+    "mean_mae": v, "r2_pooled": v, "samples": T}``
     """
     m, r, q = mae(target, prediction), rmse(target, prediction), r2_per_joint(target, prediction)
     names = list(joint_names)
@@ -70,23 +81,24 @@ def error_report(target: np.ndarray, prediction: np.ndarray, joint_names: Sequen
         "mae": dict(zip(names, m.tolist(), strict=True)),
         "rmse": dict(zip(names, r.tolist(), strict=True)),
         "r2": dict(zip(names, q.tolist(), strict=True)),
+        "corr": dict(zip(names, correlation_per_joint(target, prediction).tolist(), strict=True)),
         "mean_mae": float(m.mean()),
         "r2_pooled": r2_pooled(target, prediction),
         "samples": int(np.asarray(target).shape[0]),
     }
 
 
-def format_report_table(reports: dict[str, dict[str, object]]) -> str:
+def format_report_table(reports: dict[str, dict[str, Any]]) -> str:
     """A plain-text table: one row per model, MAE per joint, mean MAE, pooled r^2."""
     if not reports:
         return ""
     first = next(iter(reports.values()))
-    joints = list(first["mae"])  # type: ignore[arg-type]
+    joints = list(first["mae"])
     head = ["model"] + [f"MAE {j}" for j in joints] + ["mean MAE", "r2 pooled"]
     rows = []
     for name, rep in reports.items():
         m = rep["mae"]
-        rows.append([name] + [f"{m[j]:.3f}" for j in joints] + [f"{rep['mean_mae']:.3f}", f"{rep['r2_pooled']:.4f}"])  # type: ignore[index]
+        rows.append([name] + [f"{m[j]:.3f}" for j in joints] + [f"{rep['mean_mae']:.3f}", f"{rep['r2_pooled']:.4f}"])
     widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
     lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
              for r in [head] + rows]
