@@ -54,10 +54,10 @@ class RobotSpec:
 def analytic_models(arm: Arm, fit_on: Sequence[Trajectory] = ()) -> list[TorqueModel]:
     """prior, prior+spring (arms with an s1 joint on the Baxter registry), identified (with fit data)."""
     models: list[TorqueModel] = [RigidBodyPrior(arm, None, "prior")]
-    if arm.name.startswith("baxter"):
+    if arm.has_s1_spring:
         models.append(RigidBodyPrior(arm, S1Spring(), "prior+spring"))
     if fit_on:
-        models.append(fit_identified_prior(arm, fit_on, spring=arm.name.startswith("baxter")))
+        models.append(fit_identified_prior(arm, fit_on, spring=arm.has_s1_spring))
     return models
 
 

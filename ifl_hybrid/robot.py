@@ -138,6 +138,11 @@ class Arm:
         return int(self.model.nv)
 
     @property
+    def has_s1_spring(self) -> bool:
+        """A registry Baxter arm, whose s1 joint carries the gravity-assist spring."""
+        return self.name in ("baxter-left", "baxter-right") and "s1" in self.short_joint_names
+
+    @property
     def short_joint_names(self) -> tuple[str, ...]:
         """Joint names without a side prefix (``s0`` for ``left_s0``)."""
         if self.side is None:

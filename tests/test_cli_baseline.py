@@ -89,10 +89,10 @@ def bad_files(tmp_path, left_arm) -> dict[str, Path]:
 
 def test_cli_bad_input_one_line_errors(bad_files, left_arm):
     _assert_one_line_error(_cli(["baseline", str(bad_files["twenty"])]), "twenty.csv", "20 columns", "expected 21")
-    _assert_one_line_error(_cli(["baseline", str(bad_files["nan"])]), "nan.csv", "tau_e1", "row 4")
+    _assert_one_line_error(_cli(["baseline", str(bad_files["nan"])]), "nan.csv", "column 17 (tau_e0)", "row 4")
     _assert_one_line_error(_cli(["baseline", str(bad_files["empty"])]), "empty.csv", "empty file")
     _assert_one_line_error(_cli(["baseline", str(bad_files["joint"])]), "joint.csv", "left_w9")
-    _assert_one_line_error(_cli(["baseline", str(bad_files["back"])]), "back.csv", "time goes backwards", "row 11")
+    _assert_one_line_error(_cli(["baseline", str(bad_files["back"])]), "back.csv", "time goes backwards", "row 12")
     _assert_one_line_error(_cli(["baseline", "--robot", "kuka", str(bad_files["empty"])]), "unknown robot 'kuka'")
 
 

@@ -90,11 +90,11 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], spring: b
     Args:
         arm: the arm with its nominal URDF.
         trajectories: training trajectories (their ddq is derived from dq when absent).
-        spring: fit the s1 spring term (default: when the arm has a joint named s1).
+        spring: fit the s1 spring term (default: for a registry Baxter arm).
     """
     if not trajectories:
         raise DataFormatError("identification needs at least one training trajectory (--fit-on)")
-    use_spring = ("s1" in arm.short_joint_names) if spring is None else spring
+    use_spring = arm.has_s1_spring if spring is None else spring
     rigid = RigidBodyPrior(arm, None)
     q_all, dq_all, res_all = [], [], []
     for traj in trajectories:

@@ -33,6 +33,13 @@ def trajectory_columns(arm: Arm, traj: Trajectory) -> np.ndarray:
     without the side prefix (``s0``, the paper's layout).
     """
     names = list(traj.joint_names)
+    known = set(arm.joint_names) | set(arm.short_joint_names)
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise UnknownJointError(
+            f"{traj.source}: joint {unknown[0]!r} is not a joint of arm {arm.name} "
+            f"(joints: {', '.join(arm.joint_names)})"
+        )
     idx = []
     for full, short in zip(arm.joint_names, arm.short_joint_names, strict=True):
         if full in names:
@@ -41,12 +48,6 @@ def trajectory_columns(arm: Arm, traj: Trajectory) -> np.ndarray:
             idx.append(names.index(short))
         else:
             raise UnknownJointError(f"{traj.source}: arm {arm.name} joint {full!r} is not in the data")
-    extra = set(names) - {names[i] for i in idx}
-    if extra:
-        raise UnknownJointError(
-            f"{traj.source}: joint {sorted(extra)[0]!r} is not a joint of arm {arm.name} "
-            f"(joints: {', '.join(arm.joint_names)})"
-        )
     return np.array(idx)
 
 
