@@ -1,0 +1,20 @@
+"""Simulated Baxter datasets with the paper's protocol (section IV-A), on an as-built plant.
+
+- ``workspaces``: the six spherical workspaces in each arm's base frame;
+- ``motions``: random, spiral, square and circle paths in a workspace frame;
+- ``ik``: position-only differential IK to joint paths within joint and velocity limits;
+- ``asbuilt``: the as-built URDFs (perturbed inertias) in ``urdf/``;
+- ``plant``: series-elastic joints, motor friction, the s1 spring, batched forward dynamics;
+- ``controller``: joint tracking controller on noisy measurements, batched closed loop;
+- ``generator``: profiles, files in the paper's layout, cube sidecars and the manifest;
+- ``commands``: ``ifl-hybrid dataset generate|describe``.
+
+See docs/simulator.md for the protocol as implemented and its measured figures.
+"""
+
+from __future__ import annotations
+
+from ifl_hybrid.sim.commands import describe_dataset
+from ifl_hybrid.sim.generator import PROFILES, SimConfig, generate_dataset
+
+__all__ = ["PROFILES", "SimConfig", "describe_dataset", "generate_dataset"]

@@ -1,0 +1,97 @@
+"""``ifl-hybrid dataset generate|describe``: the simulated Baxter dataset on the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from ifl_hybrid.data import load_trajectory, read_cube_sidecar
+from ifl_hybrid.data.paper_format import cube_sidecar_path
+from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.sim.generator import PROFILES, check_out, generate_dataset
+from ifl_hybrid.sim.workspaces import SIDES
+
+
+def describe_dataset(folder: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Per trajectory file of a dataset folder: rows, rate, duration and cube (min, max corners, m)."""
+    root = Path(folder)
+    if not root.is_dir():
+        raise DataFormatError(f"{root}: no such dataset folder")
+    files = sorted(f for f in root.glob("*.csv") if not f.name.startswith("."))
+    if not files:
+        raise DataFormatError(f"{root}: folder holds no trajectory files (*.csv)")
+    rows = []
+    for f in files:
+        traj = load_trajectory(f)
+        cube = read_cube_sidecar(f) if cube_sidecar_path(f).is_file() else None
+        rows.append({"file": f.name, "rows": len(traj), "rate_hz": traj.rate_hz, "duration_s": traj.duration_s,
+                     "cube_min": None if cube is None else cube[0].tolist(),
+                     "cube_max": None if cube is None else cube[1].tolist()})
+    return rows
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got {value}")
+    return value
+
+
+def _generate(args: argparse.Namespace) -> int:
+    if args.profile not in PROFILES:
+        raise ConfigError(f"unknown profile {args.profile!r}; profiles: {', '.join(PROFILES)}")
+    if args.arm not in SIDES:
+        raise ConfigError(f"unknown arm side {args.arm!r}; sides: {', '.join(SIDES)}")
+    check_out(Path(args.out), args.force)
+    print(f"generating the simulated Baxter {args.arm}-arm dataset, profile {args.profile}, seed {args.seed} "
+          f"-> {args.out}", flush=True)
+    t0 = time.perf_counter()
+    manifest = generate_dataset(args.out, side=args.arm, profile=args.profile, seed=args.seed,
+                                progress=not args.quiet, force=args.force)
+    info = json.loads(manifest.read_text())
+    print(f"{'file':<24} {'rows':>8} {'s':>7} {'rms mm':>7} {'max mm':>7} {'sat':>4}")
+    for f in info["files"]:
+        print(f"{f['file']:<24} {f['rows']:>8} {f['duration_s']:>7.1f} {f['rms_tracking_error_mm']:>7.2f} "
+              f"{f['max_tracking_error_mm']:>7.2f} {sum(f['saturated_ticks']):>4}")
+    print(f"{len(info['files'])} files, {info['samples']} samples at {info['rate_hz']:g} Hz "
+          f"({info['samples'] / info['rate_hz']:.0f} s) in {time.perf_counter() - t0:.1f} s; manifest {manifest}")
+    return 0
+
+
+def _describe(args: argparse.Namespace) -> int:
+    rows = describe_dataset(args.folder)
+
+    def fmt(v: list[float] | None) -> str:
+        return "-" if v is None else " ".join(f"{x:+.3f}" for x in v)
+
+    print(f"{'file':<24} {'rows':>8} {'rate Hz':>8} {'s':>7}  {'cube min (m)':<21}  {'cube max (m)':<21}")
+    for r in rows:
+        print(f"{r['file']:<24} {r['rows']:>8} {r['rate_hz']:>8.1f} {r['duration_s']:>7.1f}  "
+              f"{fmt(r['cube_min']):<21}  {fmt(r['cube_max']):<21}")
+    total = sum(int(r["rows"]) for r in rows)
+    print(f"{len(rows)} files, {total} rows")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``dataset`` with ``generate`` and ``describe``."""
+    p = subparsers.add_parser("dataset", help="simulated Baxter datasets (paper protocol)")
+    sub = p.add_subparsers(dest="dataset_command", required=True, metavar="ACTION")
+    g = sub.add_parser("generate", help="simulate one arm's dataset into a folder")
+    g.add_argument("--arm", default="left", help="arm side: left or right (default left)")
+    g.add_argument("--profile", default="quick", help=f"dataset size: {' or '.join(PROFILES)} (default quick)")
+    g.add_argument("--out", required=True, help="output folder (must be new or empty unless --force)")
+    g.add_argument("--seed", type=_seed, default=0, help="seed of every random choice (default 0)")
+    g.add_argument("--force", action="store_true", help="overwrite a dataset already in --out")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.set_defaults(func=_generate)
+    d = sub.add_parser("describe", help="rows, rate, duration and cube of each file of a dataset folder")
+    d.add_argument("folder", help="dataset folder")
+    d.set_defaults(func=_describe)

@@ -1,0 +1,228 @@
+"""Joint-level tracking controller and the batched closed-loop simulation.
+
+The controller sees only measured states: link angle and velocity and the motor
+velocity, each with Gaussian sensor noise. Per joint, at ``rate_hz``:
+
+    e    = q_d - q_meas,   z += e / rate_hz  (clamped to +-integral_limit)
+    tau  = u_ff + Kp e + Ki z + Kd (dq_d - dq_meas) - Dm (dtheta_meas - dtheta_d)
+    tau_cmd = clip(tau, -effort_max, effort_max)          (recorded)
+
+with the feedforward u_ff from the NOMINAL model (:class:`Feedforward`: the
+prior torque RNEA_nominal - tau_s1_nominal, carried through the nominal
+series-elastic actuator). Link-side feedback through a series spring is stable
+only for Kp below the spring stiffness and for motor damping Dm large enough
+against the link damping Kd (per joint, a fourth-order Routh condition gives
+Dm > B Kd / m_link); the gains were chosen from the closed-loop eigenvalues of
+the arm linearised at the six workspaces' rest postures, discretised at 1 kHz,
+and checked in simulation (docs/simulator.md).
+
+The closed loop runs B lanes together; a lane plays several trajectories (or
+pieces of long ones) one after another, so a profile packs into lanes of similar
+length and one ABA call per step serves all of them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ifl_hybrid.prior.spring import S1Spring
+from ifl_hybrid.robot import Arm
+from ifl_hybrid.sim.ik import JointPath
+from ifl_hybrid.sim.plant import SEAPlant, _per_joint
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains per joint (s0..w2) and rate."""
+
+    kp: tuple[float, ...] = _per_joint(520.0, 120.0)      # N m/rad
+    ki: tuple[float, ...] = _per_joint(2600.0, 600.0)     # N m/(rad s)
+    kd: tuple[float, ...] = _per_joint(4.0, 0.2)          # N m s/rad, on link velocity
+    dm: tuple[float, ...] = _per_joint(35.0, 2.0)         # N m s/rad, on motor velocity
+    integral_limit: float = 0.02                          # rad s
+    rate_hz: float = 1000.0
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Sensor noise standard deviations (white, Gaussian, per controller tick).
+
+    q: 2.2e-4 rad, the spread of the 13-bit (2 pi / 8192) quantisation of the real recordings;
+    dq: 5e-3 rad/s, about two steps of their velocity resolution (3 pi / 4000 rad/s);
+    motor velocity: 2e-3 rad/s (motor-side encoder, finer before the gearbox).
+    """
+
+    q_std: float = 2.2e-4
+    dq_std: float = 5e-3
+    motor_dq_std: float = 2e-3
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+@dataclass
+class LaneResult:
+    """Records of all lanes at the record rate, arrays (N, B, n): measured q (rad) and dq (rad/s),
+    commanded tau (N m), true link q (rad), and the number of clipped controller ticks per row."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    q_true: np.ndarray
+    saturated: np.ndarray
+
+
+@dataclass(frozen=True)
+class LaneItem:
+    """One trajectory, or one piece of it, in a lane.
+
+    Attributes:
+        path: the trajectory's joint path.
+        records: rows to keep, rows ``row0 .. row0 + records - 1`` of the trajectory (record rate).
+        rng: the noise generator of this item.
+        row0: first kept row; a piece with row0 > 0 starts ``warmup`` rows earlier, from the state
+            that tracks the desired motion there, and its warm-up rows are simulated, then dropped.
+        warmup: rows simulated before row0 (0 for a trajectory's first piece).
+    """
+
+    path: JointPath
+    records: int
+    rng: np.random.Generator
+    row0: int = 0
+    warmup: int = 0
+
+    @property
+    def rows(self) -> int:
+        return self.warmup + self.records
+
+
+@dataclass
+class Feedforward:
+    """Model-based feedforward from the NOMINAL arm and actuator (flexible-joint inverse dynamics).
+
+    tau_l   = RNEA_nominal(q_d, dq_d, ddq_d) - tau_s1_nominal(q_d_s1)        link torque the springs must carry
+    theta_d = q_d + tau_l / K  (so dtheta_d = dq_d + dtau_l / K, ddtheta_d = ddq_d + ddtau_l / K)
+    u_ff    = tau_l + B ddtheta_d + D dtau_l / K + tau_fric_nominal(dtheta_d)
+
+    with K, B, D and friction at their nominal (catalogue) values (``actuator``, no as-built spread).
+    """
+
+    nominal: Arm
+    spring: S1Spring
+    actuator: SEAPlant
+
+    def link_torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """tau_l of (T, n) desired states, N m: the nominal prior torque."""
+        tau = self.nominal.rnea(q, dq, ddq)
+        tau[:, 1] -= self.spring.torque(q[:, 1])
+        return tau
+
+    def __call__(self, Q: np.ndarray, V: np.ndarray, A: np.ndarray, same: np.ndarray,
+                 dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """u_ff and dtheta_d for desired states (T + 2, B, n) with one margin tick each side.
+
+        ``same`` (T, B) marks ticks whose neighbours belong to the same trajectory (elsewhere the
+        time derivatives of tau_l are taken as 0: trajectories start and end at rest).
+        """
+        n = Q.shape[-1]
+        tl = self.link_torque(Q.reshape(-1, n), V.reshape(-1, n), A.reshape(-1, n)).reshape(Q.shape)
+        m = same[..., None]
+        d1 = np.where(m, (tl[2:] - tl[:-2]) / (2 * dt), 0.0)
+        d2 = np.where(m, (tl[2:] - 2 * tl[1:-1] + tl[:-2]) / dt**2, 0.0)
+        act = self.actuator
+        w_d = V[1:-1] + d1 / act.K
+        u = tl[1:-1] + act.Bm * (A[1:-1] + d2 / act.K) + act.D * d1 / act.K + act.friction(w_d)
+        return u, w_d
+
+
+def simulate_lanes(plant: SEAPlant, ff: Feedforward, lanes: list[list[LaneItem]], gains: Gains,
+                   noise: Noise, record_hz: float = 500.0, chunk_s: float = 0.5,
+                   progress: Callable[[float], None] | None = None) -> LaneResult:
+    """Run the closed loop on all lanes at once; each lane plays its trajectories in turn.
+
+    An item of ``rows`` rows lasts rows / record_hz s of simulated time; at its first tick the lane
+    is reset: at a trajectory's start to the static state holding the start pose, with the
+    integrator holding what the feedforward misses there (as after holding the pose for a while:
+    no start-up transient); for a later piece to the state tracking the desired motion at its
+    warm-up start, with the integrator cleared (it settles within the warm-up).
+    Desired states, feedforward and sensor noise are prepared per chunk of ``chunk_s`` s; the
+    plant steps ``plant.params.rate_hz / gains.rate_hz`` times per controller tick. Lanes shorter
+    than the longest hold their last desired point at the end. ``progress`` gets simulated seconds.
+    """
+    B, n = len(lanes), ff.nominal.n
+    per_rec = int(round(gains.rate_hz / record_hz))
+    sub = int(round(plant.params.rate_hz / gains.rate_hz))
+    n_rec = max(sum(it.rows for it in lane) for lane in lanes)
+    n_tick = n_rec * per_rec
+    chunk = max(per_rec, int(round(chunk_s * gains.rate_hz)) // per_rec * per_rec)
+    kp, ki, kd, dm = (np.asarray(g, float) for g in (gains.kp, gains.ki, gains.kd, gains.dm))
+    tmax, dt_c, lim = ff.nominal.effort_max, 1.0 / gains.rate_hz, gains.integral_limit
+    std = np.array([noise.q_std, noise.dq_std, noise.motor_dq_std])[:, None]
+    starts = [np.cumsum([0] + [it.rows * per_rec for it in lane])[:-1] for lane in lanes]
+    offset = [np.array([(it.row0 - it.warmup) / record_hz for it in lane]) for lane in lanes]
+    resets: dict[int, list[int]] = {}
+    for b, st in enumerate(starts):
+        for t0 in st:
+            resets.setdefault(int(t0), []).append(b)
+    shape = (n_rec, B, n)
+    out = LaneResult(np.zeros(shape), np.zeros(shape), np.zeros(shape), np.zeros(shape), np.zeros(shape, np.uint8))
+    S = np.zeros((4, B, n))
+    q, dq, dth = S[0], S[1], S[3]
+    z = np.zeros((B, n))
+    for c0 in range(0, n_tick, chunk):
+        c1 = min(n_tick, c0 + chunk)
+        ticks = np.arange(c0 - 1, c1 + 1)
+        Qd, Vd, Ad = (np.empty((len(ticks), B, n)) for _ in range(3))
+        same = np.empty((len(ticks) - 2, B), dtype=bool)
+        N = np.empty((3, c1 - c0, B, n))
+        for b, lane in enumerate(lanes):
+            seg = np.minimum(np.maximum(np.searchsorted(starts[b], ticks, side="right") - 1, 0), len(lane) - 1)
+            inside = np.empty(len(ticks), dtype=bool)
+            for s in np.unique(seg):
+                m = seg == s
+                t_local = (ticks[m] - starts[b][s]) * dt_c + offset[b][s]
+                Qd[m, b], Vd[m, b], Ad[m, b] = lane[s].path.sample(t_local)
+                inside[m] = (t_local >= 0) & (t_local <= lane[s].path.duration)
+                k = int(m[1:-1].sum())
+                if k:
+                    # time-major draws: the same noise whatever the chunking (lane packing)
+                    N[:, m[1:-1], b] = lane[s].rng.standard_normal((k, 3, n)).transpose(1, 0, 2) * std[:, :, None]
+            same[:, b] = (seg[2:] == seg[:-2]) & inside[2:] & inside[:-2]
+        FF, Wd = ff(Qd, Vd, Ad, same, dt_c)
+        # everything of the control law that does not depend on the state, for the whole chunk:
+        # tau = FF + kp (q_d - q - n_q) + kd (dq_d - dq - n_v) - dm (dtheta + n_w - dtheta_d) + ki z
+        E0 = Qd[1:-1] - N[0]
+        C = FF + kp * E0 + kd * (Vd[1:-1] - N[1]) + dm * (Wd - N[2])
+        Qd = Qd[1:-1]
+        for i, tick in enumerate(range(c0, c1)):
+            for b in resets.get(tick, ()):  # a new item starts in lane b: reset its state
+                if offset[b][np.searchsorted(starts[b], tick)] > 0:
+                    S[:, b] = plant.tracking_state(Qd[i, b][None], Vd[1 + i, b][None], Ad[1 + i, b][None])[:, 0]
+                    z[b] = 0.0
+                else:  # at rest: the arm has been holding this pose, its integrator holds the rest
+                    S[:, b] = plant.static_state(Qd[i, b][None])[:, 0]
+                    z[b] = np.clip((plant.K * (S[2, b] - S[0, b]) - FF[i, b]) / ki, -lim, lim)
+            z += (E0[i] - q) * dt_c
+            np.clip(z, -lim, lim, out=z)
+            tau = C[i] + ki * z
+            tau -= kp * q
+            tau -= kd * dq
+            tau -= dm * dth
+            sat = np.abs(tau) > tmax
+            k = tick // per_rec
+            if sat.any():
+                out.saturated[k] += sat
+                np.clip(tau, -tmax, tmax, out=tau)
+            if tick % per_rec == 0:
+                out.q[k], out.dq[k], out.tau[k], out.q_true[k] = q + N[0, i], dq + N[1, i], tau, q
+            for _ in range(sub):
+                plant.step(S, tau)
+        if progress is not None:
+            progress((c1 - c0) * dt_c)
+    return out

@@ -1,0 +1,361 @@
+"""Simulated Baxter dataset (ifl_hybrid.sim): real Pinocchio and yourdfpy, no mocks."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ifl_hybrid.cli import main as cli_main
+from ifl_hybrid.data import load_trajectory, read_cube_sidecar
+from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.robot import load_arm
+from ifl_hybrid.sim import PROFILES, SimConfig, describe_dataset, generate_dataset
+from ifl_hybrid.sim import motions as M
+from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path, is_valid_inertia, make_asbuilt_urdf, perturb_inertia, sha256
+from ifl_hybrid.sim.controller import Noise
+from ifl_hybrid.sim.generator import pack_lanes, pieces, plan, simulate
+from ifl_hybrid.sim.ik import IKConfig, free_last_joint, rest_posture
+from ifl_hybrid.sim.plant import PlantParams, SEAPlant
+from ifl_hybrid.sim.workspaces import PAPER_CENTRES, R_CENTRE, R_WORKSPACE, Workspace, paper_workspaces
+
+REAL_MAE = np.array([1.25, 3.12, 0.87, 1.15, 0.20, 0.33, 0.24])
+
+
+@pytest.fixture(scope="module")
+def left() -> object:
+    return load_arm("baxter", side="left")
+
+
+@pytest.fixture(scope="module")
+def quick_left(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The whole quick profile of the left arm (24 trajectories), generated once."""
+    out = tmp_path_factory.mktemp("quick_left")
+    return generate_dataset(out, side="left", profile="quick", seed=3, progress=False)
+
+
+# ---------------------------------------------------------------- workspaces
+def test_workspace_centres_radius_and_labels() -> None:
+    ws = paper_workspaces("left")
+    assert [(w.first, w.second) for w in ws] == [tuple(map(float, c)) for c in PAPER_CENTRES]
+    assert [w.label for w in ws] == ["p-15_t105", "p15_t70", "p15_t140", "p60_t70", "p60_t140", "p90_t105"]
+    for w in ws:
+        assert np.linalg.norm(w.centre) == pytest.approx(R_CENTRE)
+        assert w.r_w == R_WORKSPACE
+    # (15, 70): azimuth 15 deg from base x, polar 70 deg from +z
+    c = ws[1].centre
+    assert np.degrees(np.arctan2(c[1], c[0])) == pytest.approx(15.0)
+    assert np.degrees(np.arccos(c[2] / R_CENTRE)) == pytest.approx(70.0)
+    # the right arm's workspaces are the mirror images (y -> -y in the base frame)
+    for wl, wr in zip(ws, paper_workspaces("right"), strict=True):
+        assert np.allclose(wr.centre, wl.centre * [1, -1, 1])
+        assert wr.label == wl.label
+
+
+def test_right_arm_mirror_is_physical() -> None:
+    """Mirrored joint angles of the right arm put its tip at the mirror image of the left tip."""
+    L, R = load_arm("baxter", side="left"), load_arm("baxter", side="right")
+    q = np.random.default_rng(0).uniform(L.q_lower, L.q_upper, size=(5, 7))
+    mirror = np.array([-1, 1, -1, 1, -1, 1, -1.0])
+    assert np.allclose(R.fk(q * mirror), L.fk(q) * [1, -1, 1], atol=1e-9)
+
+
+# ---------------------------------------------------------------- motions
+@pytest.mark.parametrize("motion", M.MOTIONS)
+def test_paths_stay_inside_the_sphere(motion: str) -> None:
+    params = PROFILES["quick"][motion]
+    path = M.make_path(motion, R_WORKSPACE, params, 100.0, np.random.default_rng(1))
+    r = np.linalg.norm(path.p, axis=1)
+    assert r.max() <= R_WORKSPACE + 1e-12
+    assert np.allclose(path.v[[0, -1]], 0.0, atol=1e-2)       # at rest at both ends
+    assert np.all(np.diff(path.t) > 0)
+
+
+def test_spiral_matches_the_paper_by_hand() -> None:
+    # phi_s = 8 pi f t (polar), theta_s = 1.6 pi t (azimuth), r_s = r_w - 0.08 f t
+    assert np.allclose(M.spiral_point(0.0, 0.05, 0.18), [0, 0, 0.18])
+    # f = 0.05, t = 1.25: phi = pi/2, theta = 2 pi, r = 0.18 - 0.005 = 0.175 -> (0.175, 0, 0)
+    assert np.allclose(M.spiral_point(1.25, 0.05, 0.18), [0.175, 0, 0], atol=1e-12)
+    # f = 0.05, t = 0.625: phi = pi/4, theta = pi, r = 0.1775 -> (-r/sqrt2, 0, r/sqrt2)
+    r = 0.1775
+    assert np.allclose(M.spiral_point(0.625, 0.05, 0.18), [-r / np.sqrt(2), 0, r / np.sqrt(2)], atol=1e-12)
+    # f = 0.025, t = 0.3125: phi = pi/16, theta = pi/2, r = 0.1794 -> (0, r sin(pi/16), r cos(pi/16))
+    r = 0.18 - 0.08 * 0.025 * 0.3125
+    assert np.allclose(M.spiral_point(0.3125, 0.025, 0.18), [0, r * np.sin(np.pi / 16), r * np.cos(np.pi / 16)],
+                       atol=1e-12)
+    # in the sampled path, after the 1 s ramp the formula time is t - 0.5 s
+    path = M.spiral(0.18, segment_s=3.0, rate_hz=100.0)
+    k = 250                                                     # t = 2.5 s, tau = 2.0 s in segment 1
+    assert np.allclose(path.p[k], M.spiral_point(2.0, 0.025, 0.18), atol=1e-12)
+    seg = path.meta["segments"]
+    assert [s["f_s"] for s in seg] == [0.025, 0.033, 0.05]
+    # three equal segments and equal joins: cutting the file in three equal parts gives one f_s each
+    T = path.duration
+    for i, s in enumerate(seg):
+        assert i * T / 3 - 1e-9 <= s["start_s"] and s["end_s"] <= (i + 1) * T / 3 + 1e-9
+
+
+def test_circle_and_square_geometry() -> None:
+    c = M.circle(0.18, 6.0, 100.0)
+    k = 200                                                     # t = 2 s -> tau = 1.5 s
+    assert np.allclose(c.p[k], [0.18 * np.sin(1.5 * np.pi), 0.18 * np.cos(1.5 * np.pi), 0], atol=1e-12)
+    sq = M.square(6.0, 1000.0)
+    side_s = 0.2 / 0.27
+    corners = sq.p[np.round(np.arange(0, 5) * side_s * 1000).astype(int)]
+    assert np.allclose(np.abs(corners[:, :2]), 0.1, atol=1e-6)
+    lengths = np.linalg.norm(np.diff(corners, axis=0), axis=1)
+    assert np.allclose(lengths, 0.2, atol=1e-6)
+    speed = np.linalg.norm(np.diff(sq.p, axis=0), axis=1).sum() / sq.duration
+    assert speed == pytest.approx(0.27, rel=1e-3)
+
+
+# ---------------------------------------------------------------- IK
+def test_ik_reaches_paths_within_limits(left: object) -> None:
+    cfg = SimConfig(workspaces=("p60_t70", "p15_t140"))
+    for p in plan(cfg, left):
+        t = np.arange(0, p.joint.duration, 1 / 500)
+        q, dq, _ = p.joint.sample(t)
+        tip = left.fk(q[::5])
+        want = p.workspace.to_base(np.array([np.interp(t[::5] * p.joint.scale, p.path.t, p.path.p[:, i])
+                                             for i in range(3)]).T)
+        assert np.linalg.norm(tip - want, axis=1).max() < 1e-3, p.name
+        assert np.all(q >= left.q_lower) and np.all(q <= left.q_upper), p.name
+        assert np.all(np.abs(dq) <= left.v_max * (1 + 1e-6)), p.name
+        assert p.workspace.contains(tip, tol=1e-3).all(), p.name
+    assert free_last_joint(left)
+
+
+def test_ik_refuses_what_it_cannot_follow(left: object) -> None:
+    with pytest.raises(ConfigError, match="out of reach"):
+        rest_posture(left, np.array([2.0, 0.0, 0.0]), 0.18)
+    strict = SimConfig(workspaces=("p15_t70",), motions=("circle",), ik=IKConfig(tolerance=1e-9))
+    with pytest.raises(ConfigError, match=r"circle in workspace p15_t70"):
+        plan(strict, left)
+
+
+# ---------------------------------------------------------------- as-built URDF
+def test_asbuilt_urdfs_differ_but_are_valid(tmp_path: Path) -> None:
+    import yourdfpy
+
+    nominal = load_arm("baxter", side="left")
+    load = dict(build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False,
+                load_collision_meshes=False)
+    nom = yourdfpy.URDF.load(str(nominal.urdf_path), **load)
+    for side in ("left", "right"):
+        path = asbuilt_urdf_path(side)
+        assert path.name == f"baxter_asbuilt_{side}.urdf"
+        built = yourdfpy.URDF.load(str(path), **load)
+        changed = 0
+        for name, link in built.link_map.items():
+            if link.inertial is None:
+                continue
+            ref = nom.link_map[name].inertial
+            if ref.mass < 0.05:                                 # placeholders: left as they were
+                assert np.allclose(link.inertial.inertia, ref.inertia) and link.inertial.mass == ref.mass
+                continue
+            assert is_valid_inertia(link.inertial.inertia), name
+            if not np.isclose(link.inertial.mass, ref.mass):
+                changed += 1
+                assert name.startswith(side)
+                assert 0.87 < link.inertial.mass / ref.mass < 1.13
+        assert changed == 9
+        # the committed file is what the generator makes (deterministic)
+        fresh = tmp_path / f"{side}.urdf"
+        make_asbuilt_urdf(side, fresh)
+        assert sha256(fresh) == sha256(path)
+    a_l = nominal.with_urdf(asbuilt_urdf_path("left"))
+    q = np.random.default_rng(2).uniform(nominal.q_lower, nominal.q_upper, size=(20, 7))
+    diff = np.abs(a_l.gravity(q) - nominal.gravity(q))
+    assert 0.05 < diff[:, 1].mean() < 5.0                       # s1: noticeably, not wildly, different
+    assert np.allclose(a_l.fk(q), nominal.fk(q))                # kinematics untouched
+    rng = np.random.default_rng(0)
+    for _ in range(200):                                        # thin rods and discs stay valid too
+        Rq, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        lam = np.array([1.0, 1.0, rng.uniform(0.01, 2.0)])
+        assert is_valid_inertia(perturb_inertia(Rq @ np.diag(lam) @ Rq.T, rng))
+    assert not is_valid_inertia(np.diag([1.0, 1.0, 2.5]))       # violates the triangle inequality
+
+
+def test_asbuilt_urdf_cache_fallback(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Installed without the repository's urdf/ folder, the same file is generated into a cache."""
+    from ifl_hybrid.sim import asbuilt
+
+    committed = sha256(asbuilt_urdf_path("left"))
+    monkeypatch.setattr(asbuilt, "REPO_URDF_DIR", tmp_path / "no-such-folder")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    path = asbuilt.asbuilt_urdf_path("left")
+    assert path.is_relative_to(tmp_path / "cache") and sha256(path) == committed
+
+
+# ---------------------------------------------------------------- plant
+def test_plant_static_pose_and_energy(left: object) -> None:
+    arm = left.with_urdf(asbuilt_urdf_path("left"))
+    q0 = np.array([[0.2, -0.6, 0.3, 1.4, 0.2, 0.6, 0.0]])
+    # holding torque = spring torque at the static state: nothing moves
+    plant = SEAPlant(arm, PlantParams())
+    S = plant.static_state(q0)
+    hold = plant.K * (S[2] - S[0])
+    for _ in range(1000):
+        plant.step(S, hold)
+    assert np.abs(S[0] - q0).max() < 1e-6 and np.abs(S[1]).max() < 1e-5
+    # no command, no losses, no s1 spring: the arm falls and the energy is conserved (symplectic Euler)
+    lossless = PlantParams(spring_damping=(0.0,) * 7, coulomb=(0.0,) * 7, stiction=(0.0,) * 7,
+                           viscous=(0.0,) * 7, link_damping=(0.0,) * 7, s1_spring_k=0.0, rate_hz=4000.0)
+    plant = SEAPlant(arm, lossless)
+    S = plant.static_state(q0)
+    S[2] = S[0]                                                 # springs relaxed: gravity is not held
+    E0 = plant.energy(S)[0]
+    energies = []
+    for _ in range(2000):                                       # 0.5 s
+        plant.step(S, np.zeros((1, 7)))
+        energies.append(plant.energy(S)[0])
+    assert np.ptp(energies) < 0.005 * abs(E0) + 0.05
+    assert S[0, 0, 1] > q0[0, 1] + 0.01                         # s1 falls (positive s1 lowers the arm)
+    # with friction and damping (and zero command) the energy only decreases
+    plant = SEAPlant(arm, PlantParams(s1_spring_k=0.0))
+    S = plant.static_state(q0)
+    S[2] = S[0]
+    E = [plant.energy(S)[0]]
+    for _ in range(10):
+        for _ in range(200):
+            plant.step(S, np.zeros((1, 7)))
+        E.append(plant.energy(S)[0])
+    assert np.all(np.diff(E) < 1e-6) and E[-1] < E[0]
+
+
+def test_pack_lanes() -> None:
+    lanes = pack_lanes([10.0, 3.0, 3.0, 4.0, 7.0, 2.0])
+    assert sorted(i for lane in lanes for i in lane) == list(range(6))
+    assert all(sum([10.0, 3.0, 3.0, 4.0, 7.0, 2.0][i] for i in lane) <= 10.0 + 1e-6 for lane in lanes)
+    assert len(lanes) == 3
+
+
+# ---------------------------------------------------------------- one workspace, files, seeds
+def test_reduced_generation_files_and_reproducibility(tmp_path: Path) -> None:
+    cfg = SimConfig(side="right", seed=11, workspaces=("p15_t70",), motions=("square", "circle"))
+    m1 = generate_dataset(tmp_path / "a", config=cfg, progress=False)
+    m2 = generate_dataset(tmp_path / "b", config=cfg, progress=False)
+    info = json.loads(m1.read_text())
+    assert json.loads(m2.read_text())["files"] == info["files"]
+    assert info["arm"] == "right" and info["seed"] == 11 and info["rate_hz"] == 500
+    assert info["config"]["asbuilt_urdf"]["sha256"] == sha256(asbuilt_urdf_path("right"))
+    for f in info["files"]:
+        a, b = tmp_path / "a" / f["file"], tmp_path / "b" / f["file"]
+        assert a.read_bytes() == b.read_bytes()                 # same seed -> identical files
+        traj = load_trajectory(a)
+        assert traj.rate_hz == 500 and traj.q.shape[1] == 7 and len(traj) == f["rows"]
+        assert len(a.read_text().splitlines()[1].split()) == 21
+        assert f["rms_tracking_error_mm"] < 5.0
+        assert np.all(np.abs(traj.tau) <= np.array([50] * 4 + [15] * 3) + 1e-9)
+        cube = read_cube_sidecar(a)
+        assert np.all(cube[0] < cube[1])
+    assert {f["file"] for f in info["files"]} == {"square_p15_t70.csv", "circle_p15_t70.csv"}
+    other = generate_dataset(tmp_path / "c", config=SimConfig(side="right", seed=12, workspaces=("p15_t70",),
+                                                               motions=("square",)), progress=False)
+    assert (other.parent / "square_p15_t70.csv").read_bytes() != (tmp_path / "a" / "square_p15_t70.csv").read_bytes()
+
+
+def test_bad_input_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="profile"):
+        generate_dataset(tmp_path / "x", profile="huge", progress=False)
+    with pytest.raises(ConfigError, match="side"):
+        generate_dataset(tmp_path / "x", side="middle", progress=False)
+    with pytest.raises(ConfigError, match="workspace"):
+        SimConfig(workspaces=("p0_t0",)).selected()
+    with pytest.raises(ConfigError, match="motion"):
+        SimConfig(motions=("zigzag",))
+    with pytest.raises(ConfigError, match="seed"):
+        SimConfig(seed=-1)
+    with pytest.raises(ConfigError, match="polar"):
+        Workspace(0, 200)
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    (busy / "notes.txt").write_text("keep me")
+    with pytest.raises(ConfigError, match="not empty"):
+        generate_dataset(busy, progress=False)
+    with pytest.raises(DataFormatError):
+        describe_dataset(tmp_path / "missing")
+    assert cli_main(["dataset", "generate", "--profile", "huge", "--out", str(tmp_path / "y")]) == 2
+    assert cli_main(["dataset", "generate", "--arm", "middle", "--out", str(tmp_path / "y")]) == 2
+    assert (busy / "notes.txt").read_text() == "keep me"
+
+
+# ---------------------------------------------------------------- the whole quick profile
+def test_quick_profile_one_arm(quick_left: Path, left: object) -> None:
+    info = json.loads(quick_left.read_text())
+    files = info["files"]
+    assert len(files) == 24
+    names = {f["file"] for f in files}
+    assert "spiral_p60_t70.csv" in names and "circle_p-15_t105.csv" in names and "random_p15_t70.csv" in names
+    for f in files:
+        assert f["rms_tracking_error_mm"] < 5.0, f["file"]
+        assert np.all(np.array(f["max_abs_tau_nm"]) <= np.array([50] * 4 + [15] * 3) + 1e-9), f["file"]
+        assert (quick_left.parent / (f["file"] + ".cube")).is_file()
+    rows = np.array([f["rows"] for f in files])
+    mae = (np.array([f["prior_spring_mae_nm"] for f in files]) * rows[:, None]).sum(0) / rows.sum()
+    assert np.all(mae > 0.05) and np.all(mae < 10.0), mae
+    assert np.all(mae > REAL_MAE / 3) and np.all(mae < REAL_MAE * 3), mae      # same order as the real arm
+    # the manifest's residual figure is what the prior gives on the files as read back
+    from ifl_hybrid.prior.rnea import RigidBodyPrior
+    from ifl_hybrid.prior.spring import S1Spring
+
+    traj = load_trajectory(quick_left.parent / "random_p15_t70.csv")
+    prior = RigidBodyPrior(left, S1Spring()).torque_trajectory(traj)
+    entry = next(f for f in files if f["file"] == "random_p15_t70.csv")
+    assert np.allclose(np.abs(traj.tau - prior).mean(0), entry["prior_spring_mae_nm"], rtol=1e-3, atol=1e-4)
+    # train ~80 % of the samples in the paper's split (random + spiral)
+    train = sum(f["rows"] for f in files if f["motion"] in ("random", "spiral"))
+    assert 0.7 < train / info["samples"] < 0.9
+
+
+def test_subset_gives_the_same_trajectory(quick_left: Path, tmp_path: Path) -> None:
+    cfg = SimConfig(side="left", seed=3, workspaces=("p60_t140",), motions=("square",))
+    generate_dataset(tmp_path, config=cfg, progress=False)
+    name = "square_p60_t140.csv"
+    assert (tmp_path / name).read_bytes() == (quick_left.parent / name).read_bytes()
+
+
+def test_describe_and_cli(quick_left: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rows = describe_dataset(quick_left.parent)
+    assert len(rows) == 24
+    for r in rows:
+        assert r["rate_hz"] == 500 and r["rows"] > 0
+        assert r["duration_s"] == pytest.approx(r["rows"] / 500)
+        assert all(lo < hi for lo, hi in zip(r["cube_min"], r["cube_max"], strict=True))
+    assert cli_main(["dataset", "describe", str(quick_left.parent)]) == 0
+    out = capsys.readouterr().out
+    assert "spiral_p60_t70.csv" in out and "24 files" in out
+    assert cli_main(["dataset", "generate", "--out", str(quick_left.parent), "--quiet"]) == 2
+
+
+def test_quick_profile_is_small() -> None:
+    cfg = SimConfig(profile="quick")
+    assert cfg.params("random")["duration_s"] <= 20
+    assert SimConfig(profile="paper").params("random")["duration_s"] > 100
+
+
+def test_simulate_core_matches_lanes(left: object) -> None:
+    """Packing trajectories into shared lanes does not change any trajectory's records."""
+    cfg = SimConfig(workspaces=("p60_t140",), motions=("random", "square", "circle"))
+    planned = plan(cfg, left)
+    assert len(pack_lanes([p.joint.duration for p in planned])) == 2      # square and circle share a lane
+    together = simulate(cfg, planned)
+    alone = simulate(cfg, planned[2:])
+    assert np.allclose(together[2].tau, alone[0].tau, atol=1e-9)
+    assert np.allclose(together[2].q, alone[0].q, atol=1e-12)
+
+
+def test_pieces_join_like_a_continuous_run(left: object) -> None:
+    """A trajectory cut into pieces (each after the first with a 4 s warm-up) joins seamlessly."""
+    cfg = SimConfig(workspaces=("p15_t70",), motions=("random",), motion_params={"random": {"duration_s": 20.0}},
+                    noise=Noise(0.0, 0.0, 0.0))
+    planned = plan(cfg, left)
+    cut_cfg = SimConfig(**{**cfg.__dict__, "piece_s": 7.0})
+    items = pieces(cut_cfg, planned)
+    assert [it.row0 for _, it in items] == [0, 3334, 6667] and items[1][1].warmup == 2000
+    whole, cut = simulate(cfg, planned)[0], simulate(cut_cfg, planned)[0]
+    assert len(whole.q) == len(cut.q)
+    assert np.abs(whole.q_true - cut.q_true).max() < 1e-4        # well below the 2.2e-4 rad encoder noise
+    assert np.abs(whole.tau - cut.tau).max() < 0.05
