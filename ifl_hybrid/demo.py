@@ -1,0 +1,108 @@
+"""``make demo``: the main job end to end on the quick simulated Baxter dataset.
+
+Steps, each writing into the output folder:
+
+1. ``data/``: the quick simulated dataset of the left arm (paper protocol, as-built plant).
+2. ``baseline.json`` / ``baseline.png``: the analytic prior, prior+spring and the identified
+   prior (fitted on the training motions: random, spiral) on the test motions (square, circle).
+3. ``report.md``: the figures of every step, with links to the plots, and the provenance.
+
+Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ifl_hybrid.baseline import RobotSpec, plot_mae_bars, run_baseline
+from ifl_hybrid.errors import IflHybridError
+from ifl_hybrid.provenance import run_metadata, write_json_atomic, write_text_atomic
+
+TRAIN_MOTIONS = ("random", "spiral")
+TEST_MOTIONS = ("square", "circle")
+
+
+def split_files(data: Path) -> tuple[list[Path], list[Path]]:
+    """Training (random, spiral) and test (square, circle) files of a dataset folder."""
+    files = sorted(data.glob("*.csv"))
+    train = [f for f in files if f.name.split("_")[0] in TRAIN_MOTIONS]
+    test = [f for f in files if f.name.split("_")[0] in TEST_MOTIONS]
+    return train, test
+
+
+def step_dataset(out: Path, seed: int) -> tuple[Path, float]:
+    from ifl_hybrid.sim import generate_dataset
+
+    data = out / "data"
+    if data.exists():
+        shutil.rmtree(data)
+    t0 = time.perf_counter()
+    generate_dataset(data, side="left", profile="quick", seed=seed, progress=True)
+    return data, time.perf_counter() - t0
+
+
+def step_baseline(out: Path, data: Path) -> dict[str, Any]:
+    train, test = split_files(data)
+    result = run_baseline(RobotSpec("baxter", "left"), test, fit_on=train)
+    write_json_atomic(out / "baseline.json", result)
+    plot_mae_bars(result["models"], out / "baseline.png",
+                  "analytic prior on the simulated test motions (square, circle)")
+    return result
+
+
+def _mae_table(models: dict[str, Any]) -> str:
+    joints = list(next(iter(models.values()))["mae"])
+    lines = ["| model | " + " | ".join(joints) + " | mean MAE | pooled r^2 |",
+             "|---|" + "---|" * (len(joints) + 2)]
+    for name, rep in models.items():
+        lines.append(f"| {name} | " + " | ".join(f"{rep['mae'][j]:.3f}" for j in joints)
+                     + f" | {rep['mean_mae']:.3f} | {rep['r2_pooled']:.4f} |")
+    return "\n".join(lines)
+
+
+def write_report(out: Path, sections: list[str]) -> Path:
+    meta = run_metadata()
+    head = (f"# ifl_hybrid demo report\n\nifl_hybrid {meta['version']}, commit {meta['git_commit']}, "
+            f"{meta['created']}. Simulated data: a stand-in for the paper's dataset (docs/simulator.md).\n")
+    return write_text_atomic(out / "report.md", head + "\n" + "\n\n".join(sections) + "\n")
+
+
+def run_demo(out: Path, seed: int = 0) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    sections: list[str] = []
+    print("[1/2] generating the quick simulated dataset (left arm)", flush=True)
+    data, secs = step_dataset(out, seed)
+    train, test = split_files(data)
+    sections.append(f"## Dataset\n\n`{data}`: {len(train)} training files (random, spiral) and {len(test)} test "
+                    f"files (square, circle), six workspaces, 500 Hz; generated in {secs:.1f} s (seed {seed}).")
+    print("[2/2] analytic baseline on the test motions", flush=True)
+    base = step_baseline(out, data)
+    sections.append("## Analytic baseline (test motions, N m)\n\nThe identified prior is fitted on the training "
+                    "motions.\n\n" + _mae_table(base["models"]) + "\n\n![baseline](baseline.png)")
+    write_json_atomic(out / "config.json", {"seed": seed, "out": str(out), "provenance": run_metadata()})
+    report = write_report(out, sections)
+    print(f"wrote {report}")
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m ifl_hybrid.demo", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("demo-output"))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    try:
+        run_demo(args.out, args.seed)
+    except IflHybridError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
