@@ -1,0 +1,158 @@
+"""The paper's client pools, built from a dataset folder's file names.
+
+Files are named ``<motion>_p<first>_t<second>.csv`` (the simulated dataset; the
+paper's code names them the same way). "theta = 70" means the two centres whose
+*second* value is 70: (15, 70) and (60, 70). A client holds one or more
+*pieces*: a file, or one of the k contiguous parts of a file (``Trajectory.cut``,
+parts named ``<file stem>_<i>``, i from 1).
+
+Pools:
+
+- ``all`` (18 clients): at the two theta = 70 centres, each random trajectory cut
+  in 2 and each spiral in 3 (10 clients); the other four centres' random and
+  spiral trajectories whole (8 clients).
+- ``o70`` (10): the theta = 70 clients of ``all``. ``n70`` (8): the others.
+- ``scal4``, ``scal6``, ``scal9``: the 18 pieces of ``all``, in the order above,
+  split into 4, 6 or 9 contiguous groups (numpy.array_split): clients that hold
+  several trajectories (the paper's scalability test, 3 clients per round).
+- ``right``: the same as ``n70``+``o70`` without cutting (12 whole random and
+  spiral trajectories) - point it at the right arm's dataset.
+- ``task-square`` (Table I, first task): every workspace's circle a client; test
+  on every square. ``task-spot`` (second task): circles and squares as clients;
+  test on every random trajectory.
+
+Test set (``all``, ``o70``, ``n70``, ``scal*``, ``right``): the square and circle
+trajectories at the theta = 70 centres, replicated on every client.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ifl_hybrid.errors import ConfigError, DataFormatError
+
+THETA70 = 70
+FILE_RE = re.compile(r"^(?P<motion>random|spiral|square|circle)_p(?P<first>-?\d+(?:\.\d+)?)_t(?P<second>-?\d+(?:\.\d+)?)$")
+POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot")
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A file, or part ``index`` (0-based) of ``parts`` contiguous parts of it."""
+
+    path: Path
+    parts: int = 1
+    index: int = 0
+
+    @property
+    def name(self) -> str:
+        stem = self.path.name.split(".")[0]
+        return stem if self.parts == 1 else f"{stem}_{self.index + 1}"
+
+
+@dataclass(frozen=True)
+class ClientSpec:
+    """One client of a pool: a name and the pieces of data it holds."""
+
+    name: str
+    pieces: tuple[Piece, ...]
+
+
+@dataclass(frozen=True)
+class Pool:
+    """A named pool of clients and the test files replicated on every client."""
+
+    name: str
+    clients: tuple[ClientSpec, ...]
+    test_files: tuple[Path, ...]
+
+    def __len__(self) -> int:
+        return len(self.clients)
+
+
+def index_dataset(folder: str | Path) -> dict[tuple[str, float, float], Path]:
+    """(motion, first, second) -> file for every trajectory file named as the paper names them."""
+    root = Path(folder)
+    if not root.is_dir():
+        raise DataFormatError(f"{root}: dataset folder not found")
+    out = {}
+    for f in sorted(root.iterdir()):
+        m = FILE_RE.match(f.name.split(".")[0]) if f.suffix == ".csv" else None
+        if m:
+            out[(m["motion"], float(m["first"]), float(m["second"]))] = f
+    if not out:
+        raise DataFormatError(f"{root}: no files named <motion>_p<first>_t<second>.csv")
+    return out
+
+
+def _require(index: dict[tuple[str, float, float], Path], motion: str, first: float, second: float,
+             folder: Path) -> Path:
+    key = (motion, first, second)
+    if key not in index:
+        raise DataFormatError(f"{folder}: missing {motion}_p{first:g}_t{second:g}.csv needed by the pool")
+    return index[key]
+
+
+def _centres(index: dict[tuple[str, float, float], Path]) -> list[tuple[float, float]]:
+    seen: list[tuple[float, float]] = []
+    for _, a, b in index:
+        if (a, b) not in seen:
+            seen.append((a, b))
+    from ifl_hybrid.sim.workspaces import PAPER_CENTRES
+
+    order = {tuple(map(float, c)): i for i, c in enumerate(PAPER_CENTRES)}
+    return sorted(seen, key=lambda c: (order.get(c, len(order)), c))
+
+
+def _single(pieces: list[Piece]) -> tuple[ClientSpec, ...]:
+    return tuple(ClientSpec(p.name, (p,)) for p in pieces)
+
+
+def build_pool(name: str, folder: str | Path) -> Pool:
+    """The named pool over a dataset folder; raises before anything starts if files are missing."""
+    if name not in POOL_NAMES:
+        raise ConfigError(f"unknown pool {name!r}; pools: {', '.join(POOL_NAMES)}")
+    root = Path(folder)
+    index = index_dataset(root)
+    centres = _centres(index)
+    on70 = [c for c in centres if c[1] == THETA70]
+    off70 = [c for c in centres if c[1] != THETA70]
+    if not on70:
+        raise DataFormatError(f"{root}: no workspace with second value 70 (theta = 70)")
+    test70 = tuple(_require(index, m, *c, root) for c in on70 for m in ("square", "circle"))
+    cut = [Piece(_require(index, "random", *c, root), 2, i) for c in on70 for i in range(2)]
+    cut += [Piece(_require(index, "spiral", *c, root), 3, i) for c in on70 for i in range(3)]
+    # keep the paper's order: per centre, random parts then spiral parts
+    o70 = sorted(cut, key=lambda p: (on70.index(_centre_of(p.path)), p.path.name.startswith("spiral"), p.index))
+    n70 = [Piece(_require(index, m, *c, root)) for c in off70 for m in ("random", "spiral")]
+    if name == "o70":
+        return Pool(name, _single(o70), test70)
+    if name == "n70":
+        return Pool(name, _single(n70), test70)
+    if name == "all":
+        return Pool(name, _single(o70 + n70), test70)
+    if name.startswith("scal"):
+        k = int(name[4:])
+        groups = np.array_split(np.arange(len(o70 + n70)), k)
+        pieces = o70 + n70
+        return Pool(name, tuple(ClientSpec(f"client{i + 1}", tuple(pieces[j] for j in g))
+                                for i, g in enumerate(groups)), test70)
+    if name == "right":
+        whole = [Piece(_require(index, m, *c, root)) for c in centres for m in ("random", "spiral")]
+        return Pool(name, _single(whole), test70)
+    if name == "task-square":
+        return Pool(name, _single([Piece(_require(index, "circle", *c, root)) for c in centres]),
+                    tuple(_require(index, "square", *c, root) for c in centres))
+    # task-spot
+    train = [Piece(_require(index, m, *c, root)) for c in centres for m in ("circle", "square")]
+    return Pool(name, _single(train), tuple(_require(index, "random", *c, root) for c in centres))
+
+
+def _centre_of(path: Path) -> tuple[float, float]:
+    m = FILE_RE.match(path.name.split(".")[0])
+    assert m is not None
+    return float(m["first"]), float(m["second"])
