@@ -87,13 +87,30 @@ def bad_files(tmp_path, left_arm) -> dict[str, Path]:
     return files
 
 
-def test_cli_bad_input_one_line_errors(bad_files, left_arm):
-    _assert_one_line_error(_cli(["baseline", str(bad_files["twenty"])]), "twenty.csv", "20 columns", "expected 21")
-    _assert_one_line_error(_cli(["baseline", str(bad_files["nan"])]), "nan.csv", "column 17 (tau_e0)", "row 4")
-    _assert_one_line_error(_cli(["baseline", str(bad_files["empty"])]), "empty.csv", "empty file")
-    _assert_one_line_error(_cli(["baseline", str(bad_files["joint"])]), "joint.csv", "left_w9")
-    _assert_one_line_error(_cli(["baseline", str(bad_files["back"])]), "back.csv", "time goes backwards", "row 12")
-    _assert_one_line_error(_cli(["baseline", "--robot", "kuka", str(bad_files["empty"])]), "unknown robot 'kuka'")
+def _main_error(capsys, args):
+    """Run the CLI in-process; return its one-line error (it must exit 2 with nothing else)."""
+    code = main(args)
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and err.startswith("error: "), err
+    return err
+
+
+def test_cli_bad_input_one_line_errors(bad_files, capsys):
+    cases = [
+        (["baseline", str(bad_files["twenty"])], ("twenty.csv", "20 columns", "expected 21")),
+        (["baseline", str(bad_files["nan"])], ("nan.csv", "column 17 (tau_e0)", "row 4")),
+        (["baseline", str(bad_files["empty"])], ("empty.csv", "empty file")),
+        (["baseline", str(bad_files["joint"])], ("joint.csv", "left_w9")),
+        (["baseline", str(bad_files["back"])], ("back.csv", "time goes backwards", "row 12")),
+        (["baseline", "--robot", "kuka", str(bad_files["empty"])], ("unknown robot 'kuka'",)),
+    ]
+    for args, needles in cases:
+        err = _main_error(capsys, args)
+        for n in needles:
+            assert n in err, err
+    # and as a separate process: one line on stderr, exit status 2, no traceback
+    _assert_one_line_error(_cli(["baseline", str(bad_files["twenty"])]), "twenty.csv", "expected 21")
 
 
 def test_cli_without_example_robot_data(tmp_path, bad_files):

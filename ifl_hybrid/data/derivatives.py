@@ -12,7 +12,6 @@ the real Baxter recordings. At 500 Hz it is 41 samples.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ifl_hybrid.errors import DataFormatError
 
@@ -58,6 +57,8 @@ def acceleration_from_velocity(
         t = None
     else:
         raise DataFormatError(f"{source}: no time column and no sampling rate: give --rate")
+    from scipy.signal import savgol_filter  # imported here: scipy.signal costs 0.7 s at CLI start
+
     window = savgol_window(rate, window_s, order)
     if T < window:
         raise DataFormatError(
