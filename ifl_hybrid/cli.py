@@ -20,6 +20,7 @@ from ifl_hybrid.errors import IflHybridError
 COMMAND_MODULES = (
     "ifl_hybrid.sim.commands",
     "ifl_hybrid.baseline",
+    "ifl_hybrid.learn_commands",
 )
 
 

@@ -1,0 +1,258 @@
+"""Temporal windows for the learned models, and the validation block of each trajectory.
+
+Preparation (``prepare_trajectory``): a trajectory recorded above the model rate
+(100 Hz by default; the simulated dataset is 500 Hz) first gets its accelerations
+at its native rate, then keeps every k-th row (k must be an integer). Columns are
+put in the arm's joint order. For the hybrid model the rigid-body prior torque is
+computed here, once, at every prepared sample: on the client, never in training.
+
+Windows (``WindowSet``): a window is ``length`` consecutive samples (25 at 100 Hz
+= 250 ms) of [q, dq]; its target is the torque at the centre sample
+``c`` (rows ``c - h .. c + h``, ``h = length // 2``). A window set keeps the rows of
+all its trajectories in one contiguous (R, n) array per quantity and only the
+centre row of each window, shape (N,): a batch gathers its windows by index, so
+no window is ever stored 25 times. A window never crosses a trajectory boundary.
+
+Validation (``split_windows``): one contiguous block of ``val_fraction`` of each
+trajectory's samples, its start drawn uniformly from the run seed and the
+trajectory's name (the same block at every fit of the run, and on every client
+that holds the trajectory; it does not wrap round). Validation windows lie wholly
+inside the block, training windows wholly outside it: no window straddles an edge.
+"""
+
+from __future__ import annotations
+
+import os
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ifl_hybrid.data.trajectory import Trajectory
+from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.prior.rnea import TorqueModel, trajectory_columns
+from ifl_hybrid.robot import Arm
+
+
+@dataclass(frozen=True)
+class WindowConfig:
+    """Window length (samples, odd), training stride, model rate (Hz), validation fraction."""
+
+    length: int = 25
+    stride: int = 1
+    rate_hz: float = 100.0
+    val_fraction: float = 0.2
+
+    def __post_init__(self) -> None:
+        if int(self.length) != self.length or self.length < 3 or self.length % 2 == 0:
+            raise ConfigError(f"window length must be an odd integer >= 3, got {self.length}")
+        if int(self.stride) != self.stride or self.stride < 1:
+            raise ConfigError(f"window stride must be an integer >= 1, got {self.stride}")
+        if not (self.rate_hz > 0 and np.isfinite(self.rate_hz)):
+            raise ConfigError(f"model rate must be > 0 Hz, got {self.rate_hz}")
+        if not 0 <= self.val_fraction < 1:
+            raise ConfigError(f"validation fraction must be in [0, 1), got {self.val_fraction}")
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedTrajectory:
+    """A trajectory at the model rate, in the arm's joint order, with its prior torque.
+
+    Attributes:
+        name: label used for the validation block and in messages.
+        q, dq, tau: shape (T, n); rad, rad/s, N m.
+        prior: prior torque at every sample, shape (T, n), N m, or None (pure model).
+        rate_hz: the model rate.
+    """
+
+    name: str
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    rate_hz: float
+    prior: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        arrays = {"q": self.q, "dq": self.dq, "tau": self.tau}
+        if self.prior is not None:
+            arrays["prior"] = self.prior
+        shape = self.q.shape
+        for key, a in arrays.items():
+            if a.ndim != 2 or a.shape != shape:
+                raise DataFormatError(f"{self.name}: {key} has shape {a.shape}, expected {shape}")
+            bad = ~np.isfinite(a)
+            if bad.any():
+                row, col = np.argwhere(bad)[0]
+                raise DataFormatError(f"{self.name}: non-finite {key} value at row {row}, joint column {col}")
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+    def slice(self, start: int, stop: int, name: str | None = None) -> PreparedTrajectory:
+        """Rows [start, stop) as a new prepared trajectory."""
+        p = None if self.prior is None else self.prior[start:stop]
+        return PreparedTrajectory(name or f"{self.name}[{start}:{stop}]", self.q[start:stop],
+                                  self.dq[start:stop], self.tau[start:stop], self.rate_hz, p)
+
+    def cut(self, parts: int) -> list[PreparedTrajectory]:
+        """``parts`` contiguous pieces of (nearly) equal length, named ``<name>_<i>`` (i from 1),
+        with the same edges as ``Trajectory.cut``."""
+        if int(parts) != parts or parts < 1:
+            raise ConfigError(f"{self.name}: number of parts must be an integer >= 1, got {parts}")
+        edges = np.linspace(0, len(self), int(parts) + 1).round().astype(int)
+        return [self.slice(int(a), int(b), f"{self.name}_{i + 1}")
+                for i, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
+
+
+def prepare_trajectory(traj: Trajectory, arm: Arm, rate_hz: float = 100.0,
+                       prior: TorqueModel | None = None) -> PreparedTrajectory:
+    """Bring a trajectory to the model rate and the arm's joint order; add the prior torque.
+
+    Accelerations (only needed by the prior) come from the native rate; then every
+    k-th row is kept, ``k = traj.rate_hz / rate_hz`` (an integer, else DataFormatError).
+    """
+    cols = trajectory_columns(arm, traj)
+    ratio = traj.rate_hz / rate_hz
+    k = int(round(ratio))
+    if k < 1 or abs(ratio - k) > 1e-6 * ratio:
+        raise DataFormatError(f"{traj.source}: its rate {traj.rate_hz:g} Hz is not an integer multiple of "
+                              f"the model rate {rate_hz:g} Hz")
+    t = traj.with_accelerations() if prior is not None else traj
+    t = t.downsample(k)
+    q, dq, tau = t.q[:, cols], t.dq[:, cols], t.tau[:, cols]
+    p = None
+    if prior is not None:
+        assert t.ddq is not None
+        p = np.asarray(prior.torque(q, dq, t.ddq[:, cols]), dtype=float)
+    return PreparedTrajectory(traj.name, q, dq, tau, rate_hz, p)
+
+
+@dataclass(frozen=True, eq=False)
+class WindowSet:
+    """Windows over the rows of one or more trajectories.
+
+    Attributes:
+        q, dq, tau: all rows, shape (R, n), float32; rad, rad/s, N m.
+        prior: prior torque of every row, shape (R, n), N m, or None.
+        centres: the centre row of each window, shape (N,), int64.
+        length: samples per window (odd).
+        segments: (name, first row, stop row) of each trajectory in the row arrays.
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    prior: np.ndarray | None
+    centres: np.ndarray
+    length: int
+    segments: tuple[tuple[str, int, int], ...] = field(default=())
+
+    def __len__(self) -> int:
+        return int(self.centres.shape[0])
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.q.shape[1])
+
+    @property
+    def half(self) -> int:
+        return self.length // 2
+
+    def rows(self) -> np.ndarray:
+        """Row index of every sample of every window, shape (N, length)."""
+        return self.centres[:, None] + np.arange(-self.half, self.half + 1)[None, :]
+
+    def target(self) -> np.ndarray:
+        """Torque at each window's centre, shape (N, n), N m."""
+        return self.tau[self.centres]
+
+    def with_centres(self, centres: np.ndarray) -> WindowSet:
+        """The same rows with another selection of windows."""
+        return WindowSet(self.q, self.dq, self.tau, self.prior, np.asarray(centres, dtype=np.int64),
+                         self.length, self.segments)
+
+
+def _stack(trajs: Sequence[PreparedTrajectory], length: int) -> tuple[dict[str, np.ndarray | None], list[int]]:
+    if not trajs:
+        raise DataFormatError("no trajectories to make windows from")
+    has_prior = {t.prior is not None for t in trajs}
+    if len(has_prior) > 1:
+        raise DataFormatError("some trajectories have a prior torque and others not")
+    n = {t.q.shape[1] for t in trajs}
+    if len(n) > 1:
+        raise DataFormatError(f"trajectories differ in joint count: {sorted(n)}")
+    for t in trajs:
+        if len(t) < length:
+            raise DataFormatError(f"{t.name}: {len(t)} samples at {t.rate_hz:g} Hz, fewer than one "
+                                  f"{length}-sample window ({1000 * length / t.rate_hz:g} ms)")
+    offsets = np.cumsum([0] + [len(t) for t in trajs]).tolist()
+
+    def cat(key: str) -> np.ndarray:
+        return np.ascontiguousarray(np.concatenate([getattr(t, key) for t in trajs]), dtype=np.float32)
+
+    arrays: dict[str, np.ndarray | None] = {k: cat(k) for k in ("q", "dq", "tau")}
+    arrays["prior"] = cat("prior") if True in has_prior else None
+    return arrays, offsets
+
+
+def make_windows(trajs: Sequence[PreparedTrajectory], length: int = 25, stride: int = 1) -> WindowSet:
+    """Every full window of every trajectory, centres ``stride`` samples apart."""
+    WindowConfig(length, stride)
+    arrays, offsets = _stack(trajs, length)
+    h = length // 2
+    centres = [o + np.arange(h, len(t) - h, stride) for t, o in zip(trajs, offsets, strict=False)]
+    segs = tuple((t.name, o, o + len(t)) for t, o in zip(trajs, offsets, strict=False))
+    return WindowSet(arrays["q"], arrays["dq"], arrays["tau"], arrays["prior"],  # type: ignore[arg-type]
+                     np.concatenate(centres).astype(np.int64), length, segs)
+
+
+def validation_block(n_rows: int, fraction: float, seed: int, name: str) -> tuple[int, int]:
+    """Rows [start, stop) of the trajectory's validation block (stop - start = round(fraction * n_rows)).
+
+    The start is uniform over the possible positions, drawn from (seed, crc32(name)), so
+    it is the same every time for a given run seed and trajectory.
+    """
+    size = int(round(fraction * n_rows))
+    if size <= 0:
+        return (0, 0)
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32(name.encode())])
+    start = int(rng.integers(0, n_rows - size + 1))
+    return (start, start + size)
+
+
+@dataclass(frozen=True, eq=False)
+class Split:
+    """Training and validation windows, and each trajectory's validation block (rows, local)."""
+
+    train: WindowSet
+    val: WindowSet
+    blocks: dict[str, tuple[int, int]]
+
+
+def split_windows(trajs: Sequence[PreparedTrajectory], cfg: WindowConfig = WindowConfig(),
+                  seed: int = 0) -> Split:
+    """Training windows (stride ``cfg.stride``) outside each trajectory's validation block,
+    validation windows (stride 1) inside it. Both share the same row arrays."""
+    arrays, offsets = _stack(trajs, cfg.length)
+    h = cfg.length // 2
+    train, val, blocks = [], [], {}
+    for t, o in zip(trajs, offsets, strict=False):
+        a, b = validation_block(len(t), cfg.val_fraction, seed, t.name)
+        blocks[t.name] = (a, b)
+        c = np.arange(h, len(t) - h)
+        outside = (c + h < a) | (c - h >= b)
+        train.append(o + c[outside & ((c - h) % cfg.stride == 0)])
+        val.append(o + c[(c - h >= a) & (c + h < b)])
+    segs = tuple((t.name, o, o + len(t)) for t, o in zip(trajs, offsets, strict=False))
+    base = WindowSet(arrays["q"], arrays["dq"], arrays["tau"], arrays["prior"],  # type: ignore[arg-type]
+                     np.zeros(0, np.int64), cfg.length, segs)
+    return Split(base.with_centres(np.concatenate(train)), base.with_centres(np.concatenate(val)), blocks)
+
+
+def prepare_files(paths: Sequence[str | os.PathLike[str]], arm: Arm, rate_hz: float = 100.0,
+                  prior: TorqueModel | None = None, file_rate_hz: float | None = None) -> list[PreparedTrajectory]:
+    """Load trajectory files (either layout) and prepare each for the model (see ``prepare_trajectory``)."""
+    from ifl_hybrid.data import load_trajectory
+
+    return [prepare_trajectory(load_trajectory(p, rate_hz=file_rate_hz), arm, rate_hz, prior) for p in paths]

@@ -1,0 +1,28 @@
+"""Learned inverse-dynamics models: the paper's BRNN, the hybrid prior + residual, fixed scaling."""
+
+from ifl_hybrid.models.brnn import BRNN, HIDDEN, BiGRUFunction
+from ifl_hybrid.models.hybrid import (
+    MODEL_KINDS,
+    BRNNModel,
+    EncodedWindows,
+    HybridModel,
+    ModelConfig,
+    Prediction,
+    build_model,
+)
+from ifl_hybrid.models.scaling import MinMaxScaling, paper_scaling
+
+__all__ = [
+    "BRNN",
+    "HIDDEN",
+    "MODEL_KINDS",
+    "BRNNModel",
+    "BiGRUFunction",
+    "EncodedWindows",
+    "HybridModel",
+    "MinMaxScaling",
+    "ModelConfig",
+    "Prediction",
+    "build_model",
+    "paper_scaling",
+]

@@ -1,0 +1,199 @@
+"""The paper's BRNN: two 64-unit GRUs over the two halves of a window, and a linear head.
+
+For a window of L = 2h + 1 samples (25), GRU "forward" reads samples 0 .. h in
+order, GRU "backward" reads samples L-1 .. h in reverse; both end on the centre
+sample h. Their last hidden states are concatenated (2 x 64) and a linear layer
+maps them to the n outputs. Parameters (F = 14 inputs, n = 7): 2 x (3 x 64 x (14 +
+64) + 2 x 3 x 64) + 128 x 7 + 7 = 31,623.
+
+The GRU equations are torch.nn.GRU's (gate order r, z, n):
+
+    r = sigmoid(W_ir x + b_ir + W_hr h + b_hr)
+    z = sigmoid(W_iz x + b_iz + W_hz h + b_hz)
+    n = tanh(W_in x + b_in + r * (W_hn h + b_hn))
+    h' = (1 - z) * n + z * h
+
+and the weights are stored the same way, so ``gru_state_dicts`` gives each direction
+as a torch.nn.GRU state dict. Training runs them through ``BiGRUFunction``, a
+hand-written forward and backward of both directions as one batched recurrence
+(torch.bmm over the 2 directions): one input projection for all steps, a ones
+input column carrying the input bias, tanh as 2 sigmoid(2a) - 1, every
+per-step derivative factor computed in the forward pass so that the backward
+step is one multiply and one GEMM, the weight gradients as one GEMM over all
+steps, and work buffers reused between batches. It equals torch.nn.GRU to float32
+rounding (tests/test_models.py).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import torch
+from torch import nn
+
+HIDDEN = 64
+
+
+class _BufferPool:
+    """Work buffers kept between batches (the allocator would otherwise fault pages in every batch)."""
+
+    def __init__(self) -> None:
+        self._free: dict[tuple, list[torch.Tensor]] = {}
+        self._lock = threading.Lock()
+
+    def take(self, shape: tuple[int, ...], like: torch.Tensor) -> torch.Tensor:
+        key = (shape, like.dtype, like.device)
+        with self._lock:
+            free = self._free.get(key)
+            if free:
+                return free.pop()
+        return torch.empty(shape, dtype=like.dtype, device=like.device)
+
+    def give(self, *tensors: torch.Tensor) -> None:
+        with self._lock:
+            for t in tensors:
+                free = self._free.setdefault((tuple(t.shape), t.dtype, t.device), [])
+                if len(free) < 2:
+                    free.append(t)
+
+
+_POOL = _BufferPool()
+
+
+class BiGRUFunction(torch.autograd.Function):
+    """Both GRU directions over their half windows; returns the last hidden states.
+
+    Inputs:
+        xa: direction-stacked inputs with a trailing ones column, shape (2, S, B, F + 1).
+        w_ia: input weights with the input bias as last row, gate order (n, r, z), shape (2, F + 1, 3H).
+        w_hh: hidden weights, gate order (r, z, n), shape (2, 3H, H).
+        b_hh: hidden bias, shape (2, 3H).
+        save: whether to keep what the backward pass needs.
+    Output: last hidden state of each direction, shape (2, B, H).
+    """
+
+    @staticmethod
+    def forward(ctx, xa, w_ia, w_hh, b_hh, save):  # type: ignore[override]
+        D, S, B, F1 = xa.shape
+        H = w_hh.shape[2]
+        x2 = xa.reshape(D, S * B, F1)
+        gi = torch.bmm(x2, w_ia).view(D, S, B, 3 * H)  # (n, r, z) input parts + input bias
+        hs = _POOL.take((D, S + 1, B, H), xa)  # hidden states, hs[:, 0] = 0
+        fac = _POOL.take((D, S, B, 4 * H), xa)  # per step [P | R | Bz | Q], see below
+        rzs = _POOL.take((D, S, B, 2 * H), xa)  # per step [r | z]
+        gh, q = (_POOL.take((D, B, k * H), xa) for k in (3, 2))
+        s, n, t1, t2 = (_POOL.take((D, B, k * H), xa) for k in (1, 1, 1, 2))
+        one = torch.ones((), dtype=xa.dtype, device=xa.device)
+        hs[:, 0].zero_()
+        wt, bh = w_hh.transpose(1, 2), b_hh.unsqueeze(1)
+        for t in range(S):
+            h, g, f, rz = hs[:, t], gi[:, t], fac[:, t], rzs[:, t]
+            if t:
+                torch.baddbmm(bh, h, wt, out=gh)
+            else:
+                gh.copy_(bh.expand(D, B, 3 * H))
+            torch.add(g[..., H:], gh[..., : 2 * H], out=rz).sigmoid_()
+            r, z = rz[..., :H], rz[..., H:]
+            torch.addcmul(g[..., :H], r, gh[..., 2 * H :], out=s).mul_(2).sigmoid_()
+            torch.mul(s, 2, out=n).sub_(1)  # n = tanh(a_n) = 2 sigmoid(2 a_n) - 1
+            torch.addcmul(rz, rz, rz, value=-1, out=q)  # [r (1 - r), z (1 - z)]
+            torch.addcmul(one, n, n, value=-1, out=t1)  # 1 - n^2
+            torch.addcmul(t1, t1, z, value=-1, out=f[..., :H])  # P = (1 - z)(1 - n^2) = dh'/da_n
+            torch.mul(f[..., :H], r, out=f[..., 3 * H :])  # Q = P r = dh'/d(W_hn h + b_hn)
+            torch.sub(h, n, out=t2[..., H:])  # d = h - n
+            torch.mul(f[..., :H], gh[..., 2 * H :], out=t2[..., :H])
+            torch.mul(t2, q, out=f[..., H : 3 * H])  # R = P gh_n r(1-r), Bz = d z(1-z)
+            torch.addcmul(n, z, t2[..., H:], out=hs[:, t + 1])  # h' = n + z (h - n)
+        out = hs[:, S].clone()
+        _POOL.give(gh, q, s, n, t1, t2)
+        ctx.pooled = save
+        if save:
+            ctx.save_for_backward(x2, w_hh, hs, fac, rzs)
+        else:
+            _POOL.give(hs, fac, rzs)
+        return out
+
+    @staticmethod
+    def backward(ctx, dh):  # type: ignore[override]
+        if not ctx.pooled:
+            raise RuntimeError("BiGRUFunction: backward ran twice through one graph (retain_graph is not supported)")
+        ctx.pooled = False
+        x2, w_hh, hs, fac, rzs = ctx.saved_tensors
+        D, S1, B, H = hs.shape
+        S = S1 - 1
+        # per step [dL/da_n(input) | dL/da_r | dL/da_z | dL/da_n(hidden)] = dh * [P | R | Bz | Q]
+        buf = _POOL.take((D, S, B, 4 * H), x2)
+        dh = dh.contiguous()
+        for t in reversed(range(S)):
+            b = buf[:, t]
+            torch.mul(dh.unsqueeze(2), fac[:, t].view(D, B, 4, H), out=b.view(D, B, 4, H))
+            if t:
+                dh = torch.baddbmm(dh * rzs[:, t, :, H:], b[..., H:], w_hh)
+        g = buf.view(D, S * B, 4 * H)
+        dw_ia = torch.bmm(x2.transpose(1, 2), g[..., : 3 * H])  # (D, F + 1, 3H), bias in the last row
+        dw_hh = torch.bmm(g[:, B:, H:].transpose(1, 2), hs[:, 1:S].reshape(D, (S - 1) * B, H))
+        db_hh = torch.cat([dw_ia[:, -1, H:], g[..., 3 * H :].sum(1)], 1)
+        _POOL.give(hs, fac, rzs, buf)
+        return None, dw_ia, dw_hh, db_hh, None
+
+
+def _input_gate_order(h: int) -> torch.Tensor:
+    """Row order (n, r, z) of the input weights inside BiGRUFunction."""
+    return torch.cat([torch.arange(2 * h, 3 * h), torch.arange(0, 2 * h)])
+
+
+class BRNN(nn.Module):
+    """The bidirectional GRU network: scaled windows (B, L, F) -> scaled outputs (B, n_outputs).
+
+    Attributes:
+        weight_ih: (2, 3H, F); bias_ih: (2, 3H); weight_hh: (2, 3H, H); bias_hh: (2, 3H),
+            index 0 the forward direction, 1 the backward one, gate rows (r, z, n).
+        head: linear layer 2H -> n_outputs.
+    """
+
+    def __init__(self, n_features: int, n_outputs: int, hidden: int = HIDDEN, window: int = 25) -> None:
+        super().__init__()
+        if window < 3 or window % 2 == 0:
+            raise ValueError(f"window must be odd and >= 3, got {window}")
+        self.n_features, self.n_outputs, self.hidden, self.window = n_features, n_outputs, hidden, window
+        k = 1.0 / math.sqrt(hidden)
+        self.weight_ih = nn.Parameter(torch.empty(2, 3 * hidden, n_features).uniform_(-k, k))
+        self.weight_hh = nn.Parameter(torch.empty(2, 3 * hidden, hidden).uniform_(-k, k))
+        self.bias_ih = nn.Parameter(torch.empty(2, 3 * hidden).uniform_(-k, k))
+        self.bias_hh = nn.Parameter(torch.empty(2, 3 * hidden).uniform_(-k, k))
+        self.head = nn.Linear(2 * hidden, n_outputs)
+        self.register_buffer("_perm", _input_gate_order(hidden), persistent=False)
+
+    @property
+    def half(self) -> int:
+        return self.window // 2
+
+    def direction_offsets(self) -> torch.Tensor:
+        """Sample offsets from the centre read by each direction at each step, shape (2, h + 1)."""
+        h = self.half
+        return torch.stack([torch.arange(-h, 1), torch.arange(h, -1, -1)])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """x: scaled windows, shape (B, L, F) -> outputs (B, n_outputs)."""
+        if x.ndim != 3 or x.shape[1] != self.window or x.shape[2] != self.n_features:
+            raise ValueError(f"BRNN expects windows (B, {self.window}, {self.n_features}), got {tuple(x.shape)}")
+        idx = self.direction_offsets().to(x.device) + self.half
+        return self.forward_directions(x[:, idx].permute(1, 2, 0, 3))
+
+    def forward_directions(self, xd: torch.Tensor) -> torch.Tensor:
+        """xd: direction-stacked inputs (2, h + 1, B, F), or (2, h + 1, B, F + 1) whose last column is 1."""
+        if xd.shape[-1] == self.n_features:
+            xd = torch.cat([xd, xd.new_ones(xd.shape[:-1] + (1,))], -1)
+        w_ia = torch.cat([self.weight_ih, self.bias_ih.unsqueeze(-1)], -1)[:, self._perm].transpose(1, 2)
+        save = torch.is_grad_enabled() and any(p.requires_grad for p in (self.weight_ih, self.weight_hh))
+        # w_ia stays a transposed view (MKL was never slower with it, once 2x faster, than with a copy)
+        h = BiGRUFunction.apply(xd.contiguous(), w_ia, self.weight_hh, self.bias_hh, save)
+        return self.head(torch.cat([h[0], h[1]], 1))
+
+    def gru_state_dicts(self) -> list[dict[str, torch.Tensor]]:
+        """Each direction as a torch.nn.GRU(F, H, batch_first=True) state dict [forward, backward];
+        the backward GRU reads the window's last h + 1 samples in reverse order."""
+        return [{"weight_ih_l0": self.weight_ih[d].detach().clone(), "weight_hh_l0": self.weight_hh[d].detach().clone(),
+                 "bias_ih_l0": self.bias_ih[d].detach().clone(), "bias_hh_l0": self.bias_hh[d].detach().clone()}
+                for d in range(2)]

@@ -1,0 +1,261 @@
+"""Torque models on the BRNN: the pure model, and the hybrid prior + learned residual.
+
+- ``BRNNModel`` (kind ``brnn``, the paper's model): inputs [q, dq] min-max scaled,
+  output the centre-sample torque min-max scaled; ``tau = unscale(out)``.
+- ``HybridModel`` (kind ``hybrid``): ``tau = tau_prior(centre) + r_max * out``, the
+  rigid-body prior (RNEA on the nominal URDF, plus Baxter's s1 spring) at the
+  window's centre sample plus a BRNN residual. The prior torque is computed once per
+  sample when the data are prepared (``make_prior`` -> ``prepare_trajectory``), on the
+  client; the network never sees the robot model. The residual target is
+  ``(tau - tau_prior) / r_max`` with the fixed scale ``r_max`` of
+  ``MinMaxScaling.residual_max`` (see models/scaling.py). With ``prior_feature`` the
+  prior torque at every window sample, min-max scaled, is an extra input (F = 3n).
+  With ``prior_accel=False`` the prior leaves out its inertial term M(q) ddq
+  (``QuasiStaticPrior``): on the real Baxter recordings the differentiated
+  accelerations make the full prior a worse base (docs/learning.md).
+
+Both share one interface used by the training loop: ``encode`` turns a WindowSet
+into device tensors once (scaled input rows, scaled targets, the prior), ``forward``
+maps direction-stacked scaled windows to the scaled output, ``decode`` maps the
+output back to N m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+
+from ifl_hybrid.data.windows import WindowSet
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.models.brnn import BRNN, HIDDEN
+from ifl_hybrid.models.scaling import MinMaxScaling
+from ifl_hybrid.prior.rnea import RigidBodyPrior
+from ifl_hybrid.prior.spring import S1Spring
+from ifl_hybrid.robot import Arm
+
+MODEL_KINDS = ("brnn", "hybrid")
+
+
+class QuasiStaticPrior(RigidBodyPrior):
+    """The rigid-body prior without its inertial term: RNEA(q, dq, 0) (gravity, Coriolis,
+    centrifugal) minus the spring. For recordings whose accelerations (differentiated
+    velocities) are too noisy, or whose elastic joints decouple motor torque from link
+    acceleration, for the inertial term to help."""
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        return super().torque(q, dq, np.zeros_like(np.asarray(ddq, dtype=float)))
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """What model to build: kind (brnn | hybrid), GRU width, window length (samples, odd), prior options."""
+
+    kind: str = "brnn"
+    hidden: int = HIDDEN
+    window: int = 25
+    prior_feature: bool = False
+    spring: bool = True
+    prior_accel: bool = True
+
+    def __post_init__(self) -> None:
+        if self.kind not in MODEL_KINDS:
+            raise ConfigError(f"unknown model kind {self.kind!r}; kinds: {', '.join(MODEL_KINDS)}")
+        if int(self.hidden) != self.hidden or self.hidden < 1:
+            raise ConfigError(f"hidden units must be an integer >= 1, got {self.hidden}")
+        if int(self.window) != self.window or self.window < 3 or self.window % 2 == 0:
+            raise ConfigError(f"window length must be an odd integer >= 3, got {self.window}")
+        if self.prior_feature and self.kind != "hybrid":
+            raise ConfigError("prior_feature needs the hybrid model (the pure BRNN has no prior)")
+        if not self.prior_accel and self.kind != "hybrid":
+            raise ConfigError("prior_accel=False needs the hybrid model (the pure BRNN has no prior)")
+
+    def n_features(self, n_joints: int) -> int:
+        return (3 if self.prior_feature else 2) * n_joints
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
+        known = {k: d[k] for k in ("kind", "hidden", "window", "prior_feature", "spring", "prior_accel") if k in d}
+        return cls(**known)
+
+
+@dataclass(frozen=True, eq=False)
+class EncodedWindows:
+    """A WindowSet as device tensors, ready for batches.
+
+    Attributes:
+        rows: scaled inputs of every row with a trailing ones column, shape (R, F + 1).
+        target: the model's scaled target at every row, shape (R, n).
+        base: torque added to the decoded output at every row (the prior), shape (R, n), N m, or None.
+        tau: measured torque of every row, shape (R, n), N m.
+        centres: centre row of each window, shape (N,), int64.
+        offsets: row offsets read by each GRU direction at each step, shape (2, h + 1), int64.
+    """
+
+    rows: torch.Tensor
+    target: torch.Tensor
+    base: torch.Tensor | None
+    tau: torch.Tensor
+    centres: torch.Tensor
+    offsets: torch.Tensor
+
+    def __len__(self) -> int:
+        return int(self.centres.shape[0])
+
+    @property
+    def device(self) -> torch.device:
+        return self.rows.device
+
+    def to_device(self, device: torch.device | str) -> EncodedWindows:
+        """The same windows on ``device`` (self when already there)."""
+        dev = torch.device(device)
+        if self.rows.device == dev:
+            return self
+        return EncodedWindows(*(None if a is None else a.to(dev) for a in (
+            self.rows, self.target, self.base, self.tau, self.centres, self.offsets)))
+
+    def gather(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Windows ``index`` (b,) -> direction-stacked inputs (2, h + 1, b, F + 1) and centre rows (b,)."""
+        c = self.centres[index]
+        return self.rows[c[None, None, :] + self.offsets[:, :, None]], c
+
+
+class Prediction(NamedTuple):
+    """Torques at window centres, each (N, n), N m: total = prior + residual (prior 0 for the pure model)."""
+
+    torque: np.ndarray
+    prior: np.ndarray
+    residual: np.ndarray
+
+
+class BRNNModel(nn.Module):
+    """The paper's pure BRNN inverse-dynamics model (kind ``brnn``)."""
+
+    kind = "brnn"
+
+    def __init__(self, config: ModelConfig, scaling: MinMaxScaling) -> None:
+        super().__init__()
+        if config.kind != self.kind:
+            raise ConfigError(f"{type(self).__name__} needs kind {self.kind!r}, got {config.kind!r}")
+        self.config, self.scaling = config, scaling
+        self.net = BRNN(config.n_features(scaling.n), scaling.n, config.hidden, config.window)
+
+    # ------------------------------------------------------------------ data
+    def make_prior(self, arm: Arm) -> RigidBodyPrior | None:
+        """The prior the data must be prepared with (None: the pure model needs none)."""
+        return None
+
+    def _check(self, ws: WindowSet) -> None:
+        if ws.n_joints != self.scaling.n:
+            raise ConfigError(f"the model is for {self.scaling.n} joints, the data have {ws.n_joints}")
+        if ws.length != self.config.window:
+            raise ConfigError(f"the model reads {self.config.window}-sample windows, the data have {ws.length}")
+
+    def _inputs(self, ws: WindowSet) -> np.ndarray:
+        return self.scaling.scale_inputs(ws.q, ws.dq)
+
+    def _target(self, ws: WindowSet) -> np.ndarray:
+        return self.scaling.scale_torque(ws.tau)
+
+    def _base(self, ws: WindowSet) -> np.ndarray | None:
+        return None
+
+    def encode(self, ws: WindowSet, device: torch.device | str | None = None) -> EncodedWindows:
+        """Scale a window set once and move it to ``device`` (default: the model's)."""
+        self._check(ws)
+        dev = torch.device(device) if device is not None else next(self.parameters()).device
+        x = self._inputs(ws)
+        rows = np.concatenate([x, np.ones((x.shape[0], 1), np.float32)], axis=1)
+
+        def t(a: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(np.ascontiguousarray(a, dtype=np.float32), device=dev)
+
+        base = self._base(ws)
+        return EncodedWindows(t(rows), t(self._target(ws)), None if base is None else t(base), t(ws.tau),
+                              torch.as_tensor(ws.centres, dtype=torch.int64, device=dev),
+                              self.net.direction_offsets().to(dev))
+
+    # ------------------------------------------------------------------ model
+    def forward(self, xd: torch.Tensor) -> torch.Tensor:
+        """Direction-stacked scaled windows (2, h + 1, B, F [+ 1]) -> scaled output (B, n)."""
+        return self.net.forward_directions(xd)
+
+    def decode(self, out: torch.Tensor, base: torch.Tensor | None) -> torch.Tensor:
+        """Scaled output (B, n) -> torque (B, n), N m."""
+        t = torch.as_tensor(self.scaling.tau_max, dtype=out.dtype, device=out.device)
+        return out * (2 * t) - t
+
+    @torch.no_grad()
+    def predict(self, data: WindowSet | EncodedWindows, batch_size: int = 1024) -> Prediction:
+        """Torque at every window centre, in N m (eval mode, no gradients)."""
+        enc = data if isinstance(data, EncodedWindows) else self.encode(data)
+        was_training = self.training
+        self.eval()
+        tot, pri = [], []
+        try:
+            for i in range(0, len(enc), batch_size):
+                xd, c = enc.gather(torch.arange(i, min(i + batch_size, len(enc)), device=enc.device))
+                base = None if enc.base is None else enc.base[c]
+                tot.append(self.decode(self(xd), base).double().cpu().numpy())
+                pri.append(np.zeros_like(tot[-1]) if base is None else base.double().cpu().numpy())
+        finally:
+            self.train(was_training)
+        n = self.scaling.n
+        torque = np.concatenate(tot) if tot else np.zeros((0, n))
+        prior = np.concatenate(pri) if pri else np.zeros((0, n))
+        return Prediction(torque, prior, torque - prior)
+
+
+class HybridModel(BRNNModel):
+    """Rigid-body prior at the centre sample + BRNN residual (kind ``hybrid``)."""
+
+    kind = "hybrid"
+
+    def make_prior(self, arm: Arm) -> RigidBodyPrior:
+        spring = S1Spring() if self.config.spring and "s1" in arm.short_joint_names else None
+        name = "prior+spring" if spring else "prior"
+        if not self.config.prior_accel:
+            return QuasiStaticPrior(arm, spring, f"{name} (ddq=0)")
+        return RigidBodyPrior(arm, spring, name)
+
+    def _check(self, ws: WindowSet) -> None:
+        super()._check(ws)
+        if ws.prior is None:
+            raise ConfigError("the hybrid model needs the prior torque in the data: prepare the trajectories "
+                              "with prior=model.make_prior(arm)")
+
+    def _inputs(self, ws: WindowSet) -> np.ndarray:
+        x = super()._inputs(ws)
+        if not self.config.prior_feature:
+            return x
+        assert ws.prior is not None
+        return np.concatenate([x, self.scaling.scale_torque(ws.prior).astype(np.float32)], axis=1)
+
+    def _target(self, ws: WindowSet) -> np.ndarray:
+        assert ws.prior is not None
+        return self.scaling.scale_residual(ws.tau - ws.prior)
+
+    def _base(self, ws: WindowSet) -> np.ndarray | None:
+        return ws.prior
+
+    def decode(self, out: torch.Tensor, base: torch.Tensor | None) -> torch.Tensor:
+        if base is None:
+            raise ConfigError("the hybrid model's decode needs the prior torque at the window centres")
+        r = torch.as_tensor(self.scaling.residual_max(), dtype=out.dtype, device=out.device)
+        return base + out * r
+
+
+def build_model(config: ModelConfig, scaling: MinMaxScaling, seed: int | None = None) -> BRNNModel:
+    """The model of ``config.kind``; ``seed`` fixes the initial weights."""
+    cls = HybridModel if config.kind == "hybrid" else BRNNModel
+    if seed is None:
+        return cls(config, scaling)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(int(seed))
+        return cls(config, scaling)

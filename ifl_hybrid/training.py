@@ -1,0 +1,208 @@
+"""The one local training loop, and evaluation in N m.
+
+``train_local(model, train, cfg)`` is what centralised training calls once and every
+federated client calls each round: Adam (``cfg.lr``, 1e-3), MSE on the model's
+scaled targets, batches of ``cfg.batch_size`` (1024) windows, ``cfg.epochs`` passes,
+shuffled by a generator seeded with ``cfg.seed``. With ``cfg.prox_mu > 0`` the
+FedProx proximal term ``mu / 2 * ||w - w_global||^2`` is added to the loss (autograd
+gives its gradient ``mu (w - w_global)``); ``w_global`` is ``global_weights``, or
+the model's weights when the call starts (the model the server sent). A fresh
+Adam is made at every call.
+
+Data are encoded once (scaled, on the device) and each batch gathers its windows
+from the contiguous rows by index. ``evaluate`` returns ``metrics.error_report``:
+MAE per joint in N m, mean MAE, RMSE and the paper's pooled r^2 (eq. 6).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ifl_hybrid.data.windows import WindowSet
+from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.metrics import error_report
+from ifl_hybrid.models.hybrid import BRNNModel, EncodedWindows
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Local training settings: epochs, Adam learning rate, batch size, shuffling seed,
+    FedProx mu (0: plain), device (auto | cpu | cuda[:k]), torch CPU threads (None: as set)."""
+
+    epochs: int = 10
+    lr: float = 1e-3
+    batch_size: int = 1024
+    seed: int = 0
+    prox_mu: float = 0.0
+    device: str = "auto"
+    threads: int | None = None
+
+    def __post_init__(self) -> None:
+        if int(self.epochs) != self.epochs or self.epochs < 0:
+            raise ConfigError(f"epochs must be an integer >= 0, got {self.epochs}")
+        if not (isinstance(self.lr, int | float) and math.isfinite(self.lr) and self.lr > 0):
+            raise ConfigError(f"learning rate must be > 0, got {self.lr}")
+        if int(self.batch_size) != self.batch_size or self.batch_size < 1:
+            raise ConfigError(f"batch size must be an integer >= 1, got {self.batch_size}")
+        if not (math.isfinite(self.prox_mu) and self.prox_mu >= 0):
+            raise ConfigError(f"FedProx mu must be >= 0, got {self.prox_mu}")
+        if self.threads is not None and (int(self.threads) != self.threads or self.threads < 1):
+            raise ConfigError(f"threads must be an integer >= 1, got {self.threads}")
+        if not (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:")):
+            raise ConfigError(f"device must be auto, cpu or cuda[:k], got {self.device!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` -> cuda when available, else cpu; an unavailable cuda is an error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device {name!r} requested but torch sees no CUDA device (torch {torch.__version__})")
+    return torch.device(name)
+
+
+@dataclass
+class TrainResult:
+    """What a call of ``train_local`` did.
+
+    Attributes:
+        epochs: epochs run; window_passes: windows trained on (epochs x windows).
+        seconds: wall time of the epochs; windows_per_s: window_passes / seconds.
+        history: per epoch {"epoch", "train_loss" (scaled MSE), "window_passes", "val_mean_mae" (N m, if val)}.
+        validation: the last epoch's validation report (``evaluate``), or None.
+    """
+
+    epochs: int
+    window_passes: int
+    seconds: float
+    windows_per_s: float
+    history: list[dict[str, float]] = field(default_factory=list)
+    validation: dict[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def proximal_term(params: Sequence[torch.Tensor], global_params: Sequence[torch.Tensor], mu: float) -> torch.Tensor:
+    """FedProx's ``mu / 2 * sum ||w - w_global||^2`` over the parameters (differentiable in ``params``)."""
+    total = params[0].new_zeros(())
+    for p, g in zip(params, global_params, strict=True):
+        total = total + (p - g).pow(2).sum()
+    return 0.5 * mu * total
+
+
+def _encode(model: BRNNModel, data: WindowSet | EncodedWindows, device: torch.device, what: str) -> EncodedWindows:
+    enc = data.to_device(device) if isinstance(data, EncodedWindows) else model.encode(data, device)
+    for name in ("rows", "target", "tau"):
+        if not bool(torch.isfinite(getattr(enc, name)).all()):
+            raise DataFormatError(f"{what} data contain a non-finite value ({name})")
+    return enc
+
+
+def train_local(
+    model: BRNNModel,
+    train: WindowSet | EncodedWindows,
+    cfg: TrainConfig,
+    *,
+    val: WindowSet | EncodedWindows | None = None,
+    global_weights: Sequence[torch.Tensor] | None = None,
+    progress: bool = False,
+    on_epoch: Callable[[dict[str, float]], None] | None = None,
+) -> TrainResult:
+    """Train ``model`` in place on ``train`` windows; returns what was done and the validation figures.
+
+    Args:
+        model: a BRNNModel or HybridModel (moved to ``cfg.device``).
+        train, val: windows (WindowSet, encoded here once) or already encoded windows.
+        cfg: the training settings.
+        global_weights: FedProx reference weights, in ``model.parameters()`` order.
+        progress: show a tqdm bar over the epochs.
+        on_epoch: called with each epoch's history record.
+    """
+    device = resolve_device(cfg.device)
+    if cfg.threads:
+        torch.set_num_threads(int(cfg.threads))
+    model.to(device)
+    enc = _encode(model, train, device, "training")
+    venc = _encode(model, val, device, "validation") if val is not None and len(val) else None
+    n = len(enc)
+    if n == 0 and cfg.epochs > 0:
+        raise DataFormatError("no training windows (every trajectory shorter than a window, or all in validation)")
+    params = [p for p in model.parameters() if p.requires_grad]
+    ref: list[torch.Tensor] = []
+    if cfg.prox_mu > 0:
+        src = list(global_weights) if global_weights is not None else [p.detach() for p in params]
+        if len(src) != len(params) or any(g.shape != p.shape for g, p in zip(src, params, strict=False)):
+            raise ConfigError("global_weights must match the model's parameters in number and shape")
+        ref = [g.detach().to(device=device, dtype=p.dtype).clone() for g, p in zip(src, params, strict=True)]
+    opt = torch.optim.Adam(params, lr=cfg.lr)
+    gen = torch.Generator().manual_seed(int(cfg.seed))
+    result = TrainResult(0, 0, 0.0, 0.0)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=cfg.epochs, unit="epoch", desc=f"train {model.kind}", leave=True)
+    model.train()
+    t0 = time.perf_counter()
+    for epoch in range(cfg.epochs):
+        perm = torch.randperm(n, generator=gen).to(device)
+        total = torch.zeros((), device=device)
+        for i in range(0, n, cfg.batch_size):
+            xd, c = enc.gather(perm[i : i + cfg.batch_size])
+            loss = F.mse_loss(model(xd), enc.target[c])
+            total += loss.detach() * c.shape[0]
+            if ref:
+                loss = loss + proximal_term(params, ref, cfg.prox_mu)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+        result.epochs, result.window_passes = epoch + 1, result.window_passes + n
+        rec = {"epoch": epoch + 1, "train_loss": float(total) / n, "window_passes": result.window_passes}
+        if venc is not None:
+            result.validation = evaluate(model, venc)
+            rec["val_mean_mae"] = float(result.validation["mean_mae"])
+        result.history.append(rec)
+        if on_epoch:
+            on_epoch(rec)
+        if bar is not None:
+            bar.set_postfix({k: f"{v:.4g}" for k, v in rec.items() if k in ("train_loss", "val_mean_mae")})
+            bar.update()
+    result.seconds = time.perf_counter() - t0
+    result.windows_per_s = result.window_passes / result.seconds if result.seconds > 0 else 0.0
+    if bar is not None:
+        bar.close()
+    return result
+
+
+def evaluate(model: BRNNModel, data: WindowSet | EncodedWindows, joint_names: Sequence[str] | None = None,
+             batch_size: int = 1024) -> dict[str, Any]:
+    """Error report of the model's torque at the window centres against the measured torque:
+    ``{"mae": {joint: N m}, "rmse": ..., "r2": ..., "mean_mae": N m, "r2_pooled": eq. 6, "samples": N}``."""
+    device = next(model.parameters()).device
+    enc = _encode(model, data, device, "evaluation")
+    if len(enc) == 0:
+        raise DataFormatError("no windows to evaluate")
+    pred = model.predict(enc, batch_size=batch_size)
+    target = enc.tau[enc.centres].double().cpu().numpy()
+    names = list(joint_names) if joint_names is not None else list(model.scaling.joint_names)
+    return error_report(target, pred.torque, names)
+
+
+def prior_report(data: WindowSet, joint_names: Sequence[str]) -> dict[str, Any]:
+    """Error report of the prior torque alone at the window centres (data prepared with a prior)."""
+    if data.prior is None:
+        raise DataFormatError("these windows carry no prior torque")
+    return error_report(np.asarray(data.target(), float), np.asarray(data.prior[data.centres], float),
+                        list(joint_names))

@@ -1,0 +1,92 @@
+"""`ifl-hybrid train` and `ifl-hybrid evaluate` on slices of the real Baxter recordings."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ifl_hybrid.cli import main
+from ifl_hybrid.data import load_trajectory, write_paper_file
+
+
+@pytest.fixture(scope="module")
+def small_data(valencia_dir, tmp_path_factory):
+    """Two 400-sample slices of real recordings, and one file shorter than a window."""
+    root = tmp_path_factory.mktemp("data")
+    train = root / "train"
+    train.mkdir()
+    for name in ("Random_ang_vel_torq.csv", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq.csv"):
+        t = load_trajectory(valencia_dir / name)
+        write_paper_file(train / name, t.slice(1000, 1400))
+    short = root / "short.csv"
+    write_paper_file(short, load_trajectory(valencia_dir / "Random_ang_vel_torq.csv").slice(0, 20))
+    return train, short
+
+
+def _train(args, capsys):
+    code = main(["train", *args, "--threads", "1", "--no-progress"])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_train_then_evaluate_matches_the_baseline_json(small_data, tmp_path, capsys):
+    train, _ = small_data
+    run = tmp_path / "run"
+    code, out, _ = _train(["--data", str(train), "--model", "hybrid", "--epochs", "2", "--seed", "3",
+                           "--out", str(run), "--batch-size", "256"], capsys)
+    assert code == 0, out
+    assert "validation blocks" in out and "hybrid MAE" in out and "prior+spring MAE" in out
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert len(metrics["train"]["history"]) == 2 and set(metrics["validation"]["blocks"]) == {
+        "Random_ang_vel_torq", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq"}
+    config = json.loads((run / "config.json").read_text())
+    assert config["model"]["kind"] == "hybrid" and config["training"]["seed"] == 3
+    assert config["robot"]["robot"] == "baxter" and config["window"]["rate_hz"] == 100.0
+
+    files = sorted(str(p) for p in train.iterdir())
+    ev = tmp_path / "eval.json"
+    assert main(["evaluate", str(run), *files, "--out", str(ev)]) == 0
+    printed = capsys.readouterr().out
+    assert "hybrid MAE" in printed and "mean/pooled" in printed
+    res = json.loads(ev.read_text())
+    assert set(res["models"]) == {"hybrid", "prior+spring"} and res["files"] == files
+    assert res["samples"] == 2 * (400 - 24) and res["provenance"]["version"]
+
+    base = tmp_path / "base.json"
+    assert main(["baseline", *files, "--out", str(base)]) == 0
+    capsys.readouterr()
+    bres = json.loads(base.read_text())
+    for rep in res["models"].values():
+        assert set(rep) == set(bres["models"]["prior"])
+        assert set(rep["mae"]) == set(bres["models"]["prior"]["mae"])
+
+
+def test_brnn_run_is_seeded(small_data, tmp_path, capsys):
+    train, _ = small_data
+    for name in ("a", "b"):
+        code, out, _ = _train(["--data", str(train), "--model", "brnn", "--epochs", "1", "--seed", "1",
+                               "--out", str(tmp_path / name), "--batch-size", "512"], capsys)
+        assert code == 0, out
+    assert (tmp_path / "a" / "model.pt").read_bytes() == (tmp_path / "b" / "model.pt").read_bytes()
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--lr", "0"], "learning rate must be > 0, got 0.0"),
+    (["--window", "24"], "window length must be an odd integer"),
+    (["--device", "tpu"], "device must be auto, cpu or cuda"),
+])
+def test_bad_settings_exit_2_with_one_line(small_data, tmp_path, capsys, extra, message):
+    train, _ = small_data
+    code, _, err = _train(["--data", str(train), "--epochs", "1", "--out", str(tmp_path / "r"), *extra], capsys)
+    assert code == 2
+    assert err.strip().startswith("error: ") and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()
+
+
+def test_short_file_and_missing_checkpoint_are_clear_errors(small_data, tmp_path, capsys):
+    _, short = small_data
+    code, _, err = _train(["--data", str(short), "--epochs", "1", "--out", str(tmp_path / "r")], capsys)
+    assert code == 2 and "short: 20 samples at 100 Hz, fewer than one 25-sample window" in err
+    assert main(["evaluate", str(tmp_path / "nothing"), str(short)]) == 2
+    assert "no such checkpoint folder" in capsys.readouterr().err

@@ -1,0 +1,135 @@
+"""The BRNN (fused bidirectional GRU against torch.nn.GRU) and the hybrid model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from ifl_hybrid.data.windows import PreparedTrajectory, make_windows
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.models import BRNN, HybridModel, ModelConfig, build_model, paper_scaling
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def _reference(net: BRNN, x: torch.Tensor) -> tuple[torch.Tensor, list[nn.GRU], nn.Linear]:
+    """The same network built from two torch.nn.GRU modules and the same head."""
+    grus = []
+    for sd in net.gru_state_dicts():
+        g = nn.GRU(net.n_features, net.hidden, batch_first=True)
+        g.load_state_dict(sd)
+        grus.append(g)
+    h = net.half
+    _, hf = grus[0](x[:, : h + 1])
+    _, hb = grus[1](x[:, h:].flip(1))
+    head = nn.Linear(2 * net.hidden, net.n_outputs)
+    head.load_state_dict(net.head.state_dict())
+    return head(torch.cat([hf[0], hb[0]], 1)), grus, head
+
+
+def test_parameter_count_is_the_papers():
+    assert sum(p.numel() for p in BRNN(14, 7).parameters()) == 31_623
+
+
+@pytest.mark.parametrize("features,window,batch", [(14, 25, 70), (21, 9, 5)])
+def test_fused_gru_equals_torch_gru_forward_and_gradients(features, window, batch):
+    torch.manual_seed(1)
+    net = BRNN(features, 7, hidden=16 if features == 21 else 64, window=window)
+    x = torch.rand(batch, window, features)
+    y = torch.rand(batch, 7)
+    out = net(x)
+    ref, grus, head = _reference(net, x)
+    torch.testing.assert_close(out, ref, rtol=1e-5, atol=1e-6)
+    ((out - y) ** 2).mean().backward()
+    ((ref - y) ** 2).mean().backward()
+    for d, g in enumerate(grus):
+        for mine, theirs in (("weight_ih", "weight_ih_l0"), ("weight_hh", "weight_hh_l0"),
+                             ("bias_ih", "bias_ih_l0"), ("bias_hh", "bias_hh_l0")):
+            torch.testing.assert_close(getattr(net, mine).grad[d], getattr(g, theirs).grad, rtol=1e-4, atol=1e-7)
+    torch.testing.assert_close(net.head.weight.grad, head.weight.grad, rtol=1e-4, atol=1e-7)
+
+
+def test_buffers_are_not_shared_between_live_graphs():
+    torch.manual_seed(2)
+    net = BRNN(14, 7)
+    x1, x2 = torch.rand(40, 25, 14), torch.rand(40, 25, 14)
+    (net(x1).sum() + 2 * net(x2).sum()).backward()  # two forwards before one backward
+    got = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad()
+    net(x1).sum().backward()  # one graph at a time: no buffer can be shared
+    (2 * net(x2).sum()).backward()
+    for g, p in zip(got, net.parameters(), strict=True):
+        torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-6)
+    out = net(x1)
+    out.sum().backward(retain_graph=True)
+    with pytest.raises(RuntimeError, match="backward ran twice"):
+        out.sum().backward()
+    with torch.no_grad():
+        torch.testing.assert_close(net(x1), _reference(net, x1)[0], rtol=1e-5, atol=1e-6)
+
+
+def test_hybrid_is_prior_plus_residual(left_arm):
+    s = paper_scaling(left_arm)
+    model = build_model(ModelConfig("hybrid"), s, seed=0)
+    assert isinstance(model, HybridModel) and model.make_prior(left_arm).name == "prior+spring"
+    rng = np.random.default_rng(0)
+    T = 60
+    q, dq = rng.uniform(-0.5, 0.5, (T, 7)), rng.uniform(-1, 1, (T, 7))
+    prior = rng.uniform(-10, 10, (T, 7))
+    tau = prior + rng.normal(0, 1, (T, 7))
+    ws = make_windows([PreparedTrajectory("p", q, dq, tau, 100.0, prior)])
+    pred = model.predict(ws)
+    np.testing.assert_allclose(pred.prior, prior[ws.centres], rtol=1e-6)
+    np.testing.assert_allclose(pred.torque, pred.prior + pred.residual)
+    enc = model.encode(ws)
+    with torch.no_grad():
+        out = model(enc.gather(torch.arange(len(ws)))[0])
+    np.testing.assert_allclose(pred.residual, out.numpy() * s.residual_max(), rtol=1e-5, atol=1e-6)
+    # the residual target is (tau - prior) / r_max
+    np.testing.assert_allclose(enc.target.numpy(), (tau - prior) / s.residual_max(), rtol=1e-5, atol=1e-6)
+    # prior as input feature: 21 inputs
+    pf = build_model(ModelConfig("hybrid", prior_feature=True), s, seed=0)
+    assert pf.net.n_features == 21 and pf.encode(ws).rows.shape == (T, 22)
+    with pytest.raises(ConfigError, match="needs the prior torque"):
+        model.encode(make_windows([PreparedTrajectory("p", q, dq, tau, 100.0)]))
+
+
+def test_model_config_errors(left_arm):
+    with pytest.raises(ConfigError, match="unknown model kind"):
+        ModelConfig("lstm")
+    with pytest.raises(ConfigError, match="prior_feature needs the hybrid"):
+        ModelConfig("brnn", prior_feature=True)
+    model = build_model(ModelConfig("brnn"), paper_scaling(left_arm))
+    six = PreparedTrajectory("six", np.zeros((30, 6)), np.zeros((30, 6)), np.zeros((30, 6)), 100.0)
+    with pytest.raises(ConfigError, match="7 joints, the data have 6"):
+        model.encode(make_windows([six]))
+
+
+def test_seeded_init_is_reproducible(left_arm):
+    s = paper_scaling(left_arm)
+    a, b = build_model(ModelConfig("brnn"), s, seed=4), build_model(ModelConfig("brnn"), s, seed=4)
+    c = build_model(ModelConfig("brnn"), s, seed=5)
+    for pa, pb, pc in zip(a.parameters(), b.parameters(), c.parameters(), strict=True):
+        assert torch.equal(pa, pb) and not torch.equal(pa, pc)
+
+
+def test_quasi_static_prior_leaves_out_the_inertial_term(left_arm):
+    s = paper_scaling(left_arm)
+    cfg = ModelConfig("hybrid", prior_accel=False)
+    assert ModelConfig.from_dict(cfg.to_dict()) == cfg
+    prior = build_model(cfg, s).make_prior(left_arm)
+    full = build_model(ModelConfig("hybrid"), s).make_prior(left_arm)
+    rng = np.random.default_rng(1)
+    q, dq, ddq = (rng.uniform(-0.5, 0.5, (4, 7)) for _ in range(3))
+    np.testing.assert_allclose(prior.torque(q, dq, ddq), full.torque(q, dq, np.zeros_like(ddq)))
+    assert prior.name == "prior+spring (ddq=0)"
+    with pytest.raises(ConfigError, match="prior_accel=False needs the hybrid"):
+        ModelConfig("brnn", prior_accel=False)

@@ -1,0 +1,138 @@
+"""The local training loop: FedProx term, evaluation metrics, determinism, bad settings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from ifl_hybrid.data.windows import PreparedTrajectory, WindowConfig, make_windows, split_windows
+from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
+from ifl_hybrid.training import TrainConfig, evaluate, proximal_term, resolve_device, train_local
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def _synthetic(T: int = 400, seed: int = 0, prior: bool = False) -> PreparedTrajectory:
+    """A smooth motion whose torque is a known function of q and dq."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(T) / 100.0
+    phase = rng.uniform(0, 2 * np.pi, 7)
+    q = 0.5 * np.sin(1.3 * t[:, None] + phase)
+    dq = 0.65 * np.cos(1.3 * t[:, None] + phase)
+    tau = 8 * np.sin(q) + 2 * dq
+    return PreparedTrajectory(f"syn{seed}", q, dq, tau, 100.0, 8 * np.sin(q) if prior else None)
+
+
+def test_proximal_gradient_is_mu_times_distance_and_matches_finite_difference():
+    rng = np.random.default_rng(0)
+    w = [torch.tensor(rng.normal(size=s), dtype=torch.float64, requires_grad=True) for s in ((3, 4), (5,))]
+    g = [torch.tensor(rng.normal(size=s), dtype=torch.float64) for s in ((3, 4), (5,))]
+    mu = 0.75
+    val = proximal_term(w, g, mu)
+    expected = mu / 2 * sum(float(((a.detach() - b) ** 2).sum()) for a, b in zip(w, g, strict=True))
+    np.testing.assert_allclose(val.detach().item(), expected)
+    grads = torch.autograd.grad(val, w)
+    eps = 1e-6
+    for k, (wk, gk) in enumerate(zip(w, g, strict=True)):
+        torch.testing.assert_close(grads[k], mu * (wk.detach() - gk))
+        flat = wk.detach().reshape(-1)
+        for i in range(flat.numel()):
+            plus = [x.detach().clone() for x in w]
+            minus = [x.detach().clone() for x in w]
+            plus[k].view(-1)[i] += eps
+            minus[k].view(-1)[i] -= eps
+            fd = (proximal_term(plus, g, mu) - proximal_term(minus, g, mu)).item() / (2 * eps)
+            assert abs(fd - grads[k].reshape(-1)[i].item()) < 1e-7
+
+
+def test_proximal_term_pulls_weights_toward_the_global_model(left_arm):
+    s = paper_scaling(left_arm)
+    ws = make_windows([_synthetic(300)])
+    target = [p.detach().clone() for p in build_model(ModelConfig("brnn"), s, seed=9).parameters()]
+
+    def distance(mu: float) -> float:
+        model = build_model(ModelConfig("brnn"), s, seed=0)
+        train_local(model, ws, TrainConfig(epochs=3, lr=1e-2, batch_size=64, prox_mu=mu, device="cpu"),
+                    global_weights=target)
+        return float(sum(((p.detach() - t) ** 2).sum() for p, t in zip(model.parameters(), target, strict=True)))
+
+    start = float(sum(((p.detach() - t) ** 2).sum() for p, t in
+                      zip(build_model(ModelConfig("brnn"), s, seed=0).parameters(), target, strict=True)))
+    free, prox = distance(0.0), distance(50.0)
+    assert prox < 0.5 * start and prox < 0.5 * free
+
+
+def test_r2_and_mae_against_a_hand_worked_example(left_arm):
+    """Targets 1, 2, 3 and predictions 1, 2, 4 on every joint: MAE = 1/3,
+    r^2 = 1 - 7 * 1 / (7 * ((1-2)^2 + 0 + (3-2)^2)) = 0.5 (around the *target* mean;
+    with prediction and target swapped it would be 1 - 7 / (7 * 14/3) = 0.786)."""
+    T = 27
+    tau = np.zeros((T, 7))
+    prior = np.zeros((T, 7))
+    tau[12:15] = np.array([1.0, 2.0, 3.0])[:, None]
+    prior[12:15] = np.array([1.0, 2.0, 4.0])[:, None]
+    ws = make_windows([PreparedTrajectory("hand", np.zeros((T, 7)), np.zeros((T, 7)), tau, 100.0, prior)])
+    assert ws.centres.tolist() == [12, 13, 14]
+    model = build_model(ModelConfig("hybrid"), paper_scaling(left_arm), seed=0)
+    with torch.no_grad():
+        model.net.head.weight.zero_()
+        model.net.head.bias.zero_()  # residual 0: the prediction is the prior
+    rep = evaluate(model, ws)
+    assert rep["r2_pooled"] == pytest.approx(0.5, abs=1e-12)
+    assert rep["mean_mae"] == pytest.approx(1 / 3, abs=1e-12)
+    assert set(rep["mae"]) == set(left_arm.short_joint_names) and rep["samples"] == 3
+
+
+def test_same_seed_gives_identical_weights_and_training_learns(left_arm):
+    s = paper_scaling(left_arm)
+    split = split_windows([_synthetic(500, 1), _synthetic(400, 2)], WindowConfig(), seed=0)
+
+    def run(seed: int):
+        model = build_model(ModelConfig("brnn"), s, seed=seed)
+        res = train_local(model, split.train, TrainConfig(epochs=4, lr=3e-3, batch_size=128, seed=seed,
+                                                          device="cpu"), val=split.val)
+        return model, res
+
+    (a, ra), (b, rb), (c, _) = run(0), run(0), run(1)
+    for pa, pb, pc in zip(a.parameters(), b.parameters(), c.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+        assert not torch.equal(pa, pc)
+    assert ra.history == rb.history
+    assert ra.history[-1]["train_loss"] < 0.5 * ra.history[0]["train_loss"]
+    assert ra.window_passes == 4 * len(split.train) and ra.windows_per_s > 0
+    assert ra.validation is not None and ra.validation["mean_mae"] == ra.history[-1]["val_mean_mae"]
+
+
+def test_hybrid_trains_on_the_residual(left_arm):
+    split = split_windows([_synthetic(600, 3, prior=True)], WindowConfig(), seed=0)
+    model = build_model(ModelConfig("hybrid"), paper_scaling(left_arm), seed=0)
+    before = evaluate(model, split.val)["mean_mae"]
+    train_local(model, split.train, TrainConfig(epochs=5, lr=3e-3, batch_size=128, device="cpu"))
+    assert evaluate(model, split.val)["mean_mae"] < before
+
+
+def test_bad_settings_and_data_are_clear_errors(left_arm):
+    for lr in (0.0, -1e-3, float("nan")):
+        with pytest.raises(ConfigError, match="learning rate must be > 0"):
+            TrainConfig(lr=lr)
+    with pytest.raises(ConfigError, match="FedProx mu"):
+        TrainConfig(prox_mu=-1)
+    with pytest.raises(ConfigError, match="device must be"):
+        TrainConfig(device="tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="no CUDA device"):
+            resolve_device("cuda")
+    assert resolve_device("auto").type in ("cpu", "cuda")
+    model = build_model(ModelConfig("brnn"), paper_scaling(left_arm), seed=0)
+    enc = model.encode(make_windows([_synthetic(60)]))
+    enc.rows[5, 3] = float("nan")
+    with pytest.raises(DataFormatError, match="training data contain a non-finite value"):
+        train_local(model, enc, TrainConfig(epochs=1, device="cpu"))
