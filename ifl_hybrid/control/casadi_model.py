@@ -1,0 +1,190 @@
+"""The learned torque models (pure BRNN, hybrid) and the rigid-body prior as ``casadi.Function`` s.
+
+Every model here has one interface, a Function of one window of desired states:
+
+    inputs   q, dq, ddq: windows, shape (n, L), rad, rad/s, rad/s^2; column k is the
+             sample at t_c + (k - h) / rate_hz (h = L // 2, column h the centre t_c)
+    outputs  tau: torque at the centre, shape (n, 1), N m;
+             prior: its rigid-body part (zero for the pure BRNN), residual = tau - prior
+
+- the BRNN (models/brnn.py) becomes MX expressions built from the torch weights
+  (``BRNN.gru_state_dicts``): inputs min-max scaled as in training, GRU "forward"
+  over columns 0..h, GRU "backward" over columns L-1..h, torch.nn.GRU's equations
+  (gates r, z, n), the linear head on [h_fwd; h_bwd], then the model's decode
+  (``tau_max`` un-scaling for ``brnn``, ``prior + r_max * out`` for ``hybrid``);
+- the prior, RNEA on the nominal URDF minus the s1 spring, calls Pinocchio through
+  :class:`~ifl_hybrid.control.pinocchio_callbacks.RneaCallback` (analytic
+  Jacobian) at the centre column (every column when the hybrid has ``prior_feature``),
+  and the spring is a CasADi expression of :class:`~ifl_hybrid.prior.spring.S1Spring`.
+
+The pure BRNN ignores ``ddq``; a prior-only model reads only the centre column.
+Weights are taken in float64, so the Function equals the torch model run in
+float64 to ~1e-12 N m (tests/test_casadi_model.py); against the float32 torch model
+the difference is float32 rounding (~1e-5 N m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ifl_hybrid.control.pinocchio_callbacks import RneaCallback
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.models.brnn import BRNN
+from ifl_hybrid.models.hybrid import BRNNModel
+from ifl_hybrid.prior.rnea import RigidBodyPrior
+from ifl_hybrid.prior.spring import S1Spring
+
+IN_NAMES = ("q", "dq", "ddq")
+OUT_NAMES = ("tau", "prior", "residual")
+
+
+def s1_spring_expr(spring: S1Spring, q_s1: Any) -> Any:
+    """The s1 spring torque (N m) of ``spring`` at q_s1 (rad) as a CasADi expression (S1Spring.torque)."""
+    q = q_s1 + spring.offset
+    a = spring.anchor_z - spring.lever * ca.sin(q)
+    b = spring.anchor_x + spring.lever * ca.cos(q)
+    force = spring.k * (ca.sqrt(a**2 + b**2) - spring.l0)
+    return -spring.lever * force * ca.sin(ca.atan(a / b) + q) / 1000.0
+
+
+def _dm(t) -> ca.DM:  # noqa: ANN001 - a torch tensor
+    return ca.DM(t.detach().double().cpu().numpy())
+
+
+def _sigmoid(x: ca.MX) -> ca.MX:
+    return 1.0 / (1.0 + ca.exp(-x))
+
+
+def gru_last_state(state: dict, X: ca.MX) -> ca.MX:
+    """Last hidden state (H, 1) of a torch.nn.GRU state dict (gates r, z, n) over the columns of X (F, S)."""
+    w_ih, w_hh = _dm(state["weight_ih_l0"]), _dm(state["weight_hh_l0"])
+    b_ih, b_hh = _dm(state["bias_ih_l0"]), _dm(state["bias_hh_l0"])
+    H, S = w_hh.shape[1], X.shape[1]
+    gi = ca.mtimes(w_ih, X) + ca.repmat(b_ih, 1, S)             # (3H, S): all input projections at once
+    h = None
+    for t in range(S):
+        gh = b_hh if h is None else ca.mtimes(w_hh, h) + b_hh
+        g = gi[:, t]
+        r = _sigmoid(g[:H] + gh[:H])
+        z = _sigmoid(g[H:2 * H] + gh[H:2 * H])
+        n = ca.tanh(g[2 * H:] + r * gh[2 * H:])
+        h = (1 - z) * n if h is None else (1 - z) * n + z * h
+    assert h is not None, "a GRU needs at least one step"
+    return h
+
+
+def brnn_expr(net: BRNN, X: ca.MX) -> ca.MX:
+    """The BRNN's scaled output (n_out, 1) for one scaled window X, shape (F, L) (column = sample)."""
+    L, h = net.window, net.half
+    fwd, bwd = net.gru_state_dicts()
+    h_f = gru_last_state(fwd, X[:, list(range(0, h + 1))])
+    h_b = gru_last_state(bwd, X[:, list(range(L - 1, h - 1, -1))])
+    return ca.mtimes(_dm(net.head.weight), ca.vertcat(h_f, h_b)) + _dm(net.head.bias)
+
+
+def prior_expr(prior: RigidBodyPrior, rnea: RneaCallback, q: ca.MX, dq: ca.MX, ddq: ca.MX) -> ca.MX:
+    """RigidBodyPrior.torque as an expression of (n, 1) columns: RNEA(q, dq, ddq) - tau_s1(q_s1), N m."""
+    tau = rnea(q, dq, ddq)
+    if prior.spring is not None and prior.s1_index is not None:
+        i = prior.s1_index
+        e = ca.DM.zeros(prior.arm.n, 1)
+        e[i] = 1.0
+        tau = tau - e * s1_spring_expr(prior.spring, q[i])
+    return tau
+
+
+@dataclass
+class CasadiModel:
+    """A torque model as a casadi.Function of one window (see the module docstring).
+
+    Attributes:
+        function: inputs q, dq, ddq (n, L); outputs tau, prior, residual (n, 1), N m.
+        name: ``brnn``, ``hybrid`` or ``prior``; window: L samples; rate_hz: sample rate of a window.
+        callbacks: the Pinocchio callbacks the function calls (kept alive with it).
+    """
+
+    function: ca.Function
+    name: str
+    window: int
+    rate_hz: float
+    callbacks: tuple = field(default=(), repr=False)
+
+    @property
+    def n(self) -> int:
+        return int(self.function.size1_in(0))
+
+    def evaluate(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, chunk: int = 2000) -> dict[str, np.ndarray]:
+        """Outputs for N windows at once: q, dq, ddq of shape (N, L, n) -> tau, prior, residual (N, n), N m.
+
+        One ``Function.map`` (serial: the Pinocchio callbacks are not thread-safe) per chunk of windows.
+        """
+        N, L, n = np.shape(q)
+        if L != self.window or n != self.n:
+            raise ConfigError(f"{self.name}: windows must be (N, {self.window}, {self.n}), got {np.shape(q)}")
+        out = {k: np.empty((N, n)) for k in OUT_NAMES}
+        maps: dict[int, ca.Function] = {}
+        for a in range(0, N, chunk):
+            b = min(N, a + chunk)
+            f = maps.setdefault(b - a, self.function.map(b - a))
+            args = [np.asarray(x[a:b], float).transpose(2, 0, 1).reshape(n, -1) for x in (q, dq, ddq)]
+            res = f(*args)
+            for k, r in zip(OUT_NAMES, res, strict=True):
+                out[k][a:b] = np.asarray(r).T
+        return out
+
+
+def _window_symbols(n: int, L: int) -> list[ca.MX]:
+    return [ca.MX.sym(k, n, L) for k in IN_NAMES]
+
+
+def model_function(model: BRNNModel, prior: RigidBodyPrior | None = None, rate_hz: float = 100.0) -> CasadiModel:
+    """The CasADi form of a trained ``BRNNModel`` (kind brnn) or ``HybridModel`` (kind hybrid).
+
+    ``prior`` (the hybrid's ``model.make_prior(arm)`` on the nominal arm) is required for the hybrid.
+    """
+    s, cfg = model.scaling, model.config
+    n, L, h = s.n, cfg.window, cfg.window // 2
+    if model.kind == "hybrid" and prior is None:
+        raise ConfigError("the hybrid model's CasADi form needs its prior (model.make_prior(arm))")
+    if prior is not None and prior.arm.n != n:
+        raise ConfigError(f"the prior's arm {prior.arm.name} has {prior.arm.n} joints, the model {n}")
+    q, dq, ddq = _window_symbols(n, L)
+    low, rng = ca.DM(s.input_low()), ca.DM(s.input_range())
+    X = (ca.vertcat(q, dq) - ca.repmat(low, 1, L)) / ca.repmat(rng, 1, L)
+    tau_max = ca.DM(np.asarray(s.tau_max, float))
+    callbacks: tuple = ()
+    tau_p: Any
+    if model.kind == "hybrid":
+        assert prior is not None
+        rnea = RneaCallback(prior.arm.model, name="rnea_nominal")
+        callbacks = (rnea,)
+        cols = range(L) if cfg.prior_feature else (h,)
+        p = {k: prior_expr(prior, rnea, q[:, k], dq[:, k], ddq[:, k]) for k in cols}
+        if cfg.prior_feature:
+            P = ca.horzcat(*[p[k] for k in range(L)])
+            X = ca.vertcat(X, (P + ca.repmat(tau_max, 1, L)) / ca.repmat(2 * tau_max, 1, L))
+        tau_p = p[h]
+        residual = brnn_expr(model.net, X) * ca.DM(s.residual_max())
+    else:
+        tau_p = ca.DM.zeros(n, 1)
+        residual = brnn_expr(model.net, X) * (2 * tau_max) - tau_max
+    fn = ca.Function(model.kind, [q, dq, ddq], [tau_p + residual, tau_p, residual], list(IN_NAMES), list(OUT_NAMES))
+    return CasadiModel(fn, model.kind, L, rate_hz, callbacks)
+
+
+def prior_function(prior: RigidBodyPrior, window: int = 25, rate_hz: float = 100.0) -> CasadiModel:
+    """The rigid-body prior (RNEA + s1 spring) with the window interface: the torque at the centre column."""
+    n, h = prior.arm.n, window // 2
+    q, dq, ddq = _window_symbols(n, window)
+    rnea = RneaCallback(prior.arm.model, name="rnea_nominal")
+    tau = prior_expr(prior, rnea, q[:, h], dq[:, h], ddq[:, h])
+    fn = ca.Function("prior", [q, dq, ddq], [tau, tau, ca.DM.zeros(n, 1)], list(IN_NAMES), list(OUT_NAMES))
+    return CasadiModel(fn, "prior", window, rate_hz, (rnea,))
+
+
+__all__ = ["CasadiModel", "brnn_expr", "gru_last_state", "model_function", "prior_expr", "prior_function",
+           "s1_spring_expr"]
