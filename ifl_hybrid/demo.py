@@ -5,7 +5,14 @@ Steps, each writing into the output folder:
 1. ``data/``: the quick simulated dataset of the left arm (paper protocol, as-built plant).
 2. ``baseline.json`` / ``baseline.png``: the analytic prior, prior+spring and the identified
    prior (fitted on the training motions: random, spiral) on the test motions (square, circle).
-3. ``report.md``: the figures of every step, with links to the plots, and the provenance.
+3. ``runs/brnn``, ``runs/hybrid``: a short centralised training of the pure BRNN and of the
+   hybrid (prior + BRNN residual) on the training motions, same epochs and seed;
+   ``learned.json``: both on the test motions, beside the prior.
+4. ``tracking/``: the square at the (15, 70) workspace tracked by the simulated as-built arm
+   with PD only, the prior, the BRNN and the hybrid as feedforward (``ifl-hybrid track --compare``).
+5. ``report.md``: the figures of every step, with links to the plots, and the provenance.
+
+Every step runs the same ``ifl-hybrid`` command a user types.
 
 Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``).
 """
@@ -13,6 +20,7 @@ Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``).
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import sys
 import time
@@ -20,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.baseline import RobotSpec, plot_mae_bars, run_baseline
+from ifl_hybrid.cli import main as cli
 from ifl_hybrid.errors import IflHybridError
 from ifl_hybrid.provenance import run_metadata, write_json_atomic, write_text_atomic
 
@@ -55,6 +64,47 @@ def step_baseline(out: Path, data: Path) -> dict[str, Any]:
     return result
 
 
+def _run(args: list[str]) -> None:
+    print("$ ifl-hybrid " + " ".join(args), flush=True)
+    code = cli(args)
+    if code != 0:
+        raise IflHybridError(f"demo step failed (exit {code}): ifl-hybrid {' '.join(args)}")
+
+
+def step_learning(out: Path, data: Path, epochs: int, seed: int) -> dict[str, Any]:
+    """Train the pure BRNN and the hybrid briefly; evaluate both on the test motions."""
+    train, test = split_files(data)
+    models: dict[str, Any] = {}
+    for kind in ("brnn", "hybrid"):
+        run = out / "runs" / kind
+        if run.exists():
+            shutil.rmtree(run)
+        _run(["train", "--data", *map(str, train), "--model", kind, "--epochs", str(epochs),
+              "--seed", str(seed), "--out", str(run)])
+        _run(["evaluate", str(run), *map(str, test), "--out", str(out / f"evaluate-{kind}.json")])
+        rep = json.loads((out / f"evaluate-{kind}.json").read_text())["models"]
+        models[kind] = next(iter(rep.values()))
+    return models
+
+
+def step_tracking(out: Path) -> dict[str, Any]:
+    """Square at (15, 70): PD only, prior, BRNN and hybrid as feedforward on the as-built arm."""
+    track = out / "tracking"
+    _run(["track", "--model", str(out / "runs" / "brnn"), str(out / "runs" / "hybrid"), "--motion", "square",
+          "--workspace", "15,70", "--arm", "left", "--compare", "--out", str(track)])
+    return dict(json.loads((track / "results.json").read_text())["models"])
+
+
+def _tracking_table(models: dict[str, Any]) -> str:
+    lines = ["| feedforward | EE RMS error [mm] | EE max error [mm] | RMS effort [N m] | saturated ticks |",
+             "|---|---|---|---|---|"]
+    for name, rep in models.items():
+        sat = sum(rep["saturations"].values()) if isinstance(rep.get("saturations"), dict) else rep.get("saturations")
+        lines.append(f"| {name} | {rep['ee_rms_mm']:.2f} | {rep['ee_max_mm']:.2f} | "
+                     f"{rep['effort_rms_total_nm']:.2f} | {sat} |")
+    return "\n".join(lines)
+
+
 def _mae_table(models: dict[str, Any]) -> str:
     joints = list(next(iter(models.values()))["mae"])
     lines = ["| model | " + " | ".join(joints) + " | mean MAE | pooled r^2 |",
@@ -72,19 +122,33 @@ def write_report(out: Path, sections: list[str]) -> Path:
     return write_text_atomic(out / "report.md", head + "\n" + "\n\n".join(sections) + "\n")
 
 
-def run_demo(out: Path, seed: int = 0) -> Path:
+def run_demo(out: Path, seed: int = 0, epochs: int = 20) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     sections: list[str] = []
-    print("[1/2] generating the quick simulated dataset (left arm)", flush=True)
+    print("[1/4] generating the quick simulated dataset (left arm)", flush=True)
     data, secs = step_dataset(out, seed)
     train, test = split_files(data)
     sections.append(f"## Dataset\n\n`{data}`: {len(train)} training files (random, spiral) and {len(test)} test "
                     f"files (square, circle), six workspaces, 500 Hz; generated in {secs:.1f} s (seed {seed}).")
-    print("[2/2] analytic baseline on the test motions", flush=True)
+    print("[2/4] analytic baseline on the test motions", flush=True)
     base = step_baseline(out, data)
     sections.append("## Analytic baseline (test motions, N m)\n\nThe identified prior is fitted on the training "
                     "motions.\n\n" + _mae_table(base["models"]) + "\n\n![baseline](baseline.png)")
-    write_json_atomic(out / "config.json", {"seed": seed, "out": str(out), "provenance": run_metadata()})
+    print(f"[3/4] centralised training, BRNN and hybrid, {epochs} epochs each", flush=True)
+    learned = step_learning(out, data, epochs, seed)
+    table = {"prior+spring": base["models"]["prior+spring"], **learned}
+    write_json_atomic(out / "learned.json", {"models": table, "epochs": epochs, "seed": seed})
+    plot_mae_bars(table, out / "learned.png", f"test motions: prior vs learned ({epochs} epochs, seed {seed})")
+    sections.append(f"## Learned models (test motions, N m)\n\nCentralised training on the training motions, "
+                    f"{epochs} epochs, seed {seed} (a short demo budget; docs/learning.md has longer runs). The "
+                    "learned models are scored at window centres, the prior at every sample.\n\n"
+                    + _mae_table(table) + "\n\n![learned](learned.png)")
+    print("[4/4] tracking the square at (15, 70) with each model as feedforward", flush=True)
+    tracked = step_tracking(out)
+    sections.append("## Tracking (square at (15, 70), as-built arm, 1 kHz)\n\n" + _tracking_table(tracked)
+                    + "\n\n![tracking](tracking/tracking.png)")
+    write_json_atomic(out / "config.json", {"seed": seed, "epochs": epochs, "out": str(out),
+                                            "provenance": run_metadata()})
     report = write_report(out, sections)
     print(f"wrote {report}")
     return report
@@ -95,9 +159,10 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("demo-output"))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--epochs", type=int, default=20, help="training epochs of each learned model")
     args = parser.parse_args(argv)
     try:
-        run_demo(args.out, args.seed)
+        run_demo(args.out, args.seed, args.epochs)
     except IflHybridError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
