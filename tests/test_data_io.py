@@ -76,6 +76,17 @@ def test_named_csv_round_trip_and_savgol(tmp_path):
     np.testing.assert_allclose(back.ddq[20:-20], exact[20:-20], atol=2e-3)
 
 
+def test_time_column_follows_downsampling_and_slicing(tmp_path):
+    traj = _traj(T=400, rate=200.0)
+    path = write_named_csv(tmp_path / "t.csv", traj, include_ddq=False)
+    back = read_named_csv(path)
+    down = back.downsample(4)
+    np.testing.assert_allclose(down.meta["time"], np.arange(0, 400, 4) / 200.0, atol=1e-9)
+    part = back.slice(100, 150)
+    np.testing.assert_allclose(part.meta["time"], np.arange(100, 150) / 200.0, atol=1e-9)
+    assert down.with_accelerations().ddq.shape == (100, 7)
+
+
 def test_savgol_without_time_uses_declared_rate(tmp_path):
     traj = _traj(T=200, rate=100.0)
     dd = acceleration_from_velocity(traj.dq, rate_hz=100.0)
@@ -145,3 +156,18 @@ def test_trajectory_checks_and_cut():
         Trajectory(bad, traj.dq, traj.tau, 500.0, traj.joint_names, source="x")
     with pytest.raises(DataFormatError, match="downsampling factor"):
         traj.downsample(0)
+
+
+def test_file_of_the_other_arm_is_refused(tmp_path, left_arm, right_arm):
+    import json
+
+    from ifl_hybrid.errors import UnknownJointError
+    from ifl_hybrid.prior import RigidBodyPrior
+
+    path = write_paper_file(tmp_path / "circle_p15_t70.csv", _traj(T=60))
+    (tmp_path / "manifest.json").write_text(json.dumps({"rate_hz": 500, "arm": "right"}))
+    traj = load_trajectory(path)
+    assert traj.meta["arm"] == "right"
+    assert RigidBodyPrior(right_arm).torque_trajectory(traj).shape == (60, 7)
+    with pytest.raises(UnknownJointError, match="recorded on the right arm.*use --side right"):
+        RigidBodyPrior(left_arm).torque_trajectory(traj)

@@ -9,7 +9,8 @@ The paper's raw files are 500 Hz and its models use 100 Hz (every 5th row); the
 real Baxter recordings in ``shared/data`` are already at about 100 Hz. The rate
 of a file is, in order: the ``rate_hz`` argument, the ``rate_hz`` of a
 ``manifest.json`` in the same folder (datasets written by this toolkit), or
-``DEFAULT_RATE_HZ``.
+``DEFAULT_RATE_HZ``. The manifest's ``arm`` (left/right) goes into
+``Trajectory.meta["arm"]``: using such a file with the other arm is an error.
 
 The cube sidecar ``<file>.cube`` holds the trajectory's axis-aligned bounding
 cube of end-effector positions in the arm's base frame, in metres: two rows of
@@ -34,16 +35,21 @@ DEFAULT_RATE_HZ = 100.0
 """Rate assumed for a paper-layout file with no manifest and no explicit rate (both real sets)."""
 
 
-def manifest_rate(path: Path) -> float | None:
-    """The ``rate_hz`` recorded in a ``manifest.json`` beside ``path``, if any."""
+def manifest_value(path: Path, key: str) -> object | None:
+    """The value of ``key`` in a ``manifest.json`` beside ``path``, if there is one."""
     manifest = path.parent / "manifest.json"
     if not manifest.is_file():
         return None
     try:
-        rate = json.loads(manifest.read_text()).get("rate_hz")
-    except (json.JSONDecodeError, OSError) as exc:
+        return json.loads(manifest.read_text()).get(key)
+    except (json.JSONDecodeError, OSError, AttributeError) as exc:
         raise DataFormatError(f"{manifest}: cannot read manifest: {exc}") from exc
-    return None if rate is None else float(rate)
+
+
+def manifest_rate(path: Path) -> float | None:
+    """The ``rate_hz`` recorded in a ``manifest.json`` beside ``path``, if any."""
+    rate = manifest_value(path, "rate_hz")
+    return None if rate is None else float(rate)  # type: ignore[arg-type]
 
 
 def _parse_numeric(path: Path, lines: list[str], expected_cols: int) -> np.ndarray:
@@ -103,6 +109,7 @@ def read_paper_file(
         rate_hz=float(rate),
         joint_names=PAPER_JOINTS,
         source=str(p),
+        meta={"arm": manifest_value(p, "arm")},
     )
     return traj.downsample(downsample)
 

@@ -77,6 +77,11 @@ class Trajectory:
 
         return Path(self.source).name.split(".")[0] if self.source else "<array>"
 
+    def _meta_rows(self, index: slice) -> dict[str, object]:
+        """``meta`` with its per-row arrays (the time column) cut like the rows."""
+        return {k: v[index] if isinstance(v, np.ndarray) and v.shape[:1] == (len(self),) else v
+                for k, v in self.meta.items()}
+
     def downsample(self, factor: int) -> Trajectory:
         """Keep every ``factor``-th row (the paper keeps every 5th: 500 Hz -> 100 Hz)."""
         if int(factor) != factor or factor < 1:
@@ -91,6 +96,7 @@ class Trajectory:
             tau=self.tau[::k],
             ddq=None if self.ddq is None else self.ddq[::k],
             rate_hz=self.rate_hz / k,
+            meta=self._meta_rows(slice(None, None, k)),
         )
 
     def slice(self, start: int, stop: int, label: str | None = None) -> Trajectory:
@@ -102,6 +108,7 @@ class Trajectory:
             tau=self.tau[start:stop],
             ddq=None if self.ddq is None else self.ddq[start:stop],
             source=label or f"{self.source}[{start}:{stop}]",
+            meta=self._meta_rows(slice(start, stop)),
         )
 
     def with_accelerations(self) -> Trajectory:

@@ -32,6 +32,12 @@ def trajectory_columns(arm: Arm, traj: Trajectory) -> np.ndarray:
     Trajectory joints may be named as in the URDF (``left_s0``) or, for a sided arm,
     without the side prefix (``s0``, the paper's layout).
     """
+    recorded = traj.meta.get("arm")
+    if recorded and arm.side and recorded != arm.side:
+        raise UnknownJointError(
+            f"{traj.source}: recorded on the {recorded} arm (its manifest.json), but the arm is {arm.name}: "
+            f"use --side {recorded}"
+        )
     names = list(traj.joint_names)
     known = set(arm.joint_names) | set(arm.short_joint_names)
     unknown = [n for n in names if n not in known]
