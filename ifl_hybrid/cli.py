@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "ifl_hybrid.sim.commands",
     "ifl_hybrid.baseline",
     "ifl_hybrid.learn_commands",
+    "ifl_hybrid.federated.commands",
     "ifl_hybrid.control.commands",
 )
 

@@ -104,8 +104,9 @@ def _train(args: argparse.Namespace) -> int:
     reports: dict[str, Any] = {}
     if len(split.val):
         reports[args.model] = evaluate(model, split.val)
-        if split.val.prior is not None:
-            reports[model.make_prior(arm).name] = prior_report(split.val, arm.short_joint_names)
+        prior = model.make_prior(arm)
+        if split.val.prior is not None and prior is not None:
+            reports[prior.name] = prior_report(split.val, arm.short_joint_names)
     metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks}}
     out = save_checkpoint(args.out, model, robot=spec, window=wcfg, training=tcfg.to_dict(), metrics=metrics,
                           data={"files": [str(p) for p in paths], "file_rate_hz": args.file_rate})
@@ -122,12 +123,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     arm = ckpt.load_arm()
     model = ckpt.model.to(resolve_device(args.device))
     paths = expand_paths(args.files)
-    trajs = prepare_files(paths, arm, ckpt.window.rate_hz, model.make_prior(arm), args.file_rate)
+    prior = model.make_prior(arm)
+    trajs = prepare_files(paths, arm, ckpt.window.rate_hz, prior, args.file_rate)
     ws = make_windows(trajs, ckpt.window.length, 1)
     name = args.name or model.kind
     reports: dict[str, Any] = {name: evaluate(model, ws, arm.short_joint_names)}
-    if ws.prior is not None:
-        reports[model.make_prior(arm).name] = prior_report(ws, arm.short_joint_names)
+    if ws.prior is not None and prior is not None:
+        reports[prior.name] = prior_report(ws, arm.short_joint_names)
     result = {
         "models": reports,
         "files": [str(p) for p in paths],

@@ -1,0 +1,54 @@
+"""Flower ClientApp: translates messages to and from ``local.train_round``.
+
+- ``query``: replies which client this node is (``{"client": {"name", "index", "pieces"}}``);
+- ``train``: the global weights (ArrayRecord ``arrays``) and the round's task (JSON in the
+  ConfigRecord ``config``) in; the trained weights (ArrayRecord ``arrays``), a MetricRecord
+  ``metrics`` (``num-examples`` = training windows, train loss, seconds, wall-clock start and
+  end) and the cube (ConfigRecord ``cube``: ``lo``, ``hi`` (m), ``name``, ``index``) out.
+
+Which client a node is: in simulation, member ``partition-id`` of the pool the server
+names; in a deployment, the robot whose data folder is the node config's ``data-dir``
+(``flower-supernode --node-config 'data-dir="/data/robot1"'``).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MetricRecord, RecordDict
+from flwr.clientapp import ClientApp
+
+from ifl_hybrid.federated.local import LocalTask, resolve_client, train_round
+
+app = ClientApp()
+
+
+def _task(msg: Message) -> LocalTask:
+    return LocalTask.from_dict(json.loads(str(msg.content["config"]["task"])))
+
+
+def _who(context: Context, task: LocalTask) -> tuple[Any, int]:
+    return resolve_client(dict(context.node_config), task.pool, task.data_dir)
+
+
+@app.query()
+def query(msg: Message, context: Context) -> Message:
+    spec, index = _who(context, _task(msg))
+    content = RecordDict({"client": ConfigRecord({"name": spec.name, "index": index, "pieces": len(spec.pieces)})})
+    return Message(content, reply_to=msg)
+
+
+@app.train()
+def train(msg: Message, context: Context) -> Message:
+    task = _task(msg)
+    spec, index = _who(context, task)
+    arrays = {k: a.numpy() for k, a in msg.content.array_records["arrays"].items()}
+    res = train_round(task, spec, arrays)
+    content = RecordDict({
+        "arrays": ArrayRecord(array_dict={k: Array(v) for k, v in res.arrays.items()}),
+        "metrics": MetricRecord({"num-examples": int(res.windows), **res.metrics}),
+        "cube": ConfigRecord({"lo": [float(x) for x in res.cube[0]], "hi": [float(x) for x in res.cube[1]],
+                              "name": spec.name, "index": index}),
+    })
+    return Message(content, reply_to=msg)

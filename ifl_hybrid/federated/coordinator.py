@@ -1,0 +1,250 @@
+"""The server side of a federated run in plain Python: model, round plan, aggregation, records.
+
+``server_app.py`` drives a ``Coordinator`` from Flower's strategy hooks:
+
+- ``order_clients``: the clients the nodes say they are, in pool order (-> node ids);
+- ``plan(round)``: which clients train (``sample_clients``) and each one's ``LocalTask``;
+- ``aggregate(round, updates, round_s)``: the plain ``strategies.aggregate`` of the replies;
+- ``after_round(round, arrays)``: test-set evaluation every ``eval_every`` rounds and at the
+  end, the server checkpoint (``state.py``), the per-round CSV, one progress line;
+- ``finish()``: the final global model as a checkpoint (RUN/model), RUN/summary.json.
+
+Evaluation is server-side on the replicated, public test set (the paper asks one
+client; every client holds the same files, so the figures are the same).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ifl_hybrid.baseline import RobotSpec
+from ifl_hybrid.checkpoint import save_checkpoint
+from ifl_hybrid.data.windows import WindowConfig, WindowSet, make_windows, prepare_files
+from ifl_hybrid.errors import ConfigError, IflHybridError
+from ifl_hybrid.federated.local import LocalTask, load_arm_cached
+from ifl_hybrid.federated.pools import build_pool
+from ifl_hybrid.federated.state import (
+    METRICS_FILE,
+    ServerState,
+    fingerprint,
+    load_state,
+    save_state,
+    write_metrics_csv,
+)
+from ifl_hybrid.federated.strategies import (
+    Aggregate,
+    ClientUpdate,
+    aggregate,
+    client_seed,
+    sample_clients,
+)
+from ifl_hybrid.models.hybrid import ModelConfig, build_model
+from ifl_hybrid.models.scaling import paper_scaling
+from ifl_hybrid.provenance import write_json_atomic
+from ifl_hybrid.training import evaluate, prior_report
+
+
+class FederatedRunError(IflHybridError):
+    """A federated run failed (a client failed or did not reply, or the run did not complete)."""
+
+
+def union_seconds(intervals: list[tuple[float, float]]) -> float:
+    """Total length of the union of [start, end] intervals, s."""
+    total, cur_a, cur_b = 0.0, None, None
+    for a, b in sorted(intervals):
+        if cur_b is None or a > cur_b:
+            if cur_b is not None:
+                total += cur_b - cur_a  # type: ignore[operator]
+            cur_a, cur_b = a, b
+        else:
+            cur_b = max(cur_b, b)
+    if cur_b is not None:
+        total += cur_b - cur_a  # type: ignore[operator]
+    return total
+
+
+class Coordinator:
+    """Server-side state and decisions of one federated run (``cfg``: a runner.FederatedConfig)."""
+
+    def __init__(self, cfg: Any, resume: bool = False, started: float | None = None) -> None:
+        self.cfg, self.started = cfg, started if started is not None else time.time()
+        self.out = Path(cfg.out)
+        self.robot = RobotSpec(cfg.robot, cfg.side)
+        self.arm = load_arm_cached(self.robot)
+        self.mcfg = ModelConfig(cfg.model, hidden=cfg.hidden, window=cfg.window, prior_feature=cfg.prior_feature,
+                                spring=cfg.spring)
+        self.wcfg = WindowConfig(cfg.window, cfg.stride, cfg.rate, cfg.val_fraction)
+        self.model = build_model(self.mcfg, paper_scaling(self.arm, cfg.residual_fraction), seed=cfg.seed)
+        self.pool = build_pool(cfg.pool, cfg.data_dir) if cfg.data_dir else None
+        self.fp = fingerprint(cfg.weights_config())
+        if resume:
+            self.state = load_state(self.out)
+            if self.state.fingerprint != self.fp:
+                raise ConfigError(f"{self.out}: its state was written by another configuration; resume with the "
+                                  "run's own config (only rounds, eval-every and run settings may change)")
+            self._load(self.state.arrays)
+        else:
+            self.state = ServerState(0, self.arrays(), self.fp, [])
+        self.resumed_at = self.state.round
+        self.names: list[str] = []
+        self._test: WindowSet | None = None
+        self._prior: dict[str, Any] | None = None
+        self._pending: dict[int, dict[str, Any]] = {}
+        self.startup_s: float | None = None
+
+    # ------------------------------------------------------------------ weights
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: v.detach().cpu().numpy().copy() for k, v in self.model.state_dict().items()}
+
+    def _load(self, arrays: dict[str, np.ndarray]) -> None:
+        self.model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in arrays.items()}, strict=True)
+
+    # ------------------------------------------------------------------ clients
+    def expected_clients(self) -> int:
+        return len(self.pool) if self.pool is not None else int(self.cfg.expected_clients)
+
+    def query_task(self) -> LocalTask:
+        return LocalTask(pool=self.cfg.pool if self.pool is not None else None, data_dir=self.cfg.data_dir or None)
+
+    def order_clients(self, identities: list[tuple[int, str, int]]) -> list[int]:
+        """(index, name, node id) of every node -> node ids in client order; checks the pool's names."""
+        names = [n for _, n, _ in identities]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise FederatedRunError(f"several nodes claim to be client {', '.join(dup)}")
+        ordered = sorted(identities, key=lambda t: (t[0] if t[0] >= 0 else 1 << 30, t[1]))
+        if self.pool is not None:
+            want = [c.name for c in self.pool.clients]
+            if [n for _, n, _ in ordered] != want:
+                raise FederatedRunError(f"the nodes are clients {[n for _, n, _ in ordered]}, the pool {want}")
+        self.names = [n for _, n, _ in ordered]
+        self.startup_s = time.time() - self.started
+        return [node for _, _, node in ordered]
+
+    def plan(self, server_round: int) -> list[tuple[int, LocalTask]]:
+        """(client position, task) for each client sampled in ``server_round``."""
+        c = self.cfg
+        n = len(self.names)
+        idx = sample_clients(n, c.clients_per_round, c.seed, server_round)
+        used = np.zeros(n, dtype=int)
+        if c.online:
+            for r in range(1, server_round + 1):
+                used[sample_clients(n, c.clients_per_round, c.seed, r)] += 1
+            used = np.minimum(used, c.online_segments)
+        base = LocalTask(self.mcfg.to_dict(), c.residual_fraction, self.robot.as_dict(), asdict(self.wcfg),
+                         c.file_rate or None, c.local_epochs, c.lr, c.batch_size, 0, c.seed,
+                         c.mu if c.strategy == "fedprox" else 0.0, c.threads, c.device, 0, c.online_segments,
+                         c.validate, c.pool if self.pool is not None else None, c.data_dir or None)
+        return [(int(i), LocalTask(**{**asdict(base), "seed": client_seed(c.seed, server_round, int(i)),
+                                      "segments_used": int(used[i])})) for i in idx]
+
+    # ------------------------------------------------------------------ rounds
+    def aggregate(self, server_round: int, updates: list[ClientUpdate], round_s: float) -> Aggregate:
+        """Aggregate a round's updates with the run's strategy and keep the round's figures."""
+        agg = aggregate(self.cfg.strategy, updates, low=self.cfg.cube_low, high=self.cfg.cube_high)
+        ups = sorted(updates, key=lambda u: (u.index, u.name))
+        w = agg.weights
+
+        def wmean(key: str) -> float | None:
+            vals = [u.metrics.get(key) for u in ups]
+            return float(np.dot(w, np.asarray(vals, float))) if all(v is not None for v in vals) else None
+
+        busy = union_seconds([(u.metrics["t-start"], u.metrics["t-end"]) for u in ups])
+        train_busy = union_seconds([(u.metrics["t-train"], u.metrics["t-end"]) for u in ups])
+        self._pending[server_round] = {
+            "round": server_round, "clients": [u.name for u in ups], "weights": [float(x) for x in w],
+            "windows": [int(u.windows) for u in ups], "train_loss": wmean("train-loss"),
+            "val_mean_mae": wmean("val-mean-mae"),
+            "client_train_s": float(sum(u.metrics["train-seconds"] for u in ups)), "client_busy_s": busy,
+            "client_train_busy_s": train_busy, "round_s": round_s, "overhead_s": round_s - busy,
+            "overhead_fraction": (round_s - busy) / round_s if round_s > 0 else None,
+            "overhead_train_fraction": (round_s - train_busy) / round_s if round_s > 0 else None,
+            "segments": [int(u.metrics.get("segments-used", 0)) for u in ups] if self.cfg.online else None,
+        }
+        if self.cfg.save_replies:
+            self._save_replies(server_round, ups, agg)
+        return agg
+
+    def _save_replies(self, server_round: int, ups: list[ClientUpdate], agg: Aggregate) -> None:
+        d = self.out / "replies"
+        d.mkdir(parents=True, exist_ok=True)
+        payload: dict[str, Any] = {f"client{i}/{k}": v for i, u in enumerate(ups) for k, v in u.arrays.items()}
+        payload |= {f"global/{k}": v for k, v in agg.arrays.items()}
+        np.savez(d / f"round_{server_round:04d}.npz", names=np.array([u.name for u in ups]),
+                 index=np.array([u.index for u in ups]), windows=np.array([u.windows for u in ups]),
+                 cubes=np.stack([u.cube for u in ups]), weights=agg.weights, **payload)
+
+    def test_windows(self) -> WindowSet:
+        """The replicated test set's windows (stride 1), prepared with the prior (for both kinds)."""
+        if self._test is None:
+            files = list(self.cfg.test_files) or (list(self.pool.test_files) if self.pool is not None else [])
+            if not files:
+                raise ConfigError("no test files: give test-files (deployment) or a pool's data folder")
+            prior = build_model(ModelConfig("hybrid", hidden=1, spring=self.cfg.spring),
+                                paper_scaling(self.arm)).make_prior(self.arm)
+            trajs = prepare_files(files, self.arm, self.wcfg.rate_hz, prior, self.cfg.file_rate or None)
+            self._test = make_windows(trajs, self.wcfg.length, 1)
+            self._prior = prior_report(self._test, self.arm.short_joint_names) | {"name": prior.name if prior else None}
+        return self._test
+
+    def evaluate_global(self) -> dict[str, Any]:
+        return evaluate(self.model, self.test_windows(), self.arm.short_joint_names)
+
+    def after_round(self, server_round: int, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+        """Evaluate when due, checkpoint the server state, rewrite the CSV, print one line."""
+        t0 = time.perf_counter()
+        self._load(arrays)
+        row = self._pending.pop(server_round, {"round": server_round})
+        if server_round % self.cfg.eval_every == 0 or server_round == self.cfg.rounds:
+            row["test_mean_mae"] = float(self.evaluate_global()["mean_mae"])
+        self.state = ServerState(server_round, {k: np.array(v) for k, v in arrays.items()}, self.fp,
+                                 self.state.rows + [row])
+        save_state(self.out, self.state)
+        row["server_s"] = time.perf_counter() - t0
+        write_metrics_csv(self.out / METRICS_FILE, self.state.rows)
+        self._progress(row)
+        return row
+
+    def _progress(self, row: dict[str, Any]) -> None:
+        parts = [f"round {row['round']}/{self.cfg.rounds}", f"clients {','.join(row.get('clients', []))}",
+                 "weights " + ",".join(f"{x:.3f}" for x in row.get("weights", []))]
+        if row.get("train_loss") is not None:
+            parts.append(f"loss {row['train_loss']:.4g}")
+        if row.get("round_s") is not None:
+            parts.append(f"{row['round_s']:.2f} s (clients busy {row['client_busy_s']:.2f} s, "
+                         f"training {row['client_train_busy_s']:.2f} s)")
+        if row.get("test_mean_mae") is not None:
+            parts.append(f"test MAE {row['test_mean_mae']:.4f} N m")
+        print("  ".join(parts), flush=True)
+
+    def finish(self) -> dict[str, Any]:
+        """Save the final global model (RUN/model) and RUN/summary.json; returns the summary."""
+        report = self.evaluate_global()
+        rows = self.state.rows
+        done = rows[self.resumed_at:]
+        fracs = [r["overhead_fraction"] for r in done if r.get("overhead_fraction") is not None]
+        tfracs = [r["overhead_train_fraction"] for r in done if r.get("overhead_train_fraction") is not None]
+        summary = {
+            "rounds": self.state.round, "strategy": self.cfg.strategy, "model": self.cfg.model, "pool": self.cfg.pool,
+            "test": report, "prior_test": self._prior, "startup_s": self.startup_s,
+            "median_overhead_fraction": statistics.median(fracs) if fracs else None,
+            "median_overhead_train_fraction": statistics.median(tfracs) if tfracs else None,
+            "median_round_s": statistics.median(r["round_s"] for r in done) if fracs else None,
+            "median_client_busy_s": statistics.median(r["client_busy_s"] for r in done) if fracs else None,
+            "median_client_train_busy_s": statistics.median(r["client_train_busy_s"] for r in done) if fracs else None,
+            "resumed_at": self.resumed_at or None, "total_s": time.time() - self.started,
+        }
+        save_checkpoint(self.out / "model", self.model, robot=self.robot, window=self.wcfg,
+                        training=self.cfg.to_dict(), metrics={"federated": summary},
+                        data={"test_files": [str(p) for p in (self.cfg.test_files or (
+                            self.pool.test_files if self.pool else ()))], "pool": self.cfg.pool,
+                              "data_dir": self.cfg.data_dir})
+        write_json_atomic(self.out / "summary.json", summary)
+        return summary

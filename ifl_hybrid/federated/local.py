@@ -1,0 +1,208 @@
+"""What a federated client does in a round, in plain Python (``client_app.py`` only translates).
+
+A client is one member of a pool (simulation: the pool and data folder come from the
+server's task, the member from the node's ``partition-id``) or one robot (deployment:
+the node's ``data-dir`` holds its trajectory files, all of which it trains on). Its
+raw data never leave it: it replies with weights, its number of training windows and
+its bounding cube.
+
+Per round (``train_round``):
+
+1. Prepare its trajectories once (model rate, arm joint order, prior torque for the
+   hybrid; cached in the process between rounds) and split off each trajectory's
+   validation block (``split_windows`` with the run seed: the same block every round).
+2. Online learning (``segments_used`` k of K): the client's rows, concatenated in piece
+   order, are cut into K contiguous segments; it trains on the windows that lie wholly
+   inside the first k segments (at least one window: the first).
+3. Its cube: forward kinematics of every sample it holds this round (model rate),
+   min and max corner, m, in the arm's base frame.
+4. ``train_local`` from the global weights with the round's seed (and FedProx mu).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ifl_hybrid.baseline import RobotSpec
+from ifl_hybrid.cubes import BoundingCube
+from ifl_hybrid.data import expand_paths
+from ifl_hybrid.data.windows import PreparedTrajectory, Split, WindowConfig, prepare_files, split_windows
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
+from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
+from ifl_hybrid.models.scaling import paper_scaling
+from ifl_hybrid.robot import Arm
+from ifl_hybrid.training import TrainConfig, evaluate, train_local
+
+
+@dataclass(frozen=True)
+class LocalTask:
+    """Everything the server tells a client for one round (sent as JSON in a ConfigRecord).
+
+    ``seed``: this client's training seed this round; ``split_seed``: the run seed (validation
+    blocks); ``segments_used`` / ``segments``: online learning (0 = all data); ``pool`` and
+    ``data_dir``: how a simulated client finds its pool member.
+    """
+
+    model: dict[str, Any] = field(default_factory=lambda: ModelConfig().to_dict())
+    residual_fraction: float = 0.2
+    robot: dict[str, Any] = field(default_factory=lambda: RobotSpec().as_dict())
+    window: dict[str, Any] = field(default_factory=lambda: asdict(WindowConfig()))
+    file_rate_hz: float | None = None
+    epochs: int = 10
+    lr: float = 1e-3
+    batch_size: int = 1024
+    seed: int = 0
+    split_seed: int = 0
+    prox_mu: float = 0.0
+    threads: int = 1
+    device: str = "cpu"
+    segments_used: int = 0
+    segments: int = 475
+    validate: bool = True
+    pool: str | None = None
+    data_dir: str | None = None
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> LocalTask:
+        known = set(cls.__dataclass_fields__)
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+
+@dataclass
+class LocalResult:
+    """A client's reply: arrays (state dict as numpy), training windows, cube (2, 3) in m, metrics."""
+
+    arrays: dict[str, np.ndarray]
+    windows: int
+    cube: np.ndarray
+    metrics: dict[str, float]
+
+
+def robot_spec(d: dict[str, Any]) -> RobotSpec:
+    return RobotSpec(d.get("robot"), d.get("side"), d.get("urdf"), tuple(d["joints"]) if d.get("joints") else None,
+                     d.get("tip"))
+
+
+@functools.lru_cache(maxsize=4)
+def load_arm_cached(spec: RobotSpec) -> Arm:
+    return spec.load()
+
+
+def resolve_client(node_config: dict[str, Any], pool: str | None, data_dir: str | None) -> tuple[ClientSpec, int]:
+    """The client this node is, and its index in the pool order (-1: a robot without one).
+
+    A node whose config has ``data-dir`` is a robot holding every trajectory file of that
+    folder (name: ``client-name`` or the folder name; index: ``client-index`` or -1).
+    Otherwise (simulation) it is member ``partition-id`` of ``pool`` over ``data_dir``.
+    """
+    if node_config.get("data-dir"):
+        folder = Path(str(node_config["data-dir"]))
+        files = expand_paths([folder])
+        name = str(node_config.get("client-name") or folder.name)
+        return ClientSpec(name, tuple(Piece(f) for f in files)), int(node_config.get("client-index", -1))
+    if "partition-id" not in node_config or not pool or not data_dir:
+        raise ConfigError("this node has no data-dir in its node config, and the server sent no pool and data "
+                          "folder for a simulated client")
+    members = build_pool(pool, data_dir).clients
+    pid = int(node_config["partition-id"])
+    n = int(node_config.get("num-partitions", len(members)))
+    if n != len(members) or not 0 <= pid < len(members):
+        raise ConfigError(f"simulation has {n} nodes but pool {pool!r} has {len(members)} clients")
+    return members[pid], pid
+
+
+@functools.lru_cache(maxsize=64)
+def _prepared(pieces: tuple[Piece, ...], robot: RobotSpec, kind: str, spring: bool, rate_hz: float,
+              file_rate_hz: float | None) -> tuple[PreparedTrajectory, ...]:
+    arm = load_arm_cached(robot)
+    model = build_model(ModelConfig(kind, hidden=1, spring=spring), paper_scaling(arm))
+    files = list(dict.fromkeys(p.path for p in pieces))
+    whole = dict(zip(files, prepare_files(files, arm, rate_hz, model.make_prior(arm), file_rate_hz), strict=True))
+    out = []
+    for p in pieces:
+        t = whole[p.path]
+        out.append(t.cut(p.parts)[p.index] if p.parts > 1 else PreparedTrajectory(p.name, t.q, t.dq, t.tau, t.rate_hz,
+                                                                                     t.prior))
+    return tuple(out)
+
+
+def client_split(task: LocalTask, spec: ClientSpec) -> Split:
+    """The client's training and validation windows over all its data (cached trajectories)."""
+    mcfg = ModelConfig.from_dict(task.model)
+    w = WindowConfig(**task.window)
+    trajs = _prepared(spec.pieces, robot_spec(task.robot), mcfg.kind, mcfg.spring, float(w.rate_hz),
+                      task.file_rate_hz)
+    return split_windows(list(trajs), w, seed=task.split_seed)
+
+
+def online_stop(n_rows: int, used: int, segments: int) -> int:
+    """First row after the first ``used`` of ``segments`` contiguous segments of ``n_rows`` rows."""
+    if segments < 1:
+        raise ConfigError(f"online learning needs >= 1 segment, got {segments}")
+    edges = np.linspace(0, n_rows, int(segments) + 1).round().astype(int)
+    return int(edges[min(max(int(used), 0), int(segments))])
+
+
+def grown_windows(split: Split, used: int, segments: int) -> tuple[Split, int]:
+    """Online learning: the windows wholly inside the first ``used`` segments; returns them
+    and the number of rows held (at least the first training window's)."""
+    tr = split.train
+    n_rows = int(tr.q.shape[0])
+    if used <= 0 or used >= segments:
+        return split, n_rows
+    stop = online_stop(n_rows, used, segments)
+    h = tr.half
+    keep = tr.centres[tr.centres + h < stop]
+    if keep.size == 0:
+        keep = np.sort(tr.centres)[:1]
+    stop = max(stop, int(keep.max()) + h + 1)
+    val = split.val.centres[split.val.centres + h < stop]
+    return Split(tr.with_centres(keep), split.val.with_centres(val), split.blocks), stop
+
+
+def client_cube(arm: Arm, q: np.ndarray, label: str) -> np.ndarray:
+    """Bounding cube of the tip over joint positions q (T, n) rad: (2, 3) min/max corners, m."""
+    return BoundingCube.from_positions(arm.fk(np.asarray(q, float)), label).validate().as_array()
+
+
+_CUBES: dict[tuple[Any, ...], np.ndarray] = {}
+"""Cubes already computed in this process: (pieces, robot, rows held) -> (2, 3)."""
+
+
+def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray]) -> LocalResult:
+    """One round on this client: from the global arrays to its trained arrays, windows and cube."""
+    t_start = time.time()
+    robot = robot_spec(task.robot)
+    arm = load_arm_cached(robot)
+    mcfg = ModelConfig.from_dict(task.model)
+    model: BRNNModel = build_model(mcfg, paper_scaling(arm, task.residual_fraction))
+    try:
+        model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in global_arrays.items()}, strict=True)
+    except RuntimeError as exc:
+        raise ConfigError(f"{spec.name}: the server's weights do not fit model {mcfg} "
+                          f"({str(exc).splitlines()[0]})") from exc
+    split, rows = grown_windows(client_split(task, spec), task.segments_used, task.segments)
+    key = (spec.pieces, robot, rows)
+    if key not in _CUBES:
+        _CUBES[key] = client_cube(arm, split.train.q[:rows], spec.name)
+    cube = _CUBES[key]
+    cfg = TrainConfig(task.epochs, task.lr, task.batch_size, task.seed, task.prox_mu, task.device, task.threads)
+    t_train = time.time()
+    res = train_local(model, split.train, cfg)
+    t_end = time.time()
+    metrics = {"train-loss": float(res.history[-1]["train_loss"]) if res.history else float("nan"),
+               "train-seconds": res.seconds, "t-start": t_start, "t-train": t_train, "t-end": t_end,
+               "rows": float(rows), "segments-used": float(task.segments_used)}
+    if task.validate and len(split.val):
+        metrics["val-mean-mae"] = float(evaluate(model, split.val)["mean_mae"])
+    metrics["seconds"] = time.time() - t_start
+    arrays = {k: v.detach().cpu().numpy() for k, v in model.state_dict().items()}
+    return LocalResult(arrays, len(split.train), cube, metrics)

@@ -1,0 +1,180 @@
+"""Flower ServerApp: translates between Flower messages and the plain ``Coordinator``.
+
+One strategy class, ``IflStrategy``, a subclass of ``flwr.serverapp.strategy.FedAvg``
+(so Flower's reply checks, timeouts and failure handling stay in use), serves all four
+strategies: it overrides the sampling (``configure_train``: the Coordinator's seeded
+choice of clients, one message per client with its own task) and the aggregation
+(``aggregate_train``: the replies as ``ClientUpdate``s -> ``strategies.aggregate``). Any
+failed or missing reply fails the run (a round is never aggregated from part of its
+clients, so a resumed run stays identical); the state of the last full round is on disk.
+
+Before round 1 a query round asks every node which client it is (``client_app.query``),
+so client sampling never depends on Flower's random node ids.
+
+``app`` (for ``flwr run .``) reads the run config (``[tool.flwr.app.config]``, keys as
+``runner.FederatedConfig`` with dashes, plus ``resume = true``); ``make_server_app(cfg)``
+builds the same app around a config for ``ifl-hybrid federate``.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections.abc import Iterable
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MessageType, MetricRecord, RecordDict
+from flwr.serverapp import Grid, ServerApp
+from flwr.serverapp.strategy import FedAvg
+
+from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
+from ifl_hybrid.federated.strategies import ClientUpdate
+
+TASK_KEY = "task"
+
+
+def to_arrayrecord(arrays: dict[str, np.ndarray]) -> ArrayRecord:
+    return ArrayRecord(array_dict={k: Array(np.ascontiguousarray(v)) for k, v in arrays.items()})
+
+
+def from_arrayrecord(record: ArrayRecord) -> dict[str, np.ndarray]:
+    return {k: a.numpy() for k, a in record.items()}
+
+
+def _reason(text: str) -> str:
+    """The client's own message out of Flower's error reason (which may hold a whole traceback)."""
+    found = re.findall(r"Message: (.+)", text)
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return (found[-1] if found else lines[-1] if lines else text).strip().rstrip("'>")
+
+
+def _errors(replies: list[Message], names: dict[int, str] | None = None) -> list[str]:
+    names = names or {}
+    return [f"{names.get(m.metadata.src_node_id, f'node {m.metadata.src_node_id}')}: {_reason(m.error.reason or '')}"
+            for m in replies if m.has_error()]
+
+
+class IflStrategy(FedAvg):
+    """FedAvg / FedProx / FedCube / FedCubeNQ: Flower's FedAvg with the Coordinator's sampling and aggregation.
+
+    ``nodes``: node id of each client, in client order; ``offset``: rounds already done
+    (resume), so Flower's round r is the run's round offset + r.
+    """
+
+    def __init__(self, coord: Coordinator, nodes: list[int], offset: int = 0) -> None:
+        k = coord.cfg.clients_per_round
+        super().__init__(fraction_train=k / len(nodes), fraction_evaluate=0.0, min_train_nodes=k,
+                         min_evaluate_nodes=0, min_available_nodes=len(nodes))
+        self.coord, self.nodes, self.offset = coord, nodes, offset
+        self._sent: dict[int, tuple[float, list[int]]] = {}
+
+    def configure_train(self, server_round: int, arrays: ArrayRecord, config: ConfigRecord,
+                        grid: Grid) -> Iterable[Message]:
+        r = self.offset + server_round
+        plan = self.coord.plan(r)
+        self._sent[r] = (time.perf_counter(), [i for i, _ in plan])
+        messages = []
+        for i, task in plan:
+            rec = ConfigRecord({TASK_KEY: json.dumps(asdict(task)), "server-round": r})
+            messages.append(Message(RecordDict({self.arrayrecord_key: arrays, self.configrecord_key: rec}),
+                                    message_type=MessageType.TRAIN, dst_node_id=self.nodes[i]))
+        return messages
+
+    def aggregate_train(self, server_round: int, replies: Iterable[Message]
+                        ) -> tuple[ArrayRecord | None, MetricRecord | None]:
+        r = self.offset + server_round
+        t0, sent = self._sent.pop(r)
+        replies = list(replies)
+        valid, failed = self._check_and_log_replies(replies, is_train=True)
+        if failed or len(valid) != len(sent):
+            missing = len(sent) - len(valid) - len(failed)
+            why = _errors(failed, {self.nodes[i]: self.coord.names[i] for i in sent})
+            if missing:
+                why.append(f"{missing} client(s) did not reply within {self.coord.cfg.round_timeout:g} s")
+            raise FederatedRunError(f"round {r} failed: " + "; ".join(why))
+        updates = []
+        for m in valid:
+            cube = m.content.config_records["cube"]
+            metrics = dict(m.content.metric_records["metrics"])
+            arrays = from_arrayrecord(m.content.array_records["arrays"])
+            updates.append(ClientUpdate(str(cube["name"]), int(cube["index"]), arrays,  # type: ignore[arg-type]
+                                        int(metrics["num-examples"]),  # type: ignore[arg-type]
+                                        np.array([cube["lo"], cube["hi"]], dtype=float), metrics))
+        agg = self.coord.aggregate(r, updates, time.perf_counter() - t0)
+        row = self.coord._pending[r]
+        summary = MetricRecord({"train-loss": float(row["train_loss"] or 0.0), "windows": int(sum(row["windows"]))})
+        return to_arrayrecord(agg.arrays), summary
+
+
+def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
+    """Wait for the expected nodes, ask each which client it is; node ids in client order."""
+    want = coord.expected_clients()
+    deadline = time.time() + coord.cfg.round_timeout
+    while len(nodes := list(grid.get_node_ids())) < want:
+        if time.time() > deadline:
+            raise FederatedRunError(f"only {len(nodes)} of {want} nodes connected within "
+                                    f"{coord.cfg.round_timeout:g} s")
+        time.sleep(0.05)
+    task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
+    msgs = [Message(RecordDict({"config": task}), message_type=MessageType.QUERY, dst_node_id=n) for n in nodes]
+    replies = list(grid.send_and_receive(msgs, timeout=coord.cfg.round_timeout))
+    bad = _errors(replies)
+    if bad or len(replies) != len(nodes):
+        why = "; ".join(bad) or f"{len(nodes) - len(replies)} nodes did not reply"
+        raise FederatedRunError(f"client identification failed: {why}")
+    ids = [(int(m.content.config_records["client"]["index"]),  # type: ignore[arg-type]
+            str(m.content.config_records["client"]["name"]), m.metadata.src_node_id) for m in replies]
+    return coord.order_clients(ids)
+
+
+def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = None) -> dict[str, Any]:
+    """The whole server side of a run on a Grid (simulation or deployment)."""
+    coord = Coordinator(cfg, resume=resume, started=started)
+    if hasattr(grid, "pull_interval"):  # the simulation's in-memory grid polls every 0.1 s by default
+        grid.pull_interval = float(cfg.poll_interval)
+    nodes = identify_clients(grid, coord)
+    todo = cfg.rounds - coord.state.round
+    if todo > 0:
+        strategy = IflStrategy(coord, nodes, offset=coord.state.round)
+
+        def after_round(server_round: int, arrays: ArrayRecord) -> MetricRecord | None:
+            if server_round == 0:
+                return None
+            row = coord.after_round(coord.resumed_at + server_round, from_arrayrecord(arrays))
+            mae = row.get("test_mean_mae")
+            return MetricRecord({"test-mean-mae": mae}) if mae is not None else None
+
+        strategy.start(grid, to_arrayrecord(coord.state.arrays), num_rounds=todo, timeout=cfg.round_timeout,
+                       evaluate_fn=after_round)
+    return coord.finish()
+
+
+def make_server_app(cfg: Any, resume: bool = False, started: float | None = None) -> ServerApp:
+    """A ServerApp running ``serve`` with this config (``ifl-hybrid federate``)."""
+    server = ServerApp()
+
+    @server.main()
+    def _main(grid: Grid, context: Context) -> None:
+        serve(grid, cfg, resume=resume, started=started)
+
+    return server
+
+
+app = ServerApp()
+
+
+@app.main()
+def main(grid: Grid, context: Context) -> None:
+    """``flwr run``: the run config is the FederatedConfig (plus ``resume``)."""
+    from ifl_hybrid.federated.runner import FederatedConfig, prepare_run_dir, validate
+
+    run_config = dict(context.run_config)
+    resume = bool(run_config.pop("resume", False))
+    force = bool(run_config.pop("force", False))
+    cfg = FederatedConfig.from_mapping(run_config, "run config")
+    validate(cfg)
+    prepare_run_dir(cfg, resume, force=force)
+    serve(grid, cfg, resume=resume)

@@ -1,0 +1,205 @@
+"""Federated runs on Flower's simulation engine (real Ray, real torch), the client round, bad input.
+
+The dataset is a reduced simulated left-arm set (all six workspaces, short trajectories);
+the model a 4-unit hybrid, one local epoch: every simulation is one Ray start plus a few
+short rounds.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ifl_hybrid.cli import main
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, resolve_client, train_round
+from ifl_hybrid.federated.pools import build_pool
+from ifl_hybrid.federated.runner import FederatedConfig, validate
+from ifl_hybrid.federated.state import load_state
+from ifl_hybrid.federated.strategies import ClientUpdate, aggregate
+
+TINY = ["--model", "hybrid", "--hidden", "4", "--local-epochs", "1", "--batch-size", "256", "--no-validate",
+        "--client-cpus", "1", "--threads", "1"]
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    from ifl_hybrid.sim import SimConfig, generate_dataset
+
+    out = tmp_path_factory.mktemp("fed") / "data"
+    cfg = SimConfig(seed=0, motion_params={"random": {"duration_s": 3.0}, "spiral": {"segment_s": 1.0},
+                                           "square": {"duration_s": 2.0}, "circle": {"duration_s": 2.0}})
+    generate_dataset(out, config=cfg, progress=False)
+    return out
+
+
+def _toml(path: Path, **kw) -> Path:
+    path.write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in kw.items()))
+    return path
+
+
+@pytest.fixture(scope="module")
+def cubenq_run(data, tmp_path_factory) -> Path:
+    """FedCubeNQ on `all`, 3 rounds, from a config file, every round's replies kept."""
+    run = tmp_path_factory.mktemp("fed") / "cubenq"
+    cfg = _toml(run.parent / "run.toml", **{"data-dir": str(data), "pool": "all", "strategy": "fedcubenq",
+                                           "rounds": 3, "clients-per-round": 4, "seed": 7, "eval-every": 2})
+    assert main(["federate", "--config", str(cfg), "--out", str(run), "--save-replies", *TINY]) == 0
+    return run
+
+
+def _load(npz: Path) -> tuple[list[ClientUpdate], dict[str, np.ndarray]]:
+    z = np.load(npz)
+    keys = sorted({k.split("/", 1)[1] for k in z.files if k.startswith("global/")})
+    ups = [ClientUpdate(str(n), int(i), {k: z[f"client{c}/{k}"] for k in keys}, int(w), z["cubes"][c])
+           for c, (n, i, w) in enumerate(zip(z["names"], z["index"], z["windows"], strict=True))]
+    return ups, {k: z[f"global/{k}"] for k in keys}
+
+
+def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data, capsys):
+    pool = build_pool("all", data)
+    state = load_state(cubenq_run)
+    assert state.round == 3
+    for r in (1, 2, 3):
+        ups, glob = _load(cubenq_run / "replies" / f"round_{r:04d}.npz")
+        assert len(ups) == 4 and {u.name for u in ups} <= {c.name for c in pool.clients}
+        plain = aggregate("fedcubenq", ups)
+        for k, v in plain.arrays.items():
+            np.testing.assert_array_equal(v, glob[k])  # bitwise
+    for k, v in glob.items():
+        np.testing.assert_array_equal(state.arrays[k], v)
+    # per-round CSV, resolved config, summary, and a checkpoint that `ifl-hybrid evaluate` loads
+    lines = (cubenq_run / "metrics.csv").read_text().splitlines()
+    assert len(lines) == 4 and lines[0].startswith("round,clients,weights,windows,train_loss")
+    header = lines[0].split(",")
+    assert [row.split(",")[header.index("test_mean_mae")] != "" for row in lines[1:]] == [False, True, True]
+    cfg = json.loads((cubenq_run / "config.json").read_text())
+    assert cfg["config"]["strategy"] == "fedcubenq" and cfg["config"]["hidden"] == 4
+    assert "git_commit" in cfg["provenance"]
+    out = cubenq_run / "eval.json"
+    assert main(["evaluate", str(cubenq_run / "model"), *map(str, pool.test_files), "--out", str(out)]) == 0
+    summary = json.loads((cubenq_run / "summary.json").read_text())
+    assert json.loads(out.read_text())["models"]["hybrid"]["mean_mae"] == pytest.approx(summary["test"]["mean_mae"],
+                                                                                         rel=1e-9)
+
+
+@pytest.mark.slow
+def test_interrupted_and_resumed_equals_uninterrupted(cubenq_run, data, tmp_path):
+    run = tmp_path / "resumed"
+    cfg = _toml(tmp_path / "run.toml", **{"data-dir": str(data), "pool": "all", "strategy": "fedcubenq",
+                                         "rounds": 2, "clients-per-round": 4, "seed": 7, "eval-every": 2})
+    assert main(["federate", "--config", str(cfg), "--out", str(run), *TINY]) == 0
+    assert load_state(run).round == 2
+    assert main(["federate", "--resume", str(run), "--rounds", "3"]) == 0
+    a, b = load_state(cubenq_run), load_state(run)
+    assert b.round == 3 and list(a.arrays) == list(b.arrays)
+    for k in a.arrays:
+        np.testing.assert_array_equal(a.arrays[k], b.arrays[k])  # bitwise equal
+    assert [r["clients"] for r in a.rows] == [r["clients"] for r in b.rows]
+    # resuming with a change that would alter the weights is refused
+    assert main(["federate", "--resume", str(run), "--rounds", "4", "--strategy", "fedavg"]) == 2
+
+
+def test_fedavg_all_run_completes(data, tmp_path, capsys):
+    run = tmp_path / "fedavg"
+    rc = main(["federate", "--data", str(data), "--pool", "all", "--strategy", "fedavg", "--rounds", "2",
+               "--eval-every", "5", "--seed", "1", "--out", str(run), *TINY])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "round 1/2" in out and "round 2/2" in out and "test MAE" in out and "done: 2 rounds" in out
+    summary = json.loads((run / "summary.json").read_text())
+    rows = load_state(run).rows
+    for row in rows:  # FedAvg: weights proportional to the windows
+        w = np.array(row["windows"], float)
+        np.testing.assert_allclose(row["weights"], w / w.sum())
+        assert 0 < row["client_train_busy_s"] <= row["round_s"]
+    assert summary["rounds"] == 2 and summary["prior_test"]["name"] == "prior+spring"
+    assert summary["startup_s"] > 0 and 0 <= summary["median_overhead_fraction"] < 1
+    # a new run over it is refused
+    assert main(["federate", "--data", str(data), "--out", str(run), *TINY]) == 2
+
+
+def test_failed_flower_run_fails_the_command(data, tmp_path, capsys):
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    for f in data.iterdir():
+        (broken / f.name).symlink_to(f)
+    bad = broken / "random_p15_t70.csv"
+    bad.unlink()
+    bad.write_text("this is not a trajectory\n1 2 3\n")
+    run = tmp_path / "run"
+    rc = main(["federate", "--data", str(broken), "--pool", "o70", "--clients-per-round", "10", "--rounds", "1",
+               "--out", str(run), *TINY])
+    err = capsys.readouterr().err
+    assert rc == 2 and "round 1" in err and "random_p15_t70.csv" in err
+    assert not (run / "model").exists()
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--pool", "everything"], "unknown pool 'everything'"),
+    (["--strategy", "fedsgd"], "unknown strategy 'fedsgd'"),
+    (["--pool", "n70", "--clients-per-round", "9"], r"clients-per-round \(9\) is larger than pool 'n70' \(8 clients\)"),
+    (["--strategy", "fedprox", "--mu", "-0.1"], "mu must be >= 0"),
+    (["--rounds", "0"], "rounds must be an integer >= 1"),
+    (["--model", "gru"], "unknown model kind 'gru'"),
+])
+def test_bad_input_is_a_clear_error_before_anything_starts(data, tmp_path, capsys, flags, message):
+    run = tmp_path / "run"
+    assert main(["federate", "--data", str(data), "--out", str(run), *flags]) == 2
+    import re
+
+    assert re.search(message, capsys.readouterr().err)
+    assert not run.exists()
+
+
+def test_missing_files_and_unknown_config_keys(data, tmp_path, capsys):
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    for f in data.iterdir():
+        if f.name != "spiral_p60_t70.csv":
+            (partial / f.name).symlink_to(f)
+    assert main(["federate", "--data", str(partial), "--out", str(tmp_path / "r")]) == 2
+    assert "missing spiral_p60_t70.csv needed by the pool" in capsys.readouterr().err
+    cfg = _toml(tmp_path / "bad.toml", **{"data-dir": str(data), "local-epoch": 3})
+    assert main(["federate", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
+    assert "unknown key 'local-epoch'" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="online-segments must be an integer >= 1"):
+        validate(FederatedConfig(data_dir=str(data), out=str(tmp_path / "r"), online_segments=0))
+
+
+def test_client_round_online_growth_and_fedprox(data):
+    pool = build_pool("all", data)
+    spec, index = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(data))
+    assert spec == pool.clients[0] and index == 0
+    robot, _ = resolve_client({"data-dir": str(data), "client-name": "robot1"}, None, None)
+    assert robot.name == "robot1" and len(robot.pieces) == 24
+    from ifl_hybrid.federated.local import client_split, load_arm_cached, robot_spec
+    from ifl_hybrid.models.hybrid import ModelConfig, build_model
+    from ifl_hybrid.models.scaling import paper_scaling
+
+    task = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(), epochs=2, batch_size=64, seed=3, validate=False)
+    arm = load_arm_cached(robot_spec(task.robot))
+    g = {k: v.numpy() for k, v in build_model(ModelConfig("hybrid", hidden=4), paper_scaling(arm), 0)
+         .state_dict().items()}
+    full = train_round(task, spec, g)
+    split = client_split(task, spec)
+    assert full.windows == len(split.train) > 0
+    assert full.cube.shape == (2, 3) and np.all(full.cube[1] > full.cube[0])
+    # online learning: 1 of 4 segments holds the windows inside the first quarter of the rows
+    few = train_round(LocalTask(**{**task.__dict__, "segments_used": 1, "segments": 4}), spec, g)
+    stop = online_stop(int(split.train.q.shape[0]), 1, 4)
+    assert 0 < few.windows < full.windows
+    assert few.windows == int(np.sum(split.train.centres + split.train.half < stop))
+    assert np.all(few.cube[0] >= full.cube[0] - 1e-12) and np.all(few.cube[1] <= full.cube[1] + 1e-12)
+    tiny, rows = grown_windows(split, 1, 10_000)
+    assert len(tiny.train) == 1 and rows >= split.train.length
+    # FedProx: a large mu keeps the client's weights closer to the global ones
+    prox = train_round(LocalTask(**{**task.__dict__, "prox_mu": 10.0}), spec, g)
+
+    def dist(a):
+        return sum(float(np.sum((a[k] - g[k]) ** 2)) for k in g)
+
+    assert dist(prox.arrays) < dist(full.arrays)

@@ -1,0 +1,110 @@
+"""The four strategies and the round plan as plain functions, against numbers worked by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ifl_hybrid.errors import ConfigError, InvalidCubeError
+from ifl_hybrid.federated.strategies import (
+    STRATEGIES,
+    ClientUpdate,
+    aggregate,
+    aggregation_weights,
+    client_seed,
+    sample_clients,
+    segments_used,
+    selection_counts,
+    weighted_average,
+)
+
+# A = [0,1]^3, B = A shifted 0.5 in x, C far away, D identical to A (as in test_fedcube.py):
+# overlaps A-B 0.5, A-D 1, B-D 0.5 -> s = [-1.5, -1, 0, -1.5] -> T = [0.1, 0.4, 1, 0.1].
+FOUR = np.array([[[0, 0, 0], [1, 1, 1]], [[0.5, 0, 0], [1.5, 1, 1]], [[5, 5, 5], [6, 6, 6]],
+                 [[0, 0, 0], [1, 1, 1]]], dtype=float)
+T = np.array([0.1, 0.4, 1.0, 0.1])
+WINDOWS = [100, 200, 50, 150]
+
+
+def update(i: int, value: float, windows: int, cube: np.ndarray) -> ClientUpdate:
+    arrays = {"w": np.full((2, 2), value, np.float32), "b": np.array([value, -value], np.float32)}
+    return ClientUpdate(f"c{i}", i, arrays, windows, cube)
+
+
+def test_fedavg_by_hand():
+    # windows 100, 300 -> weights 1/4, 3/4; w = 1/4 * 1 + 3/4 * 5 = 4
+    ups = [update(0, 1.0, 100, FOUR[0]), update(1, 5.0, 300, FOUR[2])]
+    agg = aggregate("fedavg", ups)
+    np.testing.assert_array_equal(agg.weights, [0.25, 0.75])
+    np.testing.assert_array_equal(agg.arrays["w"], np.full((2, 2), 4.0, np.float32))
+    np.testing.assert_array_equal(agg.arrays["b"], np.array([4.0, -4.0], np.float32))
+    assert agg.arrays["w"].dtype == np.float32 and agg.clients == ("c0", "c1")
+
+
+def test_fedprox_aggregates_like_fedavg():
+    # FedProx differs on the clients (the proximal term), not in the aggregation
+    np.testing.assert_array_equal(aggregation_weights("fedprox", WINDOWS), np.array(WINDOWS) / 500)
+    np.testing.assert_array_equal(aggregation_weights("fedprox", WINDOWS), aggregation_weights("fedavg", WINDOWS))
+
+
+def test_fedcube_and_fedcubenq_by_hand():
+    np.testing.assert_allclose(aggregation_weights("fedcubenq", WINDOWS, FOUR), T / 1.6)
+    # with Q: T * Q = 10, 80, 50, 15 -> sum 155
+    np.testing.assert_allclose(aggregation_weights("fedcube", WINDOWS, FOUR), np.array([10, 80, 50, 15]) / 155)
+    # through aggregate: client values 1, 2, 3, 4 -> FedCubeNQ (0.1 + 0.8 + 3 + 0.4) / 1.6 = 2.6875
+    ups = [update(i, float(i + 1), WINDOWS[i], FOUR[i]) for i in range(4)]
+    agg = aggregate("fedcubenq", ups)
+    np.testing.assert_allclose(agg.arrays["w"], 2.6875, rtol=1e-7)
+    # FedAvg on the same: (100 + 400 + 150 + 600) / 500 = 2.5
+    np.testing.assert_allclose(aggregate("fedavg", ups).arrays["w"], 2.5, rtol=1e-7)
+
+
+def test_aggregation_does_not_depend_on_reply_order():
+    rng = np.random.default_rng(0)
+    ups = [ClientUpdate(f"c{i}", i, {"w": rng.standard_normal((5, 3)).astype(np.float32)}, WINDOWS[i], FOUR[i])
+           for i in range(4)]
+    a = aggregate("fedcubenq", ups)
+    b = aggregate("fedcubenq", ups[::-1])
+    np.testing.assert_array_equal(a.arrays["w"], b.arrays["w"])
+    np.testing.assert_array_equal(a.weights, b.weights)
+
+
+def test_bad_inputs():
+    with pytest.raises(ConfigError, match="unknown strategy 'fedsgd'"):
+        aggregation_weights("fedsgd", WINDOWS)
+    with pytest.raises(ConfigError, match="c1 did not"):
+        aggregation_weights("fedavg", [10, 0], labels=["c0", "c1"])
+    with pytest.raises(ConfigError, match="needs each client's bounding cube"):
+        aggregation_weights("fedcubenq", WINDOWS)
+    flat = FOUR.copy()
+    flat[2, 1, 2] = flat[2, 0, 2]
+    with pytest.raises(InvalidCubeError, match="c2: cube has zero or negative extent on axis z"):
+        aggregate("fedcube", [update(i, 1.0, WINDOWS[i], flat[i]) for i in range(4)])
+    with pytest.raises(ConfigError, match="shapes"):
+        weighted_average([{"w": np.zeros(2)}, {"w": np.zeros(3)}], [0.5, 0.5])
+    with pytest.raises(ConfigError, match="sent arrays"):
+        weighted_average([{"w": np.zeros(2)}, {"v": np.zeros(2)}], [0.5, 0.5])
+    assert set(STRATEGIES) == {"fedavg", "fedprox", "fedcube", "fedcubenq"}
+
+
+def test_sampling_is_seeded_sorted_and_distinct():
+    a = sample_clients(18, 4, seed=0, server_round=1)
+    np.testing.assert_array_equal(a, sample_clients(18, 4, seed=0, server_round=1))
+    assert a.shape == (4,) and len(set(a.tolist())) == 4 and np.all(np.diff(a) > 0) and a.max() < 18
+    rounds = {tuple(sample_clients(18, 4, 0, r)) for r in range(1, 30)}
+    assert len(rounds) > 20
+    assert any(not np.array_equal(sample_clients(18, 4, 0, r), sample_clients(18, 4, 1, r)) for r in (1, 2, 3))
+    with pytest.raises(ConfigError, match=r"clients per round must be in \[1, 3\]"):
+        sample_clients(3, 4, 0, 1)
+    assert client_seed(0, 3, 5) == client_seed(0, 3, 5) != client_seed(0, 3, 6)
+
+
+def test_online_segment_counts_follow_the_sampling_history():
+    n, k = 18, 4
+    counts = selection_counts(n, k, 0, 10)
+    assert counts.sum() == 40
+    by_hand = np.zeros(n, int)
+    for r in range(1, 11):
+        by_hand[sample_clients(n, k, 0, r)] += 1
+    np.testing.assert_array_equal(counts, by_hand)
+    np.testing.assert_array_equal(segments_used(n, k, 0, 10, segments=2), np.minimum(by_hand, 2))
