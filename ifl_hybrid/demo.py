@@ -8,9 +8,12 @@ Steps, each writing into the output folder:
 3. ``runs/brnn``, ``runs/hybrid``: a short centralised training of the pure BRNN and of the
    hybrid (prior + BRNN residual) on the training motions, same epochs and seed;
    ``learned.json``: both on the test motions, beside the prior.
-4. ``tracking/``: the square at the (15, 70) workspace tracked by the simulated as-built arm
+4. ``runs/fed-fedavg``, ``runs/fed-fedcubenq``: a short federated hybrid run on Flower's
+   simulation engine, pool ``all`` (18 clients, 4 per round), FedAvg and FedCubeNQ, same seed;
+   the global model evaluated on the replicated test set (square, circle at theta = 70).
+5. ``tracking/``: the square at the (15, 70) workspace tracked by the simulated as-built arm
    with PD only, the prior, the BRNN and the hybrid as feedforward (``ifl-hybrid track --compare``).
-5. ``report.md``: the figures of every step, with links to the plots, and the provenance.
+6. ``report.md``: the figures of every step, with links to the plots, and the provenance.
 
 Every step runs the same ``ifl-hybrid`` command a user types.
 
@@ -87,6 +90,28 @@ def step_learning(out: Path, data: Path, epochs: int, seed: int) -> dict[str, An
     return models
 
 
+def step_federated(out: Path, data: Path, rounds: int, seed: int) -> dict[str, Any]:
+    """Short federated hybrid runs, FedAvg and FedCubeNQ on pool ``all``; test MAE of the final global model."""
+    results: dict[str, Any] = {}
+    for strategy in ("fedavg", "fedcubenq"):
+        run = out / "runs" / f"fed-{strategy}"
+        _run(["federate", "--data", str(data), "--pool", "all", "--strategy", strategy, "--model", "hybrid",
+              "--rounds", str(rounds), "--local-epochs", "2", "--clients-per-round", "4", "--seed", str(seed),
+              "--eval-every", str(rounds), "--out", str(run), "--force"])
+        results[strategy] = json.loads((run / "summary.json").read_text())
+    return results
+
+
+def _federated_table(results: dict[str, Any]) -> str:
+    lines = ["| strategy | rounds | test mean MAE, global model [N m] | prior on the same windows [N m] | "
+             "Flower overhead (median share of a round) | run time [s] |", "|---|---|---|---|---|---|"]
+    for name, summ in results.items():
+        lines.append(f"| {name} | {summ['rounds']} | {summ['test']['mean_mae']:.3f} | "
+                     f"{summ['prior_test']['mean_mae']:.3f} | {summ['median_overhead_fraction']:.0%} | "
+                     f"{summ['total_s']:.0f} |")
+    return "\n".join(lines)
+
+
 def step_tracking(out: Path) -> dict[str, Any]:
     """Square at (15, 70): PD only, prior, BRNN and hybrid as feedforward on the as-built arm."""
     track = out / "tracking"
@@ -122,19 +147,19 @@ def write_report(out: Path, sections: list[str]) -> Path:
     return write_text_atomic(out / "report.md", head + "\n" + "\n\n".join(sections) + "\n")
 
 
-def run_demo(out: Path, seed: int = 0, epochs: int = 20) -> Path:
+def run_demo(out: Path, seed: int = 0, epochs: int = 20, fed_rounds: int = 4) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     sections: list[str] = []
-    print("[1/4] generating the quick simulated dataset (left arm)", flush=True)
+    print("[1/5] generating the quick simulated dataset (left arm)", flush=True)
     data, secs = step_dataset(out, seed)
     train, test = split_files(data)
     sections.append(f"## Dataset\n\n`{data}`: {len(train)} training files (random, spiral) and {len(test)} test "
                     f"files (square, circle), six workspaces, 500 Hz; generated in {secs:.1f} s (seed {seed}).")
-    print("[2/4] analytic baseline on the test motions", flush=True)
+    print("[2/5] analytic baseline on the test motions", flush=True)
     base = step_baseline(out, data)
     sections.append("## Analytic baseline (test motions, N m)\n\nThe identified prior is fitted on the training "
                     "motions.\n\n" + _mae_table(base["models"]) + "\n\n![baseline](baseline.png)")
-    print(f"[3/4] centralised training, BRNN and hybrid, {epochs} epochs each", flush=True)
+    print(f"[3/5] centralised training, BRNN and hybrid, {epochs} epochs each", flush=True)
     learned = step_learning(out, data, epochs, seed)
     table = {"prior+spring": base["models"]["prior+spring"], **learned}
     write_json_atomic(out / "learned.json", {"models": table, "epochs": epochs, "seed": seed})
@@ -143,11 +168,17 @@ def run_demo(out: Path, seed: int = 0, epochs: int = 20) -> Path:
                     f"{epochs} epochs, seed {seed} (a short demo budget; docs/learning.md has longer runs). The "
                     "learned models are scored at window centres, the prior at every sample.\n\n"
                     + _mae_table(table) + "\n\n![learned](learned.png)")
-    print("[4/4] tracking the square at (15, 70) with each model as feedforward", flush=True)
+    print(f"[4/5] federated hybrid on Flower, pool all, FedAvg and FedCubeNQ, {fed_rounds} rounds", flush=True)
+    fed = step_federated(out, data, fed_rounds, seed)
+    sections.append(f"## Federated hybrid (Flower simulation, pool `all`, 4 of 18 clients per round, {fed_rounds} "
+                    "rounds x 2 local epochs)\n\nTest set: square and circle at theta = 70. A short demo run, one "
+                    "seed: the strategies are not told apart at this budget (see docs/federated.md).\n\n"
+                    + _federated_table(fed))
+    print("[5/5] tracking the square at (15, 70) with each model as feedforward", flush=True)
     tracked = step_tracking(out)
     sections.append("## Tracking (square at (15, 70), as-built arm, 1 kHz)\n\n" + _tracking_table(tracked)
                     + "\n\n![tracking](tracking/tracking.png)")
-    write_json_atomic(out / "config.json", {"seed": seed, "epochs": epochs, "out": str(out),
+    write_json_atomic(out / "config.json", {"seed": seed, "epochs": epochs, "fed_rounds": fed_rounds, "out": str(out),
                                             "provenance": run_metadata()})
     report = write_report(out, sections)
     print(f"wrote {report}")
@@ -160,9 +191,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("demo-output"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--epochs", type=int, default=20, help="training epochs of each learned model")
+    parser.add_argument("--fed-rounds", type=int, default=4, help="rounds of each federated run")
     args = parser.parse_args(argv)
     try:
-        run_demo(args.out, args.seed, args.epochs)
+        run_demo(args.out, args.seed, args.epochs, args.fed_rounds)
     except IflHybridError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -14,11 +14,12 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 def test_demo_end_to_end(tmp_path):
     from ifl_hybrid.demo import run_demo
 
-    report = run_demo(tmp_path / "demo", seed=0, epochs=1).read_text()
-    for heading in ("## Dataset", "## Analytic baseline", "## Learned models", "## Tracking"):
+    report = run_demo(tmp_path / "demo", seed=0, epochs=1, fed_rounds=1).read_text()
+    for heading in ("## Dataset", "## Analytic baseline", "## Learned models", "## Federated hybrid", "## Tracking"):
         assert heading in report
     for png in ("baseline.png", "learned.png", "tracking/tracking.png"):
         assert (tmp_path / "demo" / png).stat().st_size > 1000
+    assert re.search(r"^\| fedcubenq \| 1 \| [0-9.]+ \|", report, flags=re.M)
     # the tracking table has every feedforward, and the oracle tracks far better than PD only
     rows = dict(re.findall(r"^\| (pd|prior|brnn|hybrid|plant) \| ([0-9.]+) \|", report, flags=re.M))
     assert set(rows) == {"pd", "prior", "brnn", "hybrid", "plant"}
