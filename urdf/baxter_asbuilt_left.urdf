@@ -9,7 +9,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/torso/base_link.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/torso/base_link.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkgray">
@@ -18,7 +18,7 @@
     </visual>
     <collision>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/torso/base_link_collision.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/torso/base_link_collision.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     </collision>
@@ -45,7 +45,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/head/H0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/head/H0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.00953" rpy="0.0 -0.0 0.0"/>
       <material name="darkgray">
@@ -89,7 +89,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/head/H1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/head/H1.DAE"/>
       </geometry>
       <origin xyz="0.0 -0.00953 -0.0347" rpy="0.0 -1.57079632679 0.0"/>
       <material name="darkred">
@@ -192,7 +192,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/upper_shoulder/S0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/upper_shoulder/S0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -214,7 +214,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/lower_shoulder/S1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/lower_shoulder/S1.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -236,7 +236,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/upper_elbow/E0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/upper_elbow/E0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -271,7 +271,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/lower_elbow/E1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/lower_elbow/E1.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -293,7 +293,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/upper_forearm/W0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/upper_forearm/W0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -335,7 +335,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/lower_forearm/W1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/lower_forearm/W1.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -357,7 +357,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/wrist/W2.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/wrist/W2.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="lightgrey">
@@ -454,7 +454,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/upper_shoulder/S0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/upper_shoulder/S0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -476,7 +476,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/lower_shoulder/S1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/lower_shoulder/S1.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -498,7 +498,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/upper_elbow/E0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/upper_elbow/E0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -533,7 +533,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/lower_elbow/E1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/lower_elbow/E1.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -555,7 +555,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/upper_forearm/W0.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/upper_forearm/W0.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -597,7 +597,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/lower_forearm/W1.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/lower_forearm/W1.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkred">
@@ -619,7 +619,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/wrist/W2.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/wrist/W2.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="lightgrey">
@@ -709,7 +709,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/base/PEDESTAL.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/base/PEDESTAL.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
       <material name="darkgray">
@@ -718,7 +718,7 @@
     </visual>
     <collision>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/base/pedestal_link_collision.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/base/pedestal_link_collision.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     </collision>
@@ -731,7 +731,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/electric_gripper_base.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/electric_gripper_base.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267997933 -2.0682310711021444e-13 3.141592653589793"/>
     </visual>
@@ -750,7 +750,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 3.1415926535895866"/>
     </visual>
@@ -775,7 +775,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/paddle_tip.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/paddle_tip.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 -3.1415926535895866"/>
     </visual>
@@ -794,7 +794,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     </visual>
@@ -819,7 +819,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/paddle_tip.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/paddle_tip.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     </visual>
@@ -845,7 +845,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/electric_gripper_base.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/electric_gripper_base.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="1.5707963267997933 -2.0682310711021444e-13 3.141592653589793"/>
     </visual>
@@ -864,7 +864,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 3.1415926535895866"/>
     </visual>
@@ -889,7 +889,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/half_round_tip.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/half_round_tip.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 -3.1415926535895866"/>
     </visual>
@@ -908,7 +908,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/extended_narrow.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     </visual>
@@ -933,7 +933,7 @@
     </inertial>
     <visual>
       <geometry>
-        <mesh filename="/work/main/.venv/lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/half_round_tip.DAE"/>
+        <mesh filename="package://example-robot-data/robots/baxter_description/meshes/electric_gripper/fingers/half_round_tip.DAE"/>
       </geometry>
       <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     </visual>

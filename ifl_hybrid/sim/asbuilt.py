@@ -120,6 +120,11 @@ def make_asbuilt_urdf(side: str, out: str | os.PathLike[str], seed: int | None =
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     urdf.write_xml_file(str(tmp))
+    # yourdfpy writes the mesh references as the absolute paths it resolved them to; put the
+    # nominal URDF's package:// form back so the file is the same on every machine.
+    robots_dir = str(Path(nominal).resolve().parents[2])
+    text = tmp.read_text().replace(f'filename="{robots_dir}/', 'filename="package://example-robot-data/robots/')
+    tmp.write_text(text)
     os.replace(tmp, out)
     return {"side": side, "seed": ASBUILT_SEEDS[side] if seed is None else seed, "source": str(nominal),
             "links": changes}
