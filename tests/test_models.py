@@ -27,7 +27,7 @@ def _reference(net: BRNN, x: torch.Tensor) -> tuple[torch.Tensor, list[nn.GRU], 
         g = nn.GRU(net.n_features, net.hidden, batch_first=True)
         g.load_state_dict(sd)
         grus.append(g)
-    h = net.half
+    h = net.half_window
     _, hf = grus[0](x[:, : h + 1])
     _, hb = grus[1](x[:, h:].flip(1))
     head = nn.Linear(2 * net.hidden, net.n_outputs)

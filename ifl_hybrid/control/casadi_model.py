@@ -79,7 +79,7 @@ def gru_last_state(state: dict, X: ca.MX) -> ca.MX:
 
 def brnn_expr(net: BRNN, X: ca.MX) -> ca.MX:
     """The BRNN's scaled output (n_out, 1) for one scaled window X, shape (F, L) (column = sample)."""
-    L, h = net.window, net.half
+    L, h = net.window, net.half_window
     fwd, bwd = net.gru_state_dicts()
     h_f = gru_last_state(fwd, X[:, list(range(0, h + 1))])
     h_b = gru_last_state(bwd, X[:, list(range(L - 1, h - 1, -1))])

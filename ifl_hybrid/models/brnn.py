@@ -152,6 +152,12 @@ class BRNN(nn.Module):
         head: linear layer 2H -> n_outputs.
     """
 
+    n_features: int
+    n_outputs: int
+    hidden: int
+    window: int
+    _perm: torch.Tensor
+
     def __init__(self, n_features: int, n_outputs: int, hidden: int = HIDDEN, window: int = 25) -> None:
         super().__init__()
         if window < 3 or window % 2 == 0:
@@ -166,19 +172,20 @@ class BRNN(nn.Module):
         self.register_buffer("_perm", _input_gate_order(hidden), persistent=False)
 
     @property
-    def half(self) -> int:
+    def half_window(self) -> int:
+        """Samples on each side of the centre (12 for 25): not ``half``, which is nn.Module's fp16 cast."""
         return self.window // 2
 
     def direction_offsets(self) -> torch.Tensor:
         """Sample offsets from the centre read by each direction at each step, shape (2, h + 1)."""
-        h = self.half
+        h = self.half_window
         return torch.stack([torch.arange(-h, 1), torch.arange(h, -1, -1)])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """x: scaled windows, shape (B, L, F) -> outputs (B, n_outputs)."""
         if x.ndim != 3 or x.shape[1] != self.window or x.shape[2] != self.n_features:
             raise ValueError(f"BRNN expects windows (B, {self.window}, {self.n_features}), got {tuple(x.shape)}")
-        idx = self.direction_offsets().to(x.device) + self.half
+        idx = self.direction_offsets().to(x.device) + self.half_window
         return self.forward_directions(x[:, idx].permute(1, 2, 0, 3))
 
     def forward_directions(self, xd: torch.Tensor) -> torch.Tensor:

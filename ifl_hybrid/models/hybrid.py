@@ -117,8 +117,9 @@ class EncodedWindows:
         dev = torch.device(device)
         if self.rows.device == dev:
             return self
-        return EncodedWindows(*(None if a is None else a.to(dev) for a in (
-            self.rows, self.target, self.base, self.tau, self.centres, self.offsets)))
+        moved = [None if a is None else a.to(dev) for a in (
+            self.rows, self.target, self.base, self.tau, self.centres, self.offsets)]
+        return EncodedWindows(*moved)  # type: ignore[arg-type]
 
     def gather(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Windows ``index`` (b,) -> direction-stacked inputs (2, h + 1, b, F + 1) and centre rows (b,)."""
