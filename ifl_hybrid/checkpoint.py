@@ -32,7 +32,7 @@ from ifl_hybrid.data.windows import WindowConfig
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import MinMaxScaling, paper_scaling
-from ifl_hybrid.provenance import run_metadata
+from ifl_hybrid.provenance import json_default, run_metadata
 from ifl_hybrid.robot import Arm
 
 FORMAT = "ifl_hybrid.checkpoint/1"
@@ -97,7 +97,7 @@ def save_checkpoint(out: str | os.PathLike[str], model: BRNNModel, *, robot: Rob
     state = {k: v.detach().cpu() for k, v in model.state_dict().items()}
     torch.save(state, tmp / "model.pt")
     for name, obj in (("config.json", config), ("provenance.json", run_metadata()), ("metrics.json", metrics or {})):
-        (tmp / name).write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
+        (tmp / name).write_text(json.dumps(obj, indent=2, default=json_default) + "\n")
     old = None
     if final.exists():
         old = final.with_name(f"{final.name}.old-{os.getpid()}")
@@ -106,18 +106,6 @@ def save_checkpoint(out: str | os.PathLike[str], model: BRNNModel, *, robot: Rob
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
     return final
-
-
-def _json_default(o: Any) -> Any:
-    import numpy as np
-
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
 def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.device = "cpu") -> Checkpoint:

@@ -42,3 +42,14 @@ def polydoros_dir() -> Path:
     if not POLYDOROS.is_dir():
         pytest.fail(f"real Baxter data expected at {POLYDOROS} (../shared/data beside the checkout)")
     return POLYDOROS
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """Torch on one thread for the module (deterministic and fast for tiny models), restored after."""
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)

@@ -16,13 +16,7 @@ from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
 from ifl_hybrid.robot import describe_robot, load_arm
 from ifl_hybrid.training import TrainConfig, train_local
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _windows(prior: bool) -> object:

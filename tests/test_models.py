@@ -11,13 +11,7 @@ from ifl_hybrid.data.windows import PreparedTrajectory, make_windows
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models import BRNN, HybridModel, ModelConfig, build_model, paper_scaling
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _reference(net: BRNN, x: torch.Tensor) -> tuple[torch.Tensor, list[nn.GRU], nn.Linear]:

@@ -11,13 +11,7 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
 from ifl_hybrid.training import TrainConfig, evaluate, proximal_term, resolve_device, train_local
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _synthetic(T: int = 400, seed: int = 0, prior: bool = False) -> PreparedTrajectory:

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.provenance import write_text_atomic
+from ifl_hybrid.provenance import json_default, write_text_atomic
 
 STATE_FILE = "state.npz"
 METRICS_FILE = "metrics.csv"
@@ -66,7 +66,7 @@ def save_state(run_dir: str | os.PathLike[str], state: ServerState) -> Path:
             "keys": list(state.arrays)}
     buf = io.BytesIO()
     payload: dict[str, Any] = {f"w/{k}": np.asarray(v) for k, v in state.arrays.items()}
-    np.savez(buf, meta=np.array(json.dumps(meta, default=_json_default)), **payload)
+    np.savez(buf, meta=np.array(json.dumps(meta, default=json_default)), **payload)
     final = root / STATE_FILE
     tmp = root / f".{STATE_FILE}.tmp"
     with open(tmp, "wb") as fh:
@@ -111,11 +111,3 @@ def _cell(v: Any) -> Any:
     if isinstance(v, list | tuple):
         return ";".join(str(_cell(x)) for x in v)
     return v
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.generic):
-        return o.item()
-    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
