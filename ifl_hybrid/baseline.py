@@ -27,7 +27,7 @@ from ifl_hybrid.metrics import error_report
 from ifl_hybrid.prior.identified import fit_identified_prior
 from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel, trajectory_columns
 from ifl_hybrid.prior.spring import S1Spring
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.provenance import run_metadata, save_figure_atomic, write_json_atomic
 from ifl_hybrid.robot import Arm, load_arm
 
 
@@ -117,10 +117,8 @@ def plot_mae_bars(reports: dict[str, Any], path: Path, title: str) -> Path:
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp)
+    save_figure_atomic(fig, path)
     plt.close(fig)
-    tmp.replace(path)
     return path
 
 

@@ -86,21 +86,3 @@ def error_report(target: np.ndarray, prediction: np.ndarray, joint_names: Sequen
         "r2_pooled": r2_pooled(target, prediction),
         "samples": int(np.asarray(target).shape[0]),
     }
-
-
-def format_report_table(reports: dict[str, dict[str, Any]]) -> str:
-    """A plain-text table: one row per model, MAE per joint, mean MAE, pooled r^2."""
-    if not reports:
-        return ""
-    first = next(iter(reports.values()))
-    joints = list(first["mae"])
-    head = ["model"] + [f"MAE {j}" for j in joints] + ["mean MAE", "r2 pooled"]
-    rows = []
-    for name, rep in reports.items():
-        m = rep["mae"]
-        rows.append([name] + [f"{m[j]:.3f}" for j in joints] + [f"{rep['mean_mae']:.3f}", f"{rep['r2_pooled']:.4f}"])
-    widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
-    lines = ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-             for r in [head] + rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)

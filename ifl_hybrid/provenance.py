@@ -85,3 +85,23 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     tmp.write_text(text)
     os.replace(tmp, p)
     return p
+
+
+def save_figure_atomic(fig: Any, path: str | os.PathLike[str], dpi: float | None = None,
+                       colors: int | None = None) -> Path:
+    """Save a matplotlib figure as PNG through a temporary file and a rename.
+
+    ``colors``: quantise to a palette of that many colours (PIL, matplotlib's own dependency),
+    which makes line plots several times smaller.
+    """
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(f".{p.stem}.tmp.png")
+    fig.savefig(tmp, dpi=dpi)
+    if colors is not None:
+        from PIL import Image
+
+        img = Image.open(tmp).convert("RGB").quantize(colors=colors, method=Image.Quantize.MEDIANCUT)
+        img.save(tmp, optimize=True)
+    os.replace(tmp, p)
+    return p

@@ -39,6 +39,7 @@ from scipy.interpolate import CubicSpline
 from ifl_hybrid.control.casadi_model import CasadiModel
 from ifl_hybrid.control.plant_casadi import CasadiPlant, plant_inverse_dynamics
 from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.provenance import save_figure_atomic
 from ifl_hybrid.robot import Arm
 from ifl_hybrid.sim.controller import Gains
 from ifl_hybrid.sim.plant import PlantParams
@@ -290,13 +291,8 @@ def plot_tracking(path: str | Path, arm: Arm, motion: Motion, runs: dict[str, Ro
         ax.set(title=f"{arm.short_joint_names[j]} error", xlabel="t, s", ylabel="mrad")
     ax_xy.legend(fontsize=8)
     fig.suptitle(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=72)
+    out = save_figure_atomic(fig, path, dpi=72, colors=64)  # a 64-colour palette: the PNG ~4x smaller
     plt.close(fig)
-    from PIL import Image  # matplotlib's own dependency: a 64-colour palette makes the PNG ~4x smaller
-
-    Image.open(out).convert("RGB").quantize(colors=64, method=Image.Quantize.MEDIANCUT).save(out, optimize=True)
     return out
 
 

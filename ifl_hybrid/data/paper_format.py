@@ -28,6 +28,7 @@ import numpy as np
 
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
+from ifl_hybrid.provenance import write_text_atomic
 
 PAPER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 N_COLUMNS = 3 * len(PAPER_JOINTS)
@@ -114,12 +115,6 @@ def read_paper_file(
     return traj.downsample(downsample)
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_paper_file(path: str | os.PathLike[str], traj: Trajectory, header_prefix: str = "") -> Path:
     """Write a trajectory in the paper's layout (atomically: a temporary file, then a rename)."""
     if traj.n_joints != len(PAPER_JOINTS):
@@ -150,7 +145,7 @@ def write_cube_sidecar(path: str | os.PathLike[str], lo: np.ndarray, hi: np.ndar
         f"# row 1: min x y z; row 2: max x y z\n"
         f"{lo[0]:.9g} {lo[1]:.9g} {lo[2]:.9g}\n{hi[0]:.9g} {hi[1]:.9g} {hi[2]:.9g}\n"
     )
-    _atomic_write_text(side, text)
+    write_text_atomic(side, text)
     return side
 
 
