@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "ifl_hybrid.learn_commands",
     "ifl_hybrid.federated.commands",
     "ifl_hybrid.control.commands",
+    "ifl_hybrid.studies.commands",
 )
 
 

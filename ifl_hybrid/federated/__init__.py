@@ -29,6 +29,7 @@ from ifl_hybrid.federated.strategies import (
 _LAZY = {
     "FederatedConfig": "ifl_hybrid.federated.runner",
     "run_federated": "ifl_hybrid.federated.runner",
+    "run_federated_batch": "ifl_hybrid.federated.runner",
     "validate_config": "ifl_hybrid.federated.runner",
     "ServerState": "ifl_hybrid.federated.state",
     "load_state": "ifl_hybrid.federated.state",

@@ -20,6 +20,9 @@ Pools:
 - ``task-square`` (Table I, first task): every workspace's circle a client; test
   on every square. ``task-spot`` (second task): circles and squares as clients;
   test on every random trajectory.
+- ``files`` (any recordings, e.g. real robots): the folder holds ``train/`` and
+  ``test/``; every trajectory file of ``train/`` is a client (in name order), the
+  files of ``test/`` are the replicated test set. File names are free.
 
 Test set (``all``, ``o70``, ``n70``, ``scal*``, ``right``): the square and circle
 trajectories at the theta = 70 centres, replicated on every client.
@@ -37,7 +40,7 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 
 THETA70 = 70
 FILE_RE = re.compile(r"^(?P<motion>random|spiral|square|circle)_p(?P<first>-?\d+(?:\.\d+)?)_t(?P<second>-?\d+(?:\.\d+)?)$")
-POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot")
+POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot", "files")
 
 
 @dataclass(frozen=True)
@@ -117,6 +120,8 @@ def build_pool(name: str, folder: str | Path) -> Pool:
     if name not in POOL_NAMES:
         raise ConfigError(f"unknown pool {name!r}; pools: {', '.join(POOL_NAMES)}")
     root = Path(folder)
+    if name == "files":
+        return files_pool(root)
     index = index_dataset(root)
     centres = _centres(index)
     on70 = [c for c in centres if c[1] == THETA70]
@@ -150,6 +155,17 @@ def build_pool(name: str, folder: str | Path) -> Pool:
     # task-spot
     train = [Piece(_require(index, m, *c, root)) for c in centres for m in ("circle", "square")]
     return Pool(name, _single(train), tuple(_require(index, "random", *c, root) for c in centres))
+
+
+def files_pool(root: Path) -> Pool:
+    """Pool ``files``: every trajectory file of ROOT/train a client, ROOT/test the test set."""
+    from ifl_hybrid.data import expand_paths
+
+    for sub in ("train", "test"):
+        if not (root / sub).is_dir():
+            raise DataFormatError(f"{root}: pool 'files' needs the folders {root / 'train'} and {root / 'test'}")
+    train, test = expand_paths([root / "train"]), expand_paths([root / "test"])
+    return Pool("files", _single([Piece(f) for f in sorted(train)]), tuple(sorted(test)))
 
 
 def _centre_of(path: Path) -> tuple[float, float]:

@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
 from ifl_hybrid.federated.pools import POOL_NAMES, build_pool
 from ifl_hybrid.federated.state import STATE_FILE, load_state
 from ifl_hybrid.federated.strategies import check_strategy
@@ -208,28 +208,62 @@ def backend_config(cfg: FederatedConfig) -> dict[str, Any]:
 
 def run_federated(cfg: FederatedConfig, resume: bool = False, force: bool = False) -> dict[str, Any]:
     """Validate, run on the simulation engine, check the run completed; returns RUN/summary.json."""
+    result = run_federated_batch([(cfg, resume)], force=force)[0]
+    if isinstance(result, Exception):
+        raise result
+    return result
+
+
+def run_federated_batch(runs: list[tuple[FederatedConfig, bool]], force: bool = False
+                        ) -> list[dict[str, Any] | IflHybridError]:
+    """Several runs over the same pool, one after the other in one simulation (one Ray start).
+
+    ``runs``: (config, resume) pairs; every config must name the same data folder, pool and
+    Ray settings. Each run is validated and its folder prepared before Ray starts; a run that
+    fails does not stop the ones after it (a single run's failure is re-raised by the
+    simulation). Returns, per run, its summary or the error that stopped it.
+    """
     os.environ.setdefault("FLWR_TELEMETRY_ENABLED", "0")
     os.environ.setdefault("FLWR_DISABLE_RUNTIME_DEPENDENCY_INSTALLATION", "1")
-    pool = validate(cfg)
-    if pool is None:
-        raise ConfigError("simulation needs data-dir (the pool's dataset folder)")
-    if resume:
-        done = load_state(cfg.out).round
-        if done >= cfg.rounds:
-            raise ConfigError(f"{cfg.out} already ran {done} rounds; give --rounds > {done} to continue")
-    prepare_run_dir(cfg, resume, force)
+    if not runs:
+        return []
+    first = runs[0][0]
+    pool = None
+    for cfg, resume in runs:
+        pool = validate(cfg)
+        if pool is None:
+            raise ConfigError("simulation needs data-dir (the pool's dataset folder)")
+        same = (cfg.data_dir, cfg.pool, backend_config(cfg)) == (first.data_dir, first.pool, backend_config(first))
+        if not same:
+            raise ConfigError(f"{cfg.out}: a batch of runs shares one data folder, pool and Ray settings")
+        if resume:
+            done = load_state(cfg.out).round
+            if done >= cfg.rounds:
+                raise ConfigError(f"{cfg.out} already ran {done} rounds; give --rounds > {done} to continue")
+    for cfg, resume in runs:
+        prepare_run_dir(cfg, resume, force)
+    assert pool is not None
     started = time.time()
     from flwr.simulation import run_simulation
 
     from ifl_hybrid.federated.client_app import app as client_app
     from ifl_hybrid.federated.server_app import make_server_app
 
-    logging.getLogger("flwr").setLevel(logging.INFO if cfg.verbose else logging.ERROR)
+    logging.getLogger("flwr").setLevel(logging.INFO if first.verbose else logging.ERROR)
     warnings.filterwarnings("ignore", message="Tip: In future versions of Ray", category=FutureWarning)
-    run_simulation(server_app=make_server_app(cfg, resume=resume, started=started), client_app=client_app,
-                   num_supernodes=len(pool), backend_config=backend_config(cfg),  # type: ignore[arg-type]
-                   verbose_logging=cfg.verbose)
-    return check_completed(cfg)
+    failures: dict[int, IflHybridError] = {}
+    run_simulation(server_app=make_server_app(runs, started=started, failures=failures), client_app=client_app,
+                   num_supernodes=len(pool), backend_config=backend_config(first),  # type: ignore[arg-type]
+                   verbose_logging=first.verbose)
+    out: list[dict[str, Any] | IflHybridError] = []
+    for i, (cfg, _) in enumerate(runs):
+        try:
+            summary = check_completed(cfg)
+        except IflHybridError as exc:
+            summary = None
+            failures.setdefault(i, exc)
+        out.append(failures[i] if i in failures else summary)  # type: ignore[arg-type]
+    return out
 
 
 def check_completed(cfg: FederatedConfig) -> dict[str, Any]:

@@ -30,6 +30,7 @@ from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, Message
 from flwr.serverapp import Grid, ServerApp
 from flwr.serverapp.strategy import FedAvg
 
+from ifl_hybrid.errors import IflHybridError
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
 from ifl_hybrid.federated.strategies import ClientUpdate
 
@@ -152,13 +153,27 @@ def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = No
     return coord.finish()
 
 
-def make_server_app(cfg: Any, resume: bool = False, started: float | None = None) -> ServerApp:
-    """A ServerApp running ``serve`` with this config (``ifl-hybrid federate``)."""
+def make_server_app(runs: Any, resume: bool = False, started: float | None = None,
+                    failures: dict[int, IflHybridError] | None = None) -> ServerApp:
+    """A ServerApp running ``serve`` for one config, or for a list of (config, resume) one after the other.
+
+    In a batch, a run that fails is recorded in ``failures`` (run index -> error) and the
+    next one starts; a single run's failure is raised (the simulation re-raises it).
+    """
+    batch = list(runs) if isinstance(runs, list) else [(runs, resume)]
     server = ServerApp()
 
     @server.main()
     def _main(grid: Grid, context: Context) -> None:
-        serve(grid, cfg, resume=resume, started=started)
+        for i, (cfg, res) in enumerate(batch):
+            try:
+                serve(grid, cfg, resume=res, started=started if i == 0 else time.time())
+            except IflHybridError as exc:
+                if len(batch) == 1:
+                    raise
+                print(f"error: {cfg.out}: {exc}", flush=True)
+                if failures is not None:
+                    failures[i] = exc
 
     return server
 

@@ -1,0 +1,259 @@
+"""Running a study: every variant x seed, resumable, one ``result.json`` per finished run.
+
+Order: the dataset (generated once into the cache for a simulated study, linked into
+``train/`` and ``test/`` for recorded files), then the centralised runs (in this process),
+then the federated runs, one Flower simulation per (data folder, pool) running all of that
+pool's unfinished runs one after the other (``runner.run_federated_batch``: one Ray start),
+then the tracking runs (the models of the variants they name, same seed).
+
+A run is finished when STUDY/results/PROFILE/runs/VARIANT/seedK/result.json exists;
+``study run`` again skips it. An interrupted federated run resumes from its last round
+(its ``state.npz``); an interrupted centralised or tracking run starts again.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+from ifl_hybrid.errors import ConfigError, IflHybridError
+from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.studies.spec import STUDY_KEYS, Study, Variant
+
+RESULT_FILE = "result.json"
+
+
+def default_cache(study: Study) -> Path:
+    """Where generated and linked datasets live: STUDY/../.cache (git-ignored)."""
+    return Path(os.environ.get("IFL_HYBRID_STUDY_CACHE", study.folder.parent / ".cache"))
+
+
+def data_folder(study: Study, variant: Variant, cache: Path) -> Path:
+    """The dataset folder of ``variant``: generated (sim) or linked (files) on first use."""
+    ds = study.dataset
+    if ds.get("kind", "sim") == "sim":
+        side = str(variant.settings.get("side", ds.get("arm", "left")))
+        seed = int(ds.get("seed", 0))
+        folder = cache / f"sim-{side}-{study.profile}-seed{seed}"
+        if not (folder / "manifest.json").is_file():
+            from ifl_hybrid.sim import generate_dataset
+
+            tmp = folder.with_name(folder.name + ".partial")
+            shutil.rmtree(tmp, ignore_errors=True)
+            print(f"study {study.name}: generating the {study.profile} simulated {side}-arm dataset -> {folder}",
+                  flush=True)
+            generate_dataset(tmp, side=side, profile=study.profile, seed=seed, progress=True)
+            shutil.rmtree(folder, ignore_errors=True)
+            tmp.rename(folder)
+        return folder
+    src = (study.folder / str(ds["path"])).resolve()
+    if not src.is_dir():
+        raise ConfigError(f"{study.folder / 'study.toml'}: [dataset] path {ds['path']!r} -> {src}: no such folder")
+    from ifl_hybrid.data import expand_paths
+
+    files = {f.name: f for f in expand_paths([src])}
+    test = [str(t) for t in ds.get("test", [])]
+    missing = [t for t in test if t not in files]
+    if not test or missing:
+        raise ConfigError(f"{study.folder / 'study.toml'}: [dataset] test must name files of {src}"
+                          + (f"; not found: {', '.join(missing)}" if missing else ""))
+    folder = cache / f"files-{study.name}"
+    for sub, names in (("train", [n for n in files if n not in test]), ("test", test)):
+        d = folder / sub
+        shutil.rmtree(d, ignore_errors=True)
+        d.mkdir(parents=True)
+        for n in names:
+            (d / n).symlink_to(files[n])
+    return folder
+
+
+def run_settings(study: Study, variant: Variant, seed: int, data: Path, device: str) -> dict[str, Any]:
+    """The FederatedConfig keys of one run (study-only keys left out)."""
+    s = {k: v for k, v in variant.settings.items() if k not in STUDY_KEYS}
+    s |= {"data_dir": str(data), "seed": seed, "out": str(study.run_dir(variant, seed)), "device": device}
+    if study.dataset.get("kind") == "files":
+        s["pool"] = "files"
+        if study.dataset.get("file_rate"):
+            s["file_rate"] = float(study.dataset["file_rate"])
+    return s
+
+
+def _result(study: Study, variant: Variant, seed: int, payload: dict[str, Any]) -> dict[str, Any]:
+    out = {"study": study.name, "profile": study.profile, "variant": variant.name, "method": variant.method,
+           "model": variant.model, "pool": variant.pool, "seed": seed} | payload
+    out["provenance"] = run_metadata()
+    write_json_atomic(study.run_dir(variant, seed) / RESULT_FILE, out)
+    return out
+
+
+def train_centralised(settings: dict[str, Any], central_epochs: int) -> dict[str, Any]:
+    """One silo holding every file of the pool: ``train_local`` over all of them, tested on the pool's test set."""
+    from ifl_hybrid.baseline import RobotSpec
+    from ifl_hybrid.checkpoint import save_checkpoint
+    from ifl_hybrid.data.windows import WindowConfig, make_windows, prepare_files, split_windows
+    from ifl_hybrid.federated.pools import build_pool
+    from ifl_hybrid.federated.runner import FederatedConfig
+    from ifl_hybrid.models.hybrid import ModelConfig, build_model
+    from ifl_hybrid.models.scaling import paper_scaling
+    from ifl_hybrid.training import TrainConfig, evaluate, prior_report, train_local
+
+    cfg = FederatedConfig.from_mapping(settings, "study")
+    spec = RobotSpec(cfg.robot, cfg.side)
+    arm = spec.load()
+    pool = build_pool(cfg.pool, cfg.data_dir)
+    files = list(dict.fromkeys(p.path for c in pool.clients for p in c.pieces))
+    wcfg = WindowConfig(cfg.window, cfg.stride, cfg.rate, cfg.val_fraction)
+    mcfg = ModelConfig(cfg.model, hidden=cfg.hidden, window=cfg.window, prior_feature=cfg.prior_feature,
+                       spring=cfg.spring)
+    model = build_model(mcfg, paper_scaling(arm, cfg.residual_fraction), seed=cfg.seed)
+    file_rate = cfg.file_rate or None
+    split = split_windows(prepare_files(files, arm, wcfg.rate_hz, model.make_prior(arm), file_rate), wcfg,
+                          seed=cfg.seed)
+    tcfg = TrainConfig(central_epochs, cfg.lr, cfg.batch_size, cfg.seed, device=cfg.device, threads=cfg.threads)
+    res = train_local(model, split.train, tcfg, progress=False)
+    prior = build_model(ModelConfig("hybrid", hidden=1, spring=cfg.spring), paper_scaling(arm)).make_prior(arm)
+    assert prior is not None
+    test = make_windows(prepare_files(list(pool.test_files), arm, wcfg.rate_hz, prior, file_rate), wcfg.length, 1)
+    report = evaluate(model, test, arm.short_joint_names)
+    save_checkpoint(Path(cfg.out) / "model", model, robot=spec, window=wcfg, training=tcfg.to_dict(),
+                    metrics={"train": res.to_dict(), "test": report},
+                    data={"files": [str(f) for f in files], "test_files": [str(f) for f in pool.test_files]})
+    return {"test": report, "prior_test": prior_report(test, arm.short_joint_names) | {"name": prior.name},
+            "train_windows": len(split.train), "window_passes": res.window_passes, "seconds": res.seconds}
+
+
+def track_models(study: Study, variant: Variant, seed: int) -> dict[str, Any]:
+    """pd, prior, the named variants' models (this seed) and the oracle on one motion of the as-built arm."""
+    from ifl_hybrid.control.commands import plan_motion, track
+    from ifl_hybrid.robot import load_arm
+    from ifl_hybrid.sim.workspaces import Workspace
+
+    s = variant.settings
+    side = str(s.get("side", "left"))
+    first, second = (float(x) for x in str(s.get("workspace", "15,70")).split(","))
+    nominal = load_arm("baxter", side=side)
+    motion = plan_motion(nominal, Workspace(first, second, side), str(s.get("motion", "square")),
+                         float(s.get("duration", 6.0)), int(study.dataset.get("seed", 0)))
+    runs = []
+    for ref in s.get("models", []):
+        d = study.run_dir(study.variant(ref), seed) / "model"
+        if not (d / "model.pt").is_file():
+            raise ConfigError(f"tracking {variant.name}: {d} holds no model (run variant {ref!r} first)")
+        runs.append(str(d))
+    t0 = time.perf_counter()
+    results, rollouts = track(side, motion, ["pd", "prior", *runs, "plant"])
+    if seed == 0:
+        from ifl_hybrid.control.tracking import plot_tracking
+
+        plot_tracking(study.run_dir(variant, seed) / "tracking.png", nominal, motion, rollouts,
+                      f"{s.get('motion', 'square')} p{first:g}_t{second:g}, {side} arm, seed {seed}")
+    labels = ["pd", "prior", *s.get("models", []), "plant"]
+    if len(results) != len(labels):
+        raise ConfigError(f"tracking {variant.name}: two of the models {labels} share a name")
+    by_variant = dict(zip(labels, results.values(), strict=True))  # track() keeps the order it was given
+    return {"tracking": by_variant, "seconds": time.perf_counter() - t0}
+
+
+def plan_runs(study: Study, only: list[str] | None = None) -> list[tuple[Variant, int]]:
+    """(variant, seed) of every run to do, in study order; ``only``: name patterns (fnmatch)."""
+    out = []
+    for v in study.variants:
+        if only and not any(fnmatch.fnmatch(v.name, pat) for pat in only):
+            continue
+        for seed in range(study.seeds):
+            out.append((v, seed))
+    return out
+
+
+def is_done(study: Study, variant: Variant, seed: int) -> bool:
+    return (study.run_dir(variant, seed) / RESULT_FILE).is_file()
+
+
+def run_study(study: Study, only: list[str] | None = None, device: str = "auto", cache: Path | None = None,
+              ) -> dict[str, int]:
+    """Every unfinished run of the study; returns counts of done / skipped / failed runs."""
+    from ifl_hybrid.federated.runner import FederatedConfig, run_federated_batch
+    from ifl_hybrid.federated.state import STATE_FILE, load_state
+
+    cache = cache or default_cache(study)
+    todo = plan_runs(study, only)
+    counts = {"planned": len(todo), "skipped": 0, "done": 0, "failed": 0}
+    pending = []
+    for v, seed in todo:
+        if is_done(study, v, seed):
+            counts["skipped"] += 1
+        else:
+            pending.append((v, seed))
+    print(f"study {study.name} ({study.profile}): {len(todo)} runs, {counts['skipped']} already done, "
+          f"{len(pending)} to run", flush=True)
+    write_json_atomic(study.results / "study-config.json", {"study": study.raw, "profile": study.profile,
+                                                            "seeds": study.seeds, "provenance": run_metadata()})
+    k = 0
+
+    def line(v: Variant, seed: int, text: str) -> None:
+        nonlocal k
+        k += 1
+        print(f"[{k}/{len(pending)}] {v.name} seed {seed}: {text}", flush=True)
+
+    for v, seed in [p for p in pending if p[0].method == "centralised"]:
+        data = data_folder(study, v, cache)
+        t0 = time.perf_counter()
+        try:
+            epochs = int(v.settings.get("central_epochs", v.settings.get("rounds", 10)))
+            r = _result(study, v, seed, train_centralised(run_settings(study, v, seed, data, device), epochs))
+            counts["done"] += 1
+            line(v, seed, f"test MAE {r['test']['mean_mae']:.4f} N m ({time.perf_counter() - t0:.0f} s)")
+        except IflHybridError as exc:
+            counts["failed"] += 1
+            line(v, seed, f"failed: {exc}")
+    groups: dict[tuple[str, str], list[tuple[Variant, int, Any, bool]]] = {}
+    for v, seed in [p for p in pending if p[0].federated]:
+        data = data_folder(study, v, cache)
+        cfg = FederatedConfig.from_mapping(run_settings(study, v, seed, data, device), f"{study.name}/{v.name}")
+        state = Path(cfg.out) / STATE_FILE
+        resume = state.is_file() and 0 < load_state(cfg.out).round < cfg.rounds
+        if state.is_file() and not resume:
+            state.unlink()  # finished but its result was not written, or an empty state: run it again
+        groups.setdefault((cfg.data_dir, cfg.pool), []).append((v, seed, cfg, resume))
+    for (_, pool), runs in groups.items():
+        print(f"study {study.name}: pool {pool}: {len(runs)} federated run(s) in one simulation", flush=True)
+        t0 = time.perf_counter()
+        outcomes = run_federated_batch([(cfg, resume) for _, _, cfg, resume in runs], force=True)
+        for (v, seed, _, _), res in zip(runs, outcomes, strict=True):
+            if isinstance(res, Exception):
+                counts["failed"] += 1
+                line(v, seed, f"failed: {res}")
+                continue
+            r = _result(study, v, seed, {"test": res["test"], "prior_test": res.get("prior_test"),
+                                         "rounds": res["rounds"], "seconds": res.get("total_s")})
+            counts["done"] += 1
+            line(v, seed, f"test MAE {r['test']['mean_mae']:.4f} N m")
+        print(f"study {study.name}: pool {pool} took {time.perf_counter() - t0:.0f} s", flush=True)
+    for v, seed in [p for p in pending if p[0].method == "tracking"]:
+        try:
+            r = _result(study, v, seed, track_models(study, v, seed))
+            counts["done"] += 1
+            ee = ", ".join(f"{m} {x['ee_rms_mm']:.3f}" for m, x in r["tracking"].items())
+            line(v, seed, f"EE RMS mm: {ee}")
+        except IflHybridError as exc:
+            counts["failed"] += 1
+            line(v, seed, f"failed: {exc}")
+    return counts
+
+
+def load_results(study: Study) -> dict[str, list[dict[str, Any]]]:
+    """variant name -> its finished runs' result.json, by seed (only seeds < study.seeds)."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for v in study.variants:
+        rows = []
+        for seed in range(study.seeds):
+            f = study.run_dir(v, seed) / RESULT_FILE
+            if f.is_file():
+                rows.append(json.loads(f.read_text()))
+        out[v.name] = rows
+    return out

@@ -1,0 +1,295 @@
+"""A study's figures from its saved runs: table, box plots, ANOVA, claims, markdown report.
+
+Everything here reads ``result.json`` files only, so ``ifl-hybrid study report`` rebuilds
+the report without running anything. Written into STUDY/results/PROFILE/:
+
+- ``results.csv`` / ``results.json``: per variant, mean and std over seeds of the mean
+  MAE (N m), every joint's MAE and the pooled r^2 (the paper's eq. 6), beside the paper's;
+- ``boxplot_mae.png`` / ``boxplot_r2.png``: per-seed values, one panel per first name part
+  (the pool), like the paper's Fig. 3; tracking studies get ``boxplot_tracking.png``;
+- ``anova.json``: one-way ANOVA (``scipy.stats.f_oneway``) between the two variants of each
+  ``[[anova]]`` entry: F(1, n_a + n_b - 2) and p;
+- ``claims.json``: each ``[[claims]]`` entry with its numbers and verdict;
+- ``report.md``: all of it with the paper's figures beside ours and the provenance.
+
+Claims (``{model}`` in a name expands to every model kind of the study):
+
+- ``less``: mean MAE of ``a`` below ``b``; verdict ``holds`` when the ANOVA p < 0.05,
+  ``same direction, not significant`` when lower but p >= 0.05, else ``does not hold``;
+  ``expect``: the paper's relative reduction (b - a) / b, printed beside ours;
+- ``order``: the ``variants`` in increasing mean MAE;
+- ``close``: |a - b| / b <= ``within``;
+- ``stable``: (max - min) / min of the ``variants``' mean MAE <= ``within``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ifl_hybrid.provenance import run_metadata, save_figure_atomic, write_json_atomic, write_text_atomic
+from ifl_hybrid.studies.execute import load_results
+from ifl_hybrid.studies.spec import Study
+
+SIGNIFICANCE = 0.05
+
+
+def _stats(values: list[float]) -> dict[str, float | int | None]:
+    a = np.asarray(values, float)
+    if a.size == 0:
+        return {"mean": None, "std": None, "n": 0}
+    return {"mean": float(a.mean()), "std": float(a.std(ddof=1)) if a.size > 1 else 0.0, "n": int(a.size)}
+
+
+def summarise(study: Study, results: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, Any]]:
+    """variant -> per-seed values and their mean/std (learning variants) or tracking figures."""
+    out: dict[str, dict[str, Any]] = {}
+    for v in study.variants:
+        rows = results.get(v.name, [])
+        if v.method == "tracking":
+            ctrls: dict[str, list[float]] = {}
+            for r in rows:
+                for name, m in r["tracking"].items():
+                    ctrls.setdefault(name, []).append(float(m["ee_rms_mm"]))
+            out[v.name] = {"method": v.method, "seeds": [r["seed"] for r in rows],
+                           "ee_rms_mm": {k: {"values": x, **_stats(x)} for k, x in ctrls.items()}}
+            continue
+        mae = [float(r["test"]["mean_mae"]) for r in rows]
+        r2 = [float(r["test"]["r2_pooled"]) for r in rows]
+        joints = list(rows[0]["test"]["mae"]) if rows else []
+        prior = [float(r["prior_test"]["mean_mae"]) for r in rows if r.get("prior_test")]
+        out[v.name] = {
+            "method": v.method, "model": v.model, "pool": v.pool, "seeds": [r["seed"] for r in rows],
+            "mae": {"values": mae, **_stats(mae)}, "r2": {"values": r2, **_stats(r2)},
+            "joint_mae": {j: _stats([float(r["test"]["mae"][j]) for r in rows]) for j in joints},
+            "prior_mae": _stats(prior), "paper": study.paper.get(v.name, {}),
+        }
+    return out
+
+
+def anova(summary: dict[str, dict[str, Any]], a: str, b: str) -> dict[str, Any]:
+    """One-way ANOVA of the per-seed mean MAE of variants a and b."""
+    from scipy.stats import f_oneway
+
+    xa, xb = summary[a]["mae"]["values"], summary[b]["mae"]["values"]
+    res: dict[str, Any] = {"a": a, "b": b, "n_a": len(xa), "n_b": len(xb), "df": [1, len(xa) + len(xb) - 2]}
+    if len(xa) < 2 or len(xb) < 2 or (np.ptp(xa) == 0 and np.ptp(xb) == 0):
+        return res | {"F": None, "p": None, "note": "needs >= 2 seeds per variant and some spread"}
+    f, p = f_oneway(xa, xb)
+    return res | {"F": float(f), "p": float(p)}
+
+
+def _models(study: Study) -> list[str]:
+    return list(dict.fromkeys(v.model for v in study.variants if v.method != "tracking"))
+
+
+def _expand(names: list[str], model: str) -> list[str]:
+    return [n.replace("{model}", model) for n in names]
+
+
+def _mean(summary: dict[str, dict[str, Any]], name: str) -> float | None:
+    s = summary.get(name)
+    return None if s is None or "mae" not in s else s["mae"]["mean"]
+
+
+def judge(claim: dict[str, Any], summary: dict[str, dict[str, Any]], model: str) -> dict[str, Any]:
+    """A claim's numbers and verdict for one model kind."""
+    kind = str(claim.get("kind", "less"))
+    out: dict[str, Any] = {"text": claim.get("text", ""), "kind": kind, "model": model}
+    if kind in ("less", "close"):
+        a, b = _expand([str(claim["a"]), str(claim["b"])], model)
+        ma, mb = _mean(summary, a), _mean(summary, b)
+        out |= {"a": a, "b": b, "mae_a": ma, "mae_b": mb}
+        if ma is None or mb is None:
+            return out | {"verdict": "no results"}
+        rel = (mb - ma) / mb
+        if kind == "less":
+            test = anova(summary, a, b)
+            out |= {"reduction": rel, "expected_reduction": claim.get("expect"), "F": test.get("F"), "p": test.get("p")}
+            if ma >= mb:
+                return out | {"verdict": "does not hold"}
+            sig = test.get("p") is not None and test["p"] < SIGNIFICANCE
+            return out | {"verdict": "holds" if sig else "same direction, not significant"}
+        within = float(claim.get("within", 0.2))
+        return out | {"relative_gap": -rel, "within": within,
+                      "verdict": "holds" if abs(rel) <= within else "does not hold"}
+    names = _expand([str(n) for n in claim["variants"]], model)
+    means = [_mean(summary, n) for n in names]
+    out |= {"variants": names, "mae": means}
+    if any(m is None for m in means):
+        return out | {"verdict": "no results"}
+    ms = [float(m) for m in means]  # type: ignore[arg-type]
+    if kind == "order":
+        return out | {"verdict": "holds" if all(x < y for x, y in zip(ms, ms[1:], strict=False)) else "does not hold"}
+    within = float(claim.get("within", 0.2))
+    spread = (max(ms) - min(ms)) / min(ms)
+    return out | {"spread": spread, "within": within, "verdict": "holds" if spread <= within else "does not hold"}
+
+
+def _fmt(s: dict[str, Any] | None, digits: int = 3) -> str:
+    if not s or s.get("mean") is None:
+        return "-"
+    return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}" if s.get("n", 0) > 1 else f"{s['mean']:.{digits}f}"
+
+
+def _num(x: Any, digits: int = 3) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def boxplots(study: Study, summary: dict[str, dict[str, Any]]) -> list[Path]:
+    """Per-seed MAE and r^2 box plots, one panel per pool (first name part); tracking: EE RMS per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    learn = [v for v in study.variants if v.method != "tracking" and summary[v.name]["mae"]["n"]]
+    for key, label in (("mae", "mean MAE over joints, N m"), ("r2", "pooled r$^2$ (eq. 6)")):
+        if not learn:
+            break
+        panels = list(dict.fromkeys(v.name.split("/")[0] for v in learn))
+        fig, axes = plt.subplots(1, len(panels), figsize=(max(4.0, 3.2 * len(panels)), 4.2), squeeze=False)
+        for ax, panel in zip(axes[0], panels, strict=True):
+            vs = [v for v in learn if v.name.split("/")[0] == panel]
+            ax.boxplot([summary[v.name][key]["values"] for v in vs], showmeans=True)
+            ax.set_xticks(range(1, len(vs) + 1), ["/".join(v.name.split("/")[1:]) or v.name for v in vs],
+                          rotation=60, ha="right", fontsize=8)
+            ax.set_title(panel)
+            ax.grid(axis="y", alpha=0.3)
+        axes[0][0].set_ylabel(label)
+        fig.suptitle(f"{study.title} ({study.profile}, {study.seeds} seeds)", fontsize=10)
+        fig.tight_layout()
+        paths.append(save_figure_atomic(fig, study.results / f"boxplot_{key}.png", dpi=110))
+        plt.close(fig)
+    for v in study.variants:
+        if v.method != "tracking" or not summary[v.name]["seeds"]:
+            continue
+        ctrls = summary[v.name]["ee_rms_mm"]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.boxplot([c["values"] for c in ctrls.values()], showmeans=True)
+        ax.set_xticks(range(1, len(ctrls) + 1), list(ctrls), rotation=30, ha="right", fontsize=8)
+        ax.set_yscale("log")
+        ax.set_ylabel("end-effector RMS tracking error, mm")
+        ax.set_title(f"{v.name} ({study.profile}, {len(summary[v.name]['seeds'])} seeds)", fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+        fig.tight_layout()
+        paths.append(save_figure_atomic(fig, study.results / f"boxplot_tracking_{v.name.replace('/', '_')}.png",
+                                        dpi=110))
+        plt.close(fig)
+    return paths
+
+
+def _csv(study: Study, summary: dict[str, dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    joints: list[str] = next((list(s["joint_mae"]) for s in summary.values() if s.get("joint_mae")), [])
+    w.writerow(["variant", "method", "model", "pool", "n", "mae_mean", "mae_std", "r2_mean", "r2_std",
+                "paper_mae", "paper_r2", "prior_mae", *(f"mae_{j}" for j in joints)])
+    for v in study.variants:
+        s = summary[v.name]
+        if v.method == "tracking":
+            continue
+        w.writerow([v.name, v.method, v.model, v.pool, s["mae"]["n"], s["mae"]["mean"], s["mae"]["std"],
+                    s["r2"]["mean"], s["r2"]["std"], s["paper"].get("mae"), s["paper"].get("r2"),
+                    s["prior_mae"]["mean"], *(s["joint_mae"].get(j, {}).get("mean") for j in joints)])
+    return buf.getvalue()
+
+
+def build_report(study: Study) -> Path:
+    """Write every output from the saved runs; returns the report's path."""
+    summary = summarise(study, load_results(study))
+    tests = [anova(summary, a, b) for spec in study.anova for m in _models(study)
+             for a, b in [_expand([str(spec["a"]), str(spec["b"])], m)] if a in summary and b in summary]
+    claims = [judge(c, summary, m) for c in study.claims for m in
+              (_models(study) if any("{model}" in str(x) for x in c.values()) else [_models(study)[0]])]
+    res = study.results
+    write_json_atomic(res / "results.json", {"variants": summary, "profile": study.profile, "seeds": study.seeds})
+    write_text_atomic(res / "results.csv", _csv(study, summary))
+    write_json_atomic(res / "anova.json", tests)
+    write_json_atomic(res / "claims.json", claims)
+    plots = boxplots(study, summary)
+    return write_text_atomic(res / "report.md", _markdown(study, summary, tests, claims, plots))
+
+
+def _markdown(study: Study, summary: dict[str, dict[str, Any]], tests: list[dict[str, Any]],
+              claims: list[dict[str, Any]], plots: list[Path]) -> str:
+    meta = run_metadata()
+    commits = sorted({r["provenance"]["git_commit"] for rows in load_results(study).values() for r in rows
+                      if r.get("provenance", {}).get("git_commit")})
+    n_runs = sum(len(s["seeds"]) for s in summary.values())
+    lines = [f"# {study.title}: {study.profile} profile", "",
+             f"Generated by `ifl-hybrid study report {study.folder}` from {n_runs} saved runs "
+             f"({study.seeds} seeds per variant). Runs made at commit(s) {', '.join(commits) or '-'}; "
+             f"report built at {meta['git_commit']} ({meta['created']}).", ""]
+    ds = study.dataset
+    lines += [f"Dataset: {ds.get('kind', 'sim')}" + (f", {ds.get('path')}" if ds.get("path") else
+                                                    f" (simulated, {study.profile} profile, seed {ds.get('seed', 0)})"),
+              ""]
+    learn = [v for v in study.variants if v.method != "tracking"]
+    if learn:
+        lines += ["## Results (test set; mean ± std over seeds)", "",
+                  "| variant | seeds | MAE N m | paper MAE | r^2 | paper r^2 | prior+spring MAE |",
+                  "|---|---|---|---|---|---|---|"]
+        for v in learn:
+            s = summary[v.name]
+            lines.append(f"| {v.name} | {s['mae']['n']} | {_fmt(s['mae'])} | {_num(s['paper'].get('mae'))} | "
+                         f"{_fmt(s['r2'])} | {_num(s['paper'].get('r2'))} | {_fmt(s['prior_mae'])} |")
+        joints: list[str] = next((list(summary[v.name]["joint_mae"]) for v in learn if summary[v.name]["joint_mae"]),
+                                 [])
+        if joints:
+            lines += ["", "MAE per joint, N m (mean over seeds):", "",
+                      "| variant | " + " | ".join(joints) + " |", "|---|" + "---|" * len(joints)]
+            for v in learn:
+                jm = summary[v.name]["joint_mae"]
+                lines.append(f"| {v.name} | " + " | ".join(_num(jm.get(j, {}).get("mean")) for j in joints) + " |")
+    for v in study.variants:
+        if v.method != "tracking" or not summary[v.name]["seeds"]:
+            continue
+        lines += ["", f"## Tracking: {v.name} (end-effector RMS error, mm, mean ± std over seeds)", "",
+                  "| controller | EE RMS mm |", "|---|---|"]
+        for name, st in summary[v.name]["ee_rms_mm"].items():
+            lines.append(f"| {name} | {_fmt(st, 4)} |")
+    if tests:
+        lines += ["", "## One-way ANOVA (per-seed mean MAE)", "", "| a | b | F | df | p |", "|---|---|---|---|---|"]
+        for t in tests:
+            p = "-" if t.get("p") is None else f"{t['p']:.3g}"
+            lines.append(f"| {t['a']} | {t['b']} | {_num(t.get('F'))} | ({t['df'][0]}, {t['df'][1]}) | {p} |")
+    if claims:
+        lines += ["", "## The paper's claims on these runs", "", "| claim | model | numbers | verdict |",
+                  "|---|---|---|---|"]
+        for c in claims:
+            lines.append(f"| {c['text']} | {c['model']} | {_claim_numbers(c)} | **{c['verdict']}** |")
+    if plots:
+        lines += ["", "## Plots", ""] + [f"![{p.stem}]({p.name})" for p in plots]
+    lines += ["", "## Settings", "", "```", *_settings_lines(study), "```", ""]
+    return "\n".join(lines)
+
+
+def _claim_numbers(c: dict[str, Any]) -> str:
+    if c["verdict"] == "no results":
+        return "-"
+    if c["kind"] == "less":
+        exp = c.get("expected_reduction")
+        p = c.get("p")
+        return (f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, reduction {_num(100 * (c.get('reduction') or 0), 1)} %"
+                + (f" (paper {100 * exp:.0f} %)" if exp is not None else "") + (f", p = {p:.3g}" if p is not None else ""))
+    if c["kind"] == "close":
+        return f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, gap {_num(100 * (c.get('relative_gap') or 0), 1)} % (within {100 * c['within']:.0f} %)"
+    means = " < ".join(f"{n} {_num(m)}" for n, m in zip(c["variants"], c["mae"], strict=True))
+    if c["kind"] == "stable":
+        return f"{means}; spread {_num(100 * (c.get('spread') or 0), 1)} % (within {100 * c['within']:.0f} %)"
+    return means
+
+
+def _settings_lines(study: Study) -> list[str]:
+    first = {k: v for k, v in study.variants[0].settings.items()}
+    common = {k: v for k, v in first.items() if all(v2.settings.get(k) == v for v2 in study.variants)}
+    out = [f"profile {study.profile}, seeds 0..{study.seeds - 1}"]
+    out += [f"{k.replace('_', '-')} = {v}" for k, v in sorted(common.items())]
+    return out

@@ -1,0 +1,181 @@
+"""A study: one folder per paper table or extension, described by ``STUDY/study.toml``.
+
+The file (keys with dashes, as everywhere)::
+
+    title = "Table II: spatial-aware experiments"
+    [dataset]                  # kind = "sim" (arm, seed; generated with the study's profile)
+    kind = "sim"               # or kind = "files": path (relative to the study folder), test = [names],
+    arm = "left"               #    file-rate (Hz, when the files hold no time column), arm
+    seed = 0
+    [defaults]                 # every run: FederatedConfig keys, plus central-epochs (centralised runs)
+    clients-per-round = 4
+    [profiles.quick]           # per profile: seeds and any run key
+    seeds = 5
+    rounds = 30
+    [matrix]                   # variants = the product of the lists; name from the pattern
+    name = "{pool}/{method}/{model}"
+    pool = ["all", "o70", "n70"]
+    method = ["centralised", "fedavg", "fedprox", "fedcubenq"]
+    model = ["brnn", "hybrid"]
+    [[variants]]               # and/or an explicit list: name, method, any run key
+    [paper]                    # the paper's figures: "all/fedavg/brnn" = { mae = 0.528, r2 = 0.986 }
+    [[anova]]                  # one-way ANOVA between two variants' per-seed MAE ("{model}" expands)
+    [[claims]]                 # kind less | close | stable, see report.py
+
+A variant's settings are, in increasing precedence: ``[defaults]``, the profile, the
+variant's own keys. ``method`` is ``centralised`` (one silo holding every client's data
+of the pool), a federated strategy (``fedavg``, ``fedprox``, ``fedcube``, ``fedcubenq``)
+or ``tracking`` (``models``: the variants whose models drive the tracking loop).
+"""
+
+from __future__ import annotations
+
+import itertools
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.strategies import STRATEGIES
+
+PROFILES = ("quick", "paper")
+METHODS = ("centralised", *STRATEGIES, "tracking")
+STUDY_FILE = "study.toml"
+STUDY_KEYS = {"central_epochs", "method", "models", "motion", "workspace", "duration", "name"}
+"""Keys a variant may hold besides the FederatedConfig ones."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One configuration of a study, run once per seed. ``settings``: keys with underscores."""
+
+    name: str
+    method: str
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def model(self) -> str:
+        return str(self.settings.get("model", "hybrid"))
+
+    @property
+    def pool(self) -> str:
+        return str(self.settings.get("pool", "all"))
+
+    @property
+    def federated(self) -> bool:
+        return self.method in STRATEGIES
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study resolved for one profile."""
+
+    folder: Path
+    title: str
+    profile: str
+    seeds: int
+    dataset: dict[str, Any]
+    variants: tuple[Variant, ...]
+    paper: dict[str, dict[str, float]]
+    anova: tuple[dict[str, str], ...]
+    claims: tuple[dict[str, Any], ...]
+    raw: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return self.folder.name
+
+    @property
+    def results(self) -> Path:
+        """STUDY/results/PROFILE: the committed report, tables, plots and per-run summaries."""
+        return self.folder / "results" / self.profile
+
+    def run_dir(self, variant: Variant, seed: int) -> Path:
+        return self.results / "runs" / variant.name / f"seed{seed}"
+
+    def variant(self, name: str) -> Variant:
+        for v in self.variants:
+            if v.name == name:
+                return v
+        raise ConfigError(f"{self.folder / STUDY_FILE}: no variant {name!r}; variants: "
+                          f"{', '.join(v.name for v in self.variants)}")
+
+
+def _keys(d: dict[str, Any]) -> dict[str, Any]:
+    return {str(k).replace("-", "_"): v for k, v in d.items()}
+
+
+def _expand(pattern: str, values: dict[str, Any]) -> str:
+    try:
+        return pattern.format(**values)
+    except KeyError as exc:
+        raise ConfigError(f"name pattern {pattern!r} uses {exc} which the variant does not set") from None
+
+
+def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = None) -> Study:
+    """Read STUDY/study.toml and resolve its variants for ``profile``; errors name the file and key."""
+    root = Path(folder)
+    path = root / STUDY_FILE
+    if not path.is_file():
+        raise ConfigError(f"{root}: not a study folder (no {STUDY_FILE})")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    if profile not in PROFILES:
+        raise ConfigError(f"unknown profile {profile!r}; profiles: {', '.join(PROFILES)}")
+    profiles = raw.get("profiles", {})
+    if profile not in profiles:
+        raise ConfigError(f"{path}: no [profiles.{profile}] table")
+    prof = _keys(profiles[profile])
+    n_seeds = int(seeds if seeds is not None else prof.pop("seeds", 1))
+    prof.pop("seeds", None)
+    if n_seeds < 1:
+        raise ConfigError(f"{path}: seeds must be >= 1, got {n_seeds}")
+    base = _keys(raw.get("defaults", {})) | prof
+    variants: list[Variant] = []
+    matrix = dict(raw.get("matrix", {}))
+    if matrix:
+        pattern = str(matrix.pop("name", "/".join("{" + k + "}" for k in matrix)))
+        axes = {str(k).replace("-", "_"): (v if isinstance(v, list) else [v]) for k, v in matrix.items()}
+        for combo in itertools.product(*axes.values()):
+            values = dict(zip(axes, combo, strict=True))
+            variants.append(_variant(path, _expand(pattern, values), base | values))
+    for i, v in enumerate(raw.get("variants", [])):
+        v = _keys(v)
+        if "name" not in v:
+            raise ConfigError(f"{path}: [[variants]] entry {i + 1} has no name")
+        variants.append(_variant(path, str(v["name"]), base | v))
+    if not variants:
+        raise ConfigError(f"{path}: no variants ([matrix] or [[variants]])")
+    names = [v.name for v in variants]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigError(f"{path}: variant names repeat: {', '.join(dup)}")
+    for v in variants:
+        for ref in v.settings.get("models", []):
+            if ref not in names:
+                raise ConfigError(f"{path}: variant {v.name!r} tracks model {ref!r}, which is not a variant")
+    dataset = _keys(raw.get("dataset", {"kind": "sim"}))
+    if dataset.get("kind", "sim") not in ("sim", "files"):
+        raise ConfigError(f"{path}: [dataset] kind must be sim or files, got {dataset.get('kind')!r}")
+    paper = {str(k): dict(v) for k, v in raw.get("paper", {}).items()}
+    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, dataset, tuple(variants), paper,
+                 tuple(dict(a) for a in raw.get("anova", [])), tuple(dict(c) for c in raw.get("claims", [])), raw)
+
+
+def _variant(path: Path, name: str, settings: dict[str, Any]) -> Variant:
+    from ifl_hybrid.federated.runner import FederatedConfig
+
+    method = str(settings.pop("method", "fedavg"))
+    if method not in METHODS:
+        raise ConfigError(f"{path}: variant {name!r}: unknown method {method!r}; methods: {', '.join(METHODS)}")
+    settings.pop("name", None)
+    known = {f for f in FederatedConfig.__dataclass_fields__} | STUDY_KEYS
+    unknown = sorted(k for k in settings if k not in known)
+    if unknown:
+        raise ConfigError(f"{path}: variant {name!r}: unknown key(s) {', '.join(k.replace('_', '-') for k in unknown)}")
+    if method in STRATEGIES:
+        settings["strategy"] = method
+    return Variant(name, method, settings)
