@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "ifl_hybrid.baseline",
     "ifl_hybrid.learn_commands",
     "ifl_hybrid.federated.commands",
+    "ifl_hybrid.federated.credentials",
     "ifl_hybrid.control.commands",
 )
 

@@ -77,12 +77,22 @@ def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> Path:
     return p
 
 
-def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
-    """Write text to ``path`` through a temporary file and a rename."""
+def write_text_atomic(path: str | os.PathLike[str], text: str, mode: int | None = None) -> Path:
+    """Write text to ``path`` through a temporary file and a rename.
+
+    ``mode`` (e.g. ``0o600`` for a private key): the temporary file is created with these
+    permissions, so the text is never readable by others, not even for a moment.
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     tmp = p.with_name(f".{p.name}.tmp")
-    tmp.write_text(text)
+    if mode is None:
+        tmp.write_text(text)
+    else:
+        tmp.unlink(missing_ok=True)
+        with os.fdopen(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode), "w") as f:
+            f.write(text)
+        os.chmod(tmp, mode)  # whatever the umask
     os.replace(tmp, p)
     return p
 

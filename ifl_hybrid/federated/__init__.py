@@ -34,6 +34,7 @@ _LAZY = {
     "load_state": "ifl_hybrid.federated.state",
     "LocalTask": "ifl_hybrid.federated.local",
     "train_round": "ifl_hybrid.federated.local",
+    "make_credentials": "ifl_hybrid.federated.credentials",
 }
 
 __all__ = [
