@@ -1,0 +1,169 @@
+"""Studies: study.toml resolution, a small study run end to end (real training, real Flower
+simulation, real tracking loop), resume, and the report's statistics against hand-worked figures."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ifl_hybrid.cli import main
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.studies import build_report, load_results, load_study, run_study
+from ifl_hybrid.studies.report import anova, judge, summarise
+
+STUDY = """
+title = "tiny"
+[dataset]
+kind = "sim"
+arm = "left"
+seed = 0
+[defaults]
+hidden = 4
+batch-size = 256
+clients-per-round = 3
+threads = 1
+client-cpus = 1
+validate = false
+local-epochs = 1
+[profiles.quick]
+seeds = 2
+rounds = 2
+central-epochs = 1
+eval-every = 1
+[profiles.paper]
+seeds = 30
+rounds = 500
+[matrix]
+name = "{pool}/{method}/{model}"
+pool = ["o70"]
+method = ["centralised", "fedavg", "fedcubenq"]
+model = ["hybrid"]
+[[variants]]
+name = "track/square"
+method = "tracking"
+motion = "square"
+duration = 1.0
+models = ["o70/centralised/hybrid", "o70/fedcubenq/hybrid"]
+[paper]
+"o70/fedavg/hybrid" = { mae = 0.355, r2 = 0.993 }
+[[anova]]
+a = "o70/fedavg/{model}"
+b = "o70/fedcubenq/{model}"
+[[claims]]
+text = "cube below avg"
+kind = "less"
+a = "o70/fedcubenq/{model}"
+b = "o70/fedavg/{model}"
+"""
+
+
+def _write(folder: Path, text: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "study.toml").write_text(text)
+    return folder
+
+
+def test_variants_resolve_with_precedence_and_bad_keys_are_named(tmp_path):
+    s = load_study(_write(tmp_path / "s", STUDY), "quick")
+    assert [v.name for v in s.variants] == ["o70/centralised/hybrid", "o70/fedavg/hybrid", "o70/fedcubenq/hybrid",
+                                            "track/square"]
+    fed = s.variant("o70/fedavg/hybrid")
+    assert fed.settings["strategy"] == "fedavg" and fed.settings["rounds"] == 2 and fed.settings["hidden"] == 4
+    assert s.seeds == 2 and load_study(tmp_path / "s", "paper").variant("o70/fedavg/hybrid").settings["rounds"] == 500
+    assert load_study(tmp_path / "s", "quick", seeds=5).seeds == 5
+    bad = _write(tmp_path / "bad", STUDY.replace("hidden = 4", "hiden = 4"))
+    with pytest.raises(ConfigError, match=r"bad/study.toml: variant 'o70/centralised/hybrid': unknown key\(s\) hiden"):
+        load_study(bad)
+    with pytest.raises(ConfigError, match="unknown method 'fedsgd'"):
+        load_study(_write(tmp_path / "m", STUDY.replace('"fedcubenq"]', '"fedsgd"]')))
+    with pytest.raises(ConfigError, match="tracks model 'nope'"):
+        load_study(_write(tmp_path / "t", STUDY.replace('"o70/fedcubenq/hybrid"]', '"nope"]')))
+    with pytest.raises(ConfigError, match="unknown profile 'huge'"):
+        load_study(tmp_path / "s", "huge")
+    with pytest.raises(ConfigError, match="not a study folder"):
+        load_study(tmp_path)
+
+
+def _fake_runs(study, values: dict[str, list[float]]) -> None:
+    """result.json files holding given per-seed mean MAEs (the report reads nothing else)."""
+    for name, maes in values.items():
+        v = study.variant(name)
+        for seed, m in enumerate(maes):
+            d = study.run_dir(v, seed)
+            d.mkdir(parents=True, exist_ok=True)
+            test = {"mean_mae": m, "r2_pooled": 1 - m / 10, "mae": {"s0": m, "s1": m}}
+            (d / "result.json").write_text(json.dumps({"seed": seed, "test": test, "prior_test": None,
+                                                       "provenance": {"git_commit": "abc"}}))
+
+
+def test_anova_and_claims_match_hand_worked_figures(tmp_path):
+    study = load_study(_write(tmp_path / "s", STUDY.replace("seeds = 2", "seeds = 3")), "quick")
+    a, b = [0.50, 0.52, 0.54], [0.40, 0.41, 0.45]
+    _fake_runs(study, {"o70/fedavg/hybrid": a, "o70/fedcubenq/hybrid": b})
+    summary = summarise(study, load_results(study))
+    # one-way ANOVA by hand: grand mean, between and within sums of squares, df (1, 4)
+    ma, mb, g = np.mean(a), np.mean(b), np.mean(a + b)
+    ssb = 3 * (ma - g) ** 2 + 3 * (mb - g) ** 2
+    ssw = sum((x - ma) ** 2 for x in a) + sum((x - mb) ** 2 for x in b)
+    f_hand = (ssb / 1) / (ssw / 4)
+    t = anova(summary, "o70/fedavg/hybrid", "o70/fedcubenq/hybrid")
+    assert t["df"] == [1, 4] and t["F"] == pytest.approx(f_hand, rel=1e-12) and 0 < t["p"] < 0.05
+    assert summary["o70/fedavg/hybrid"]["mae"]["std"] == pytest.approx(np.std(a, ddof=1))
+    c = judge(study.claims[0], summary, "hybrid")
+    assert c["verdict"] == "holds" and c["reduction"] == pytest.approx((ma - mb) / ma)
+    flipped = judge({"kind": "less", "a": "o70/fedavg/{model}", "b": "o70/fedcubenq/{model}"}, summary, "hybrid")
+    assert flipped["verdict"] == "does not hold"
+    out = build_report(study)
+    text = out.read_text()
+    assert "| o70/fedavg/hybrid | 3 | 0.520 ± 0.020 | 0.355 |" in text and "**holds**" in text
+    assert (study.results / "boxplot_mae.png").stat().st_size > 1000
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory) -> Path:
+    from ifl_hybrid.sim import SimConfig, generate_dataset
+
+    cache = tmp_path_factory.mktemp("cache")
+    cfg = SimConfig(seed=0, motion_params={"random": {"duration_s": 3.0}, "spiral": {"segment_s": 1.0},
+                                           "square": {"duration_s": 2.0}, "circle": {"duration_s": 2.0}})
+    generate_dataset(cache / "sim-left-quick-seed0", config=cfg, progress=False)
+    return cache
+
+
+@pytest.mark.slow
+def test_small_study_runs_resumes_and_reports(tiny_data, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("IFL_HYBRID_STUDY_CACHE", str(tiny_data))
+    folder = _write(tmp_path / "tiny", STUDY)
+    assert main(["study", "run", str(folder)]) == 0
+    study = load_study(folder)
+    results = load_results(study)
+    assert all(len(results[v.name]) == 2 for v in study.variants)
+    fed = results["o70/fedavg/hybrid"][0]
+    assert fed["rounds"] == 2 and fed["test"]["mean_mae"] > 0 and fed["provenance"]["git_commit"]
+    # the federated figures are the run's own summary (nothing recomputed differently)
+    summary = json.loads((study.run_dir(study.variant("o70/fedavg/hybrid"), 0) / "summary.json").read_text())
+    assert summary["test"]["mean_mae"] == fed["test"]["mean_mae"]
+    # different seeds give different models
+    assert results["o70/fedavg/hybrid"][0]["test"]["mean_mae"] != results["o70/fedavg/hybrid"][1]["test"]["mean_mae"]
+    track = results["track/square"][0]["tracking"]
+    assert list(track) == ["pd", "prior", "o70/centralised/hybrid", "o70/fedcubenq/hybrid", "plant"]
+    assert track["plant"]["ee_rms_mm"] < track["pd"]["ee_rms_mm"]
+    report = (study.results / "report.md").read_text()
+    assert "o70/fedcubenq/hybrid" in report and "One-way ANOVA" in report and "cube below avg" in report
+    assert (study.results / "boxplot_tracking_track_square.png").is_file()
+    capsys.readouterr()
+    # a second run does nothing; a removed result is run again (and only that one)
+    assert main(["study", "run", str(folder)]) == 0
+    assert "8 already done, 0 to run" in capsys.readouterr().out
+    gone = study.run_dir(study.variant("o70/fedcubenq/hybrid"), 1)
+    before = json.loads((gone / "result.json").read_text())["test"]["mean_mae"]
+    shutil.rmtree(gone)
+    assert main(["study", "run", str(folder), "--only", "o70/fed*"]) == 0
+    out = capsys.readouterr().out
+    assert "3 already done, 1 to run" in out
+    assert json.loads((gone / "result.json").read_text())["test"]["mean_mae"] == before  # seeded: same figure
+    assert main(["study", "report", str(folder)]) == 0
