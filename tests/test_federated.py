@@ -19,7 +19,7 @@ from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, re
 from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.runner import FederatedConfig, validate
 from ifl_hybrid.federated.state import load_state
-from ifl_hybrid.federated.strategies import ClientUpdate, aggregate
+from ifl_hybrid.federated.strategies import CUBE_CAP, ClientUpdate, aggregate, sample_clients
 
 TINY = ["--model", "hybrid", "--hidden", "4", "--local-epochs", "1", "--batch-size", "256", "--no-validate",
         "--client-cpus", "1", "--threads", "1"]
@@ -66,7 +66,7 @@ def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data,
     for r in (1, 2, 3):
         ups, glob = _load(cubenq_run / "replies" / f"round_{r:04d}.npz")
         assert len(ups) == 4 and {u.name for u in ups} <= {c.name for c in pool.clients}
-        plain = aggregate("fedcubenq", ups)
+        plain = aggregate("fedcubenq", ups, max_weight=CUBE_CAP)
         for k, v in plain.arrays.items():
             np.testing.assert_array_equal(v, glob[k])  # bitwise
     for k, v in glob.items():
@@ -122,7 +122,9 @@ def test_fedavg_all_run_completes(data, tmp_path, capsys):
     assert main(["federate", "--data", str(data), "--out", str(run), *TINY]) == 2
 
 
-def test_failed_flower_run_fails_the_command(data, tmp_path, capsys):
+def test_failed_client_is_rejected_and_a_round_without_enough_replies_fails_the_run(data, tmp_path, capsys):
+    """A corrupt client file is an error reply, rejected; with min-replies 10 of 10 the only
+    round is skipped, so no round was aggregated: exit 2 naming the client, metrics still written."""
     broken = tmp_path / "broken"
     broken.mkdir()
     for f in data.iterdir():
@@ -132,10 +134,48 @@ def test_failed_flower_run_fails_the_command(data, tmp_path, capsys):
     bad.write_text("this is not a trajectory\n1 2 3\n")
     run = tmp_path / "run"
     rc = main(["federate", "--data", str(broken), "--pool", "o70", "--clients-per-round", "10", "--rounds", "1",
-               "--out", str(run), *TINY])
-    err = capsys.readouterr().err
-    assert rc == 2 and "round 1" in err and "random_p15_t70.csv" in err
+               "--min-replies", "10", "--out", str(run), *TINY])
+    captured = capsys.readouterr()
+    assert rc == 2 and "round(s) 1" in captured.err and "random_p15_t70.csv" in captured.err
+    assert "rejected random_p15_t70_1 (error)" in captured.out and "SKIPPED" in captured.out
+    row = load_state(run).rows[0]
+    assert row["skipped"] == 1 and row["valid"] == 8
+    assert row["rejected"] == ["random_p15_t70_1:error", "random_p15_t70_2:error"]
+    assert "random_p15_t70:error" not in (run / "metrics.csv").read_text()  # per client, pool names
+    assert "random_p15_t70_1:error;random_p15_t70_2:error" in (run / "metrics.csv").read_text()
     assert not (run / "model").exists()
+
+
+def test_faults_injected_are_survived(data, tmp_path, capsys):
+    """A client killed mid-round (its Ray actor dies), NaN, a wrong shape, an error and a forged cube:
+    the run completes every round, records each rejection by kind, and its checkpoint loads."""
+    rounds = {r: sample_clients(18, 4, 0, r).tolist() for r in (1, 2, 3)}
+    assert rounds == {1: [7, 10, 14, 16], 2: [1, 4, 7, 14], 3: [7, 14, 15, 16]}  # seed 0, pool all
+    run = tmp_path / "faults"
+    faults = "7:1:crash,1:2:nan,4:2:shape,14:3:error,15:3:forged-cube"
+    rc = main(["federate", "--data", str(data), "--pool", "all", "--strategy", "fedcubenq", "--rounds", "3",
+               "--eval-every", "3", "--seed", "0", "--faults", faults, "--out", str(run), *TINY])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    rows = load_state(run).rows
+    assert [r["rejected_kinds"] for r in rows] == [["crash=1"], ["shape=1", "non-finite=1"],
+                                                   ["error=1", "cube-outside=1"]]
+    assert [r["valid"] for r in rows] == [3, 2, 2] and [r["skipped"] for r in rows] == [0, 0, 0]
+    assert "the client's process died" in out and "holds 1 non-finite value(s)" in out
+    assert all(len(r["weights"]) == r["valid"] for r in rows)
+    import csv
+
+    table = list(csv.DictReader((run / "metrics.csv").open()))
+    assert [t["round"] for t in table] == ["1", "2", "3"] and table[2]["test_mean_mae"] != ""
+    assert table[2]["rejected"] == "spiral_p15_t140:error;spiral_p60_t140:cube-outside" or "cube-outside" in table[2][
+        "rejected"]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["rejected"] == {"error": 1, "crash": 1, "shape": 1, "non-finite": 1, "cube-outside": 1}
+    assert summary["rounds"] == 3 and summary["skipped_rounds"] == []
+    from ifl_hybrid.checkpoint import load_checkpoint
+
+    model = load_checkpoint(run / "model")
+    assert model is not None
 
 
 @pytest.mark.parametrize("flags, message", [
@@ -145,6 +185,11 @@ def test_failed_flower_run_fails_the_command(data, tmp_path, capsys):
     (["--strategy", "fedprox", "--mu", "-0.1"], "mu must be >= 0"),
     (["--rounds", "0"], "rounds must be an integer >= 1"),
     (["--model", "gru"], "unknown model kind 'gru'"),
+    (["--min-replies", "5"], r"min-replies \(5\) is larger than clients-per-round \(4\)"),
+    (["--robust", "krum"], "unknown robust 'krum'"),
+    (["--max-weight", "0.5"], "max-weight must be -1"),
+    (["--dp-noise", "1"], "dp-noise needs dp-clip > 0"),
+    (["--faults", "3:1:melt"], "faults: unknown kind 'melt'"),
 ])
 def test_bad_input_is_a_clear_error_before_anything_starts(data, tmp_path, capsys, flags, message):
     run = tmp_path / "run"

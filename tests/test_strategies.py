@@ -108,3 +108,66 @@ def test_online_segment_counts_follow_the_sampling_history():
         by_hand[sample_clients(n, k, 0, r)] += 1
     np.testing.assert_array_equal(counts, by_hand)
     np.testing.assert_array_equal(segments_used(n, k, 0, 10, segments=2), np.minimum(by_hand, 2))
+
+
+# ---------------------------------------------------------------------- robust aggregation, DP
+def test_weighted_median_and_trimmed_mean_by_hand():
+    from ifl_hybrid.federated.strategies import weighted_median, weighted_trimmed_mean
+
+    x = np.array([[1.0, 10.0], [2.0, -1.0], [3.0, 0.0], [100.0, 1.0]])
+    eq = np.full(4, 0.25)
+    # equal weights: numpy's median; column 0: (2 + 3) / 2, column 1: (0 + 1) / 2
+    np.testing.assert_allclose(weighted_median(x, eq), [2.5, 0.5])
+    np.testing.assert_allclose(weighted_median(x, eq), np.median(x, axis=0))
+    # weights 0.1, 0.2, 0.3, 0.4: column 0 sorted 1, 2, 3, 100 -> cumulative .1 .3 .6 1 -> 3
+    # column 1 sorted -1 (.2), 0 (.3), 1 (.4), 10 (.1) -> cumulative .2 .5: exactly half -> (0 + 1) / 2
+    np.testing.assert_allclose(weighted_median(x, np.array([0.1, 0.2, 0.3, 0.4])), [3.0, 0.5])
+    # trim 0.25 of 4: drop one each end; column 0 keeps 2 (w .2) and 3 (w .3): (0.4 + 0.9) / 0.5 = 2.6
+    # column 1 keeps 0 (w .3) and 1 (w .4): 0.4 / 0.7
+    np.testing.assert_allclose(weighted_trimmed_mean(x, np.array([0.1, 0.2, 0.3, 0.4]), 0.25), [2.6, 0.4 / 0.7])
+    np.testing.assert_allclose(weighted_trimmed_mean(x, eq, 0.0), x.mean(axis=0))
+    with pytest.raises(ConfigError, match="trim must be"):
+        weighted_trimmed_mean(x, eq, 0.5)
+
+
+def test_robust_aggregation_resists_one_poisoned_client():
+    ups = [update(i, v, 100, FOUR[i]) for i, v in enumerate([1.0, 1.2, 0.8, -50.0])]
+    mean = aggregate("fedavg", ups).arrays["w"]
+    med = aggregate("fedavg", ups, robust="median").arrays["w"]
+    trim = aggregate("fedavg", ups, robust="trimmed-mean").arrays["w"]
+    np.testing.assert_allclose(mean, np.full((2, 2), (1 + 1.2 + 0.8 - 50) / 4))
+    np.testing.assert_allclose(med, np.full((2, 2), 0.9))  # (0.8 + 1.0) / 2
+    np.testing.assert_allclose(trim, np.full((2, 2), 0.9))  # drops -50 and 1.2
+    with pytest.raises(ConfigError, match="unknown robust 'krum'"):
+        aggregate("fedavg", ups, robust="krum")
+
+
+def test_dp_clipping_and_noise():
+    from flwr.supercore.differential_privacy import compute_stdv
+
+    from ifl_hybrid.federated.strategies import clip_update
+
+    ref = {"w": np.zeros((2, 2), np.float32), "b": np.zeros(2, np.float32)}
+    a = {"w": np.full((2, 2), 3.0, np.float32), "b": np.array([4.0, 0.0], np.float32)}  # norm sqrt(36 + 16)
+    c = clip_update(a, ref, 1.0)
+    norm = np.sqrt(sum(float(np.sum(v.astype(float) ** 2)) for v in c.values()))
+    assert norm == pytest.approx(1.0, rel=1e-6) and c["w"].dtype == np.float32
+    np.testing.assert_allclose(c["b"], [4 / np.sqrt(52), 0], rtol=1e-6)
+    assert clip_update(a, ref, 100.0)["w"][0, 0] == 3.0  # under the bound: unchanged
+    # every clipped update's norm is <= clip
+    ups = [update(i, v, 100, FOUR[i]) for i, v in enumerate([0.1, 2.0, -3.0, 40.0])]
+    zero = {k: np.zeros_like(v) for k, v in ups[0].arrays.items()}
+    clean = aggregate("fedavg", ups, reference=zero, dp_clip=0.5)
+    assert max(clean.update_norms) == pytest.approx(np.sqrt(6) * 40, rel=1e-6)
+    assert np.max(np.abs(clean.arrays["w"])) <= 0.5
+    # noise: std z C max a (equal weights: Flower's z C / n), seeded
+    big = [update(i, 0.0, 100, FOUR[i]) for i in range(4)]
+    big = [ClientUpdate(u.name, u.index, {"w": np.zeros((200, 100), np.float32)}, 100, u.cube) for u in big]
+    ref2 = {"w": np.zeros((200, 100), np.float32)}
+    n1 = aggregate("fedavg", big, reference=ref2, dp_clip=2.0, dp_noise=1.0, noise_seed=[0, 1])
+    n2 = aggregate("fedavg", big, reference=ref2, dp_clip=2.0, dp_noise=1.0, noise_seed=[0, 1])
+    assert n1.noise_std == pytest.approx(compute_stdv(1.0, 2.0, 4)) == pytest.approx(0.5)
+    assert float(np.std(n1.arrays["w"])) == pytest.approx(0.5, rel=0.03)
+    np.testing.assert_array_equal(n1.arrays["w"], n2.arrays["w"])
+    with pytest.raises(ConfigError, match="dp-noise needs dp-clip"):
+        aggregate("fedavg", big, reference=ref2, dp_noise=1.0)

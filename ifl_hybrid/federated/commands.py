@@ -22,7 +22,7 @@ from typing import Any
 from ifl_hybrid.federated.pools import POOL_NAMES
 from ifl_hybrid.federated.strategies import STRATEGIES
 
-_BOOL = {"prior_feature", "spring", "online", "validate", "save_replies", "verbose"}
+_BOOL = {"prior_feature", "spring", "online", "validate", "save_replies", "verbose", "cube_checks"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -70,6 +70,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     a("--test-files", nargs="+", help="test files (default: the pool's test set)")
     a("--save-replies", action="store_const", const=True, help="keep each round's client arrays in RUN/replies")
     a("--verbose", action="store_const", const=True, help="show Flower's and Ray's logs")
+    g = p.add_argument_group("faults and adversaries (docs/robustness.md)").add_argument
+    g("--min-replies", type=int, help="valid replies a round needs, else it is skipped and the global model "
+      "kept (default: half the clients per round, rounded up)")
+    g("--max-update-norm", type=float, help="reject replies whose update ||w - w_global|| exceeds it (default off)")
+    g("--no-cube-checks", dest="cube_checks", action="store_const", const=False,
+      help="cube strategies: accept cubes below --cube-min-volume or outside the arm's reach")
+    g("--cube-min-volume", type=float, help="smallest accepted cube, m^3 (default 1e-6)")
+    g("--max-weight", type=float, help="cap on a client's aggregation weight, times the equal share "
+      "(0: none; default 2 for fedcube/fedcubenq, none otherwise)")
+    g("--robust", help="none | trimmed-mean | median: coordinate-wise, with the strategy's weights (default none)")
+    g("--trim", type=float, help="trimmed-mean: fraction cut at each end (default 0.25)")
+    g("--dp-clip", type=float, help="differential privacy: clip each update to this L2 norm (default off)")
+    g("--dp-noise", type=float, help="differential privacy: Gaussian noise multiplier z (default 0)")
+    g("--faults", help="inject faults: CLIENT:ROUND:KIND[=VALUE],... (kinds: crash error delay nan shape names "
+      "dtype scale noise windows forged-cube; ROUND * = every round)")
     p.set_defaults(func=_federate)
 
 

@@ -4,7 +4,9 @@
 
 - ``order_clients``: the clients the nodes say they are, in pool order (-> node ids);
 - ``plan(round)``: which clients train (``sample_clients``) and each one's ``LocalTask``;
-- ``aggregate(round, updates, round_s)``: the plain ``strategies.aggregate`` of the replies;
+- ``aggregate(round, updates, round_s, rejected)``: checks every reply (``validation.py``),
+  leaves out the bad ones and aggregates the rest with the plain ``strategies.aggregate``, or
+  skips the round (the previous global model kept) when fewer than ``min-replies`` are valid;
 - ``after_round(round, arrays)``: test-set evaluation every ``eval_every`` rounds and at the
   end, the server checkpoint (``state.py``), the per-round CSV, one progress line;
 - ``finish()``: the final global model as a checkpoint (RUN/model), RUN/summary.json.
@@ -15,6 +17,7 @@ client; every client holds the same files, so the figures are the same).
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from dataclasses import asdict
@@ -28,6 +31,7 @@ from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.checkpoint import save_checkpoint
 from ifl_hybrid.data.windows import WindowConfig, WindowSet, make_windows, prepare_files
 from ifl_hybrid.errors import ConfigError, IflHybridError
+from ifl_hybrid.federated.faults import fault_for, parse_faults
 from ifl_hybrid.federated.local import LocalTask, load_arm_cached
 from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.state import (
@@ -39,12 +43,15 @@ from ifl_hybrid.federated.state import (
     write_metrics_csv,
 )
 from ifl_hybrid.federated.strategies import (
+    CUBE_CAP,
+    CUBE_STRATEGIES,
     Aggregate,
     ClientUpdate,
     aggregate,
     client_seed,
     sample_clients,
 )
+from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
 from ifl_hybrid.models.hybrid import ModelConfig, build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.provenance import write_json_atomic
@@ -52,7 +59,7 @@ from ifl_hybrid.training import evaluate, prior_report
 
 
 class FederatedRunError(IflHybridError):
-    """A federated run failed (a client failed or did not reply, or the run did not complete)."""
+    """A federated run failed (no round could be aggregated, or the run did not complete)."""
 
 
 def union_seconds(intervals: list[tuple[float, float]]) -> float:
@@ -98,6 +105,11 @@ class Coordinator:
         self._prior: dict[str, Any] | None = None
         self._pending: dict[int, dict[str, Any]] = {}
         self.startup_s: float | None = None
+        self.faults = parse_faults(cfg.faults)
+
+    def min_replies(self) -> int:
+        """Valid replies a round needs to be aggregated: ``min-replies``, or ceil(clients per round / 2)."""
+        return int(self.cfg.min_replies) or math.ceil(self.cfg.clients_per_round / 2)
 
     # ------------------------------------------------------------------ weights
     def arrays(self) -> dict[str, np.ndarray]:
@@ -143,13 +155,47 @@ class Coordinator:
                          c.mu if c.strategy == "fedprox" else 0.0, c.threads, c.device, 0, c.online_segments,
                          c.validate, c.pool if self.pool is not None else None, c.data_dir or None)
         return [(int(i), LocalTask(**{**asdict(base), "seed": client_seed(c.seed, server_round, int(i)),
-                                      "segments_used": int(used[i])})) for i in idx]
+                                      "segments_used": int(used[i]),
+                                      "fault": fault_for(self.faults, self.names[i], int(i), server_round)}))
+                for i in idx]
 
     # ------------------------------------------------------------------ rounds
-    def aggregate(self, server_round: int, updates: list[ClientUpdate], round_s: float) -> Aggregate:
-        """Aggregate a round's updates with the run's strategy and keep the round's figures."""
-        agg = aggregate(self.cfg.strategy, updates, low=self.cfg.cube_low, high=self.cfg.cube_high)
-        ups = sorted(updates, key=lambda u: (u.index, u.name))
+    def check(self, updates: list[ClientUpdate]) -> tuple[list[ClientUpdate], list[Rejection]]:
+        """The updates that pass ``validation.check_update`` against this round's global arrays, and
+        the rejections of the others (cube checks for the cube strategies only: others ignore cubes)."""
+        c = self.cfg
+        cubes = c.strategy in CUBE_STRATEGIES
+        box = arm_reachable_box(self.robot) if cubes and c.cube_checks else None
+        good, bad = [], []
+        for u in updates:
+            found = check_update(u.name, u.arrays, u.windows, u.cube, self.state.arrays,
+                                 max_update_norm=c.max_update_norm, box=box,
+                                 min_volume=c.cube_min_volume if c.cube_checks else 0.0, cubes=cubes)
+            (bad.append(found) if found else good.append(u))
+        return good, bad
+
+    def aggregate(self, server_round: int, updates: list[ClientUpdate], round_s: float,
+                  rejected: list[Rejection] | None = None) -> Aggregate | None:
+        """Check the round's updates, aggregate the valid ones with the run's strategy (None: the
+        round is skipped, fewer than ``min_replies()`` valid) and keep the round's figures."""
+        c = self.cfg
+        valid, bad = self.check(updates)
+        rejected = sorted([*(rejected or []), *bad], key=lambda x: x.client)
+        for rej in rejected:
+            print(f"round {server_round}: rejected {rej}", flush=True)
+        record = {"round": server_round, "rejected": [f"{x.client}:{x.kind}" for x in rejected],
+                  "rejected_kinds": [f"{k}={n}" for k, n in count_kinds(rejected).items()],
+                  "rejections": [str(x) for x in rejected], "valid": len(valid)}
+        if len(valid) < self.min_replies():
+            record |= {"skipped": 1, "clients": [u.name for u in sorted(valid, key=lambda u: u.index)]}
+            print(f"round {server_round}: skipped, {len(valid)} valid replies < min-replies {self.min_replies()}; "
+                  "the previous global model is kept", flush=True)
+            self._pending[server_round] = record
+            return None
+        agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
+                        robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
+                        dp_noise=c.dp_noise, noise_seed=[int(c.seed) & 0xFFFFFFFF, server_round, 0x4450])
+        ups = sorted(valid, key=lambda u: (u.index, u.name))
         w = agg.weights
 
         def wmean(key: str) -> float | None:
@@ -158,8 +204,9 @@ class Coordinator:
 
         busy = union_seconds([(u.metrics["t-start"], u.metrics["t-end"]) for u in ups])
         train_busy = union_seconds([(u.metrics["t-train"], u.metrics["t-end"]) for u in ups])
-        self._pending[server_round] = {
-            "round": server_round, "clients": [u.name for u in ups], "weights": [float(x) for x in w],
+        self._pending[server_round] = record | {
+            "skipped": 0, "update_norms": [float(x) for x in agg.update_norms], "dp_noise_std": agg.noise_std,
+            "clients": [u.name for u in ups], "weights": [float(x) for x in w],
             "windows": [int(u.windows) for u in ups], "train_loss": wmean("train-loss"),
             "val_mean_mae": wmean("val-mean-mae"),
             "client_train_s": float(sum(u.metrics["train-seconds"] for u in ups)), "client_busy_s": busy,
@@ -171,6 +218,12 @@ class Coordinator:
         if self.cfg.save_replies:
             self._save_replies(server_round, ups, agg)
         return agg
+
+    def max_weight(self) -> float:
+        """The weight cap as a multiple of the equal share (0: none): ``max-weight``; -1 (the default):
+        ``CUBE_CAP`` for the cube strategies, none for FedAvg and FedProx."""
+        m = float(self.cfg.max_weight)
+        return (CUBE_CAP if self.cfg.strategy in CUBE_STRATEGIES else 0.0) if m < 0 else m
 
     def _save_replies(self, server_round: int, ups: list[ClientUpdate], agg: Aggregate) -> None:
         d = self.out / "replies"
@@ -220,26 +273,46 @@ class Coordinator:
         if row.get("round_s") is not None:
             parts.append(f"{row['round_s']:.2f} s (clients busy {row['client_busy_s']:.2f} s, "
                          f"training {row['client_train_busy_s']:.2f} s)")
+        if row.get("rejected"):
+            parts.append(f"rejected {','.join(row['rejected'])}")
+        if row.get("skipped"):
+            parts.append("SKIPPED")
         if row.get("test_mean_mae") is not None:
             parts.append(f"test MAE {row['test_mean_mae']:.4f} N m")
         print("  ".join(parts), flush=True)
+
+    def rejected_counts(self) -> dict[str, int]:
+        """Rejected replies per kind over all rounds so far."""
+        out: dict[str, int] = {}
+        for r in self.state.rows:
+            for item in r.get("rejected_kinds") or []:
+                k, n = item.split("=")
+                out[k] = out.get(k, 0) + int(n)
+        return out
 
     def finish(self) -> dict[str, Any]:
         """Save the final global model (RUN/model) and RUN/summary.json; returns the summary."""
         report = self.evaluate_global()
         rows = self.state.rows
         done = rows[self.resumed_at:]
+        if done and all(r.get("skipped") for r in done):
+            raise FederatedRunError(f"no round of the run could be aggregated: round(s) "
+                                    f"{', '.join(str(r['round']) for r in done)} each had fewer than "
+                                    f"min-replies {self.min_replies()} valid replies (metrics.csv): "
+                                    + "; ".join(dict.fromkeys(x for r in done for x in r.get("rejections", []))))
         fracs = [r["overhead_fraction"] for r in done if r.get("overhead_fraction") is not None]
         tfracs = [r["overhead_train_fraction"] for r in done if r.get("overhead_train_fraction") is not None]
+        ok = [r for r in done if not r.get("skipped")]
         summary = {
             "rounds": self.state.round, "strategy": self.cfg.strategy, "model": self.cfg.model, "pool": self.cfg.pool,
             "test": report, "prior_test": self._prior, "startup_s": self.startup_s,
             "median_overhead_fraction": statistics.median(fracs) if fracs else None,
             "median_overhead_train_fraction": statistics.median(tfracs) if tfracs else None,
-            "median_round_s": statistics.median(r["round_s"] for r in done) if fracs else None,
-            "median_client_busy_s": statistics.median(r["client_busy_s"] for r in done) if fracs else None,
-            "median_client_train_busy_s": statistics.median(r["client_train_busy_s"] for r in done) if fracs else None,
+            "median_round_s": statistics.median(r["round_s"] for r in ok) if fracs else None,
+            "median_client_busy_s": statistics.median(r["client_busy_s"] for r in ok) if fracs else None,
+            "median_client_train_busy_s": statistics.median(r["client_train_busy_s"] for r in ok) if fracs else None,
             "resumed_at": self.resumed_at or None, "total_s": time.time() - self.started,
+            "rejected": self.rejected_counts(), "skipped_rounds": [r["round"] for r in rows if r.get("skipped")],
         }
         save_checkpoint(self.out / "model", self.model, robot=self.robot, window=self.wcfg,
                         training=self.cfg.to_dict(), metrics={"federated": summary},

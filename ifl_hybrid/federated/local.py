@@ -17,6 +17,7 @@ Per round (``train_round``):
 3. Its cube: forward kinematics of every sample it holds this round (model rate),
    min and max corner, m, in the arm's base frame.
 4. ``train_local`` from the global weights with the round's seed (and FedProx mu).
+5. Tests and measurements only: the fault the server injected (``faults.apply_fault``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from ifl_hybrid.cubes import BoundingCube
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.data.windows import PreparedTrajectory, Split, WindowConfig, prepare_files, split_windows
 from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.faults import apply_fault
 from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import paper_scaling
@@ -48,7 +50,8 @@ class LocalTask:
 
     ``seed``: this client's training seed this round; ``split_seed``: the run seed (validation
     blocks); ``segments_used`` / ``segments``: online learning (0 = all data); ``pool`` and
-    ``data_dir``: how a simulated client finds its pool member.
+    ``data_dir``: how a simulated client finds its pool member; ``fault``: an injected fault
+    (``faults.py``; "" for none).
     """
 
     model: dict[str, Any] = field(default_factory=lambda: ModelConfig().to_dict())
@@ -69,6 +72,7 @@ class LocalTask:
     validate: bool = True
     pool: str | None = None
     data_dir: str | None = None
+    fault: str = ""
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LocalTask:
@@ -205,4 +209,5 @@ def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.n
         metrics["val-mean-mae"] = float(evaluate(model, split.val)["mean_mae"])
     metrics["seconds"] = time.time() - t_start
     arrays = {k: v.detach().cpu().numpy() for k, v in model.state_dict().items()}
-    return LocalResult(arrays, len(split.train), cube, metrics)
+    arrays, windows, cube = apply_fault(task.fault, arrays, len(split.train), cube, global_arrays, task.seed)
+    return LocalResult(arrays, windows, cube, metrics)

@@ -28,7 +28,8 @@ from typing import Any
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.federated.pools import POOL_NAMES, build_pool
 from ifl_hybrid.federated.state import STATE_FILE, load_state
-from ifl_hybrid.federated.strategies import check_strategy
+from ifl_hybrid.federated.strategies import check_robust, check_strategy
+from ifl_hybrid.federated.validation import DEFAULT_MIN_VOLUME
 from ifl_hybrid.provenance import run_metadata, write_json_atomic
 
 RUN_SETTINGS = ("rounds", "eval_every", "out", "client_cpus", "ray_cpus", "round_timeout", "poll_interval",
@@ -79,6 +80,17 @@ class FederatedConfig:
     expected_clients: int = 0          # deployment: SuperNodes to wait for (default: the pool's size)
     save_replies: bool = False         # keep every round's client arrays in RUN/replies (tests)
     verbose: bool = False              # Flower's and Ray's own logs
+    # faults and adversaries (docs/robustness.md)
+    min_replies: int = 0               # valid replies a round needs, else it is skipped (0: ceil(clients/round / 2))
+    max_update_norm: float = 0.0       # reject a reply whose ||w - w_global||_2 exceeds it (0: no bound)
+    cube_checks: bool = True           # cube strategies: reject cubes below cube-min-volume or outside reach
+    cube_min_volume: float = DEFAULT_MIN_VOLUME  # m^3
+    max_weight: float = -1.0           # cap on a client's weight, x the equal share (0: none; -1: 2 for cubes)
+    robust: str = "none"               # none | trimmed-mean | median (coordinate-wise, weighted)
+    trim: float = 0.25                 # trimmed-mean: fraction cut at each end
+    dp_clip: float = 0.0               # DP: clip each update to this L2 norm (0: off)
+    dp_noise: float = 0.0              # DP: noise multiplier z (std z * dp-clip * max weight)
+    faults: str = ""                   # fault injection "CLIENT:ROUND:KIND[=VALUE],..." (faults.py)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -122,6 +134,31 @@ def _int(name: str, v: Any, low: int) -> None:
         raise ConfigError(f"{name.replace('_', '-')} must be an integer >= {low}, got {v!r}")
 
 
+def _check_robustness(cfg: FederatedConfig) -> None:
+    from ifl_hybrid.federated.faults import parse_faults
+
+    _int("min_replies", cfg.min_replies, 0)
+    if cfg.min_replies > cfg.clients_per_round:
+        raise ConfigError(f"min-replies ({cfg.min_replies}) is larger than clients-per-round "
+                          f"({cfg.clients_per_round})")
+    for name in ("max_update_norm", "cube_min_volume", "dp_clip", "dp_noise"):
+        v = getattr(cfg, name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+            raise ConfigError(f"{name.replace('_', '-')} must be a number >= 0, got {v!r}")
+    m = cfg.max_weight
+    if isinstance(m, bool) or not isinstance(m, int | float) or not (m in (-1, 0) or 1 <= m < math.inf):
+        raise ConfigError(f"max-weight must be -1 (default), 0 (no cap) or >= 1 (times the equal share), got {m!r}")
+    check_robust(cfg.robust)
+    if not (isinstance(cfg.trim, int | float) and 0 <= cfg.trim < 0.5):
+        raise ConfigError(f"trim must be in [0, 0.5), got {cfg.trim!r}")
+    if cfg.dp_noise > 0 and cfg.dp_clip <= 0:
+        raise ConfigError("dp-noise needs dp-clip > 0 (the noise is calibrated to the clipping norm)")
+    if cfg.dp_noise > 0 and cfg.robust != "none":
+        raise ConfigError(f"dp-noise is calibrated for the weighted average; it cannot be used with robust "
+                          f"{cfg.robust!r}")
+    parse_faults(cfg.faults)
+
+
 def validate(cfg: FederatedConfig):  # type: ignore[no-untyped-def]
     """Check every setting before anything starts; returns the pool (None in deployment)."""
     from ifl_hybrid.data.windows import WindowConfig
@@ -147,6 +184,7 @@ def validate(cfg: FederatedConfig):  # type: ignore[no-untyped-def]
         raise ConfigError("client-cpus, round-timeout and poll-interval must be > 0")
     if not cfg.out:
         raise ConfigError("no run folder: give --out RUN")
+    _check_robustness(cfg)
     ModelConfig(cfg.model, hidden=cfg.hidden, window=cfg.window, prior_feature=cfg.prior_feature, spring=cfg.spring)
     WindowConfig(cfg.window, cfg.stride, cfg.rate, cfg.val_fraction)
     TrainConfig(cfg.local_epochs, cfg.lr, cfg.batch_size, 0, cfg.mu, cfg.device, cfg.threads)
@@ -198,10 +236,19 @@ def resume_config(run: str | os.PathLike[str], overrides: dict[str, Any]) -> Fed
     return replace(cfg, **{k: v for k, v in overrides.items() if k in RUN_SETTINGS}, out=str(run))
 
 
+ACTOR_RESTARTS, TASK_RETRIES = -1, 1
+"""Ray restarts a client actor whose process died (without limit) and retries a message once. Flower's
+actor pool keeps a dead actor and hands it later messages, which then all fail (measured: after one
+crash, every later message to that actor, half of each round on 2 actors); messages sent while it
+restarts fail too unless retried. Flower passes ``client_resources`` on to Ray's ``actor.options``,
+so ``max_restarts`` and ``max_task_retries`` there make a died client fail only its own reply."""
+
+
 def backend_config(cfg: FederatedConfig) -> dict[str, Any]:
-    """Ray settings: CPUs per client actor and for Ray, quiet unless verbose."""
+    """Ray settings: CPUs per client actor (restarted when it dies) and for Ray, quiet unless verbose."""
     ray_cpus = int(cfg.ray_cpus or os.cpu_count() or 1)
-    return {"client_resources": {"num_cpus": min(float(cfg.client_cpus), ray_cpus), "num_gpus": 0.0},
+    return {"client_resources": {"num_cpus": min(float(cfg.client_cpus), ray_cpus), "num_gpus": 0.0,
+                                 "max_restarts": ACTOR_RESTARTS, "max_task_retries": TASK_RETRIES},
             "init_args": {"num_cpus": ray_cpus, "include_dashboard": False,
                           "logging_level": "INFO" if cfg.verbose else "ERROR", "log_to_driver": bool(cfg.verbose)}}
 

@@ -4,9 +4,11 @@ One strategy class, ``IflStrategy``, a subclass of ``flwr.serverapp.strategy.Fed
 (so Flower's reply checks, timeouts and failure handling stay in use), serves all four
 strategies: it overrides the sampling (``configure_train``: the Coordinator's seeded
 choice of clients, one message per client with its own task) and the aggregation
-(``aggregate_train``: the replies as ``ClientUpdate``s -> ``strategies.aggregate``). Any
-failed or missing reply fails the run (a round is never aggregated from part of its
-clients, so a resumed run stays identical); the state of the last full round is on disk.
+(``aggregate_train``: the replies as ``ClientUpdate``s -> ``Coordinator.aggregate``). A
+failed reply (Flower's error reply: the client raised, or its process died), a missing one
+(no reply within ``round-timeout``) or a malformed one is a ``Rejection`` of that client; the
+Coordinator checks the others (``validation.py``), aggregates the valid ones or skips the
+round, and records every rejection in the round's row (docs/robustness.md).
 
 Before round 1 a query round asks every node which client it is (``client_app.query``),
 so client sampling never depends on Flower's random node ids.
@@ -32,6 +34,7 @@ from flwr.serverapp.strategy import FedAvg
 
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
 from ifl_hybrid.federated.strategies import ClientUpdate
+from ifl_hybrid.federated.validation import Rejection
 
 TASK_KEY = "task"
 
@@ -47,8 +50,16 @@ def from_arrayrecord(record: ArrayRecord) -> dict[str, np.ndarray]:
 def _reason(text: str) -> str:
     """The client's own message out of Flower's error reason (which may hold a whole traceback)."""
     found = re.findall(r"Message: (.+)", text)
+    died = re.search(r"ray\.exceptions\.(\w*Actor\w*)", text)
+    if died and not found:
+        return f"the client's process died ({died.group(1)})"
     lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
     return (found[-1] if found else lines[-1] if lines else text).strip().rstrip("'>")
+
+
+def _error_kind(reason: str) -> str:
+    """``crash`` when the client's process died (the simulation's Ray actor), else ``error``."""
+    return "crash" if re.search(r"ray\.exceptions\.\w*Actor", reason) else "error"
 
 
 def _errors(replies: list[Message], names: dict[int, str] | None = None) -> list[str]:
@@ -87,24 +98,33 @@ class IflStrategy(FedAvg):
                         ) -> tuple[ArrayRecord | None, MetricRecord | None]:
         r = self.offset + server_round
         t0, sent = self._sent.pop(r)
-        replies = list(replies)
-        valid, failed = self._check_and_log_replies(replies, is_train=True)
-        if failed or len(valid) != len(sent):
-            missing = len(sent) - len(valid) - len(failed)
-            why = _errors(failed, {self.nodes[i]: self.coord.names[i] for i in sent})
-            if missing:
-                why.append(f"{missing} client(s) did not reply within {self.coord.cfg.round_timeout:g} s")
-            raise FederatedRunError(f"round {r} failed: " + "; ".join(why))
+        replies = [m for m in replies if m.metadata.src_node_id in {self.nodes[i] for i in sent}]
+        # Flower's own check (errors logged) without its consistency check, which raises for the
+        # whole round when one reply differs: each reply is checked on its own below
+        valid, failed = self._check_and_log_replies(replies, is_train=True, validate=False)
+        pos = {self.nodes[i]: i for i in sent}
+        name = {self.nodes[i]: self.coord.names[i] for i in sent}
+        rejected = [Rejection(name[m.metadata.src_node_id], _error_kind(m.error.reason or ""),
+                              _reason(m.error.reason or "")) for m in failed]
+        got = {m.metadata.src_node_id for m in replies}
+        rejected += [Rejection(self.coord.names[i], "timeout",
+                               f"no reply within round-timeout {self.coord.cfg.round_timeout:g} s")
+                     for i in sent if self.nodes[i] not in got]
         updates = []
         for m in valid:
-            cube = m.content.config_records["cube"]
-            metrics = dict(m.content.metric_records["metrics"])
-            arrays = from_arrayrecord(m.content.array_records["arrays"])
-            updates.append(ClientUpdate(str(cube["name"]), int(cube["index"]), arrays,  # type: ignore[arg-type]
-                                        int(metrics["num-examples"]),  # type: ignore[arg-type]
-                                        np.array([cube["lo"], cube["hi"]], dtype=float), metrics))
-        agg = self.coord.aggregate(r, updates, time.perf_counter() - t0)
+            node = m.metadata.src_node_id
+            try:  # who sent it is the server's knowledge (node -> client), not the reply's claim
+                cube = m.content.config_records["cube"]
+                metrics = dict(m.content.metric_records["metrics"])
+                arrays = from_arrayrecord(m.content.array_records["arrays"])
+                updates.append(ClientUpdate(name[node], pos[node], arrays, metrics.get("num-examples"),  # type: ignore[arg-type]
+                                            np.array([cube["lo"], cube["hi"]], dtype=float), metrics))
+            except (KeyError, TypeError, ValueError) as exc:
+                rejected.append(Rejection(name[node], "format", f"malformed reply ({type(exc).__name__}: {exc})"))
+        agg = self.coord.aggregate(r, updates, time.perf_counter() - t0, rejected)
         row = self.coord._pending[r]
+        if agg is None:  # skipped: Flower keeps the previous global arrays
+            return None, None
         summary = MetricRecord({"train-loss": float(row["train_loss"] or 0.0), "windows": int(sum(row["windows"]))})
         return to_arrayrecord(agg.arrays), summary
 

@@ -32,7 +32,8 @@ FORMAT = "ifl_hybrid.federated.state/1"
 METRIC_COLUMNS = ("round", "clients", "weights", "windows", "train_loss", "val_mean_mae", "client_train_s",
                   "client_busy_s", "client_train_busy_s", "round_s", "overhead_s", "overhead_fraction",
                   "overhead_train_fraction",
-                  "server_s", "segments", "test_mean_mae")
+                  "server_s", "segments", "test_mean_mae", "valid", "skipped", "rejected", "rejected_kinds",
+                  "update_norms", "dp_noise_std")
 """Per-round CSV columns: clients/weights/windows/segments are ';'-joined per client (pool order);
 train_loss and val_mean_mae (N m) are means weighted by the aggregation weights; seconds:
 client_train_s = sum of the clients' train_local times; client_busy_s / client_train_busy_s = time
@@ -40,7 +41,10 @@ at least one client was in its handler / in training (union of intervals, one cl
 round_s = wall time from sending the round's messages to the aggregated weights; overhead_s =
 round_s - client_busy_s (Flower's and Ray's share: messages, serialisation, dispatch, polling),
 overhead_fraction = overhead_s / round_s; overhead_train_fraction = (round_s - client_train_busy_s) /
-round_s (also counts the clients' own data loading); server_s = evaluation and checkpoint after it."""
+round_s (also counts the clients' own data loading); server_s = evaluation and checkpoint after it;
+valid = replies that passed the checks, skipped = 1 when fewer than min-replies did (the previous
+global model kept), rejected = ``client:kind`` per rejected reply, rejected_kinds = ``kind=count``,
+update_norms = ||w_c - w_global||_2 per aggregated client, dp_noise_std = the DP noise's std."""
 
 
 def fingerprint(config: Mapping[str, Any]) -> str:

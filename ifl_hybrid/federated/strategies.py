@@ -14,6 +14,18 @@ with the weights a_c of ``aggregation_weights``:
 - ``fedcube``: a_c proportional to T_c * Q_c (T_c the cube weight of ``fedcube_weights``);
 - ``fedcubenq``: a_c = T_c / sum T (paper eq. 4), recomputed over each round's clients.
 
+Options against faulty or adversarial clients (all off by default but the weight cap of
+the cube strategies; see docs/robustness.md), applied in this order by ``aggregate``:
+
+- ``cap_weights``: no client's weight above ``max_weight`` times the equal share 1/C
+  (water-filling: the excess goes to the others in proportion to their weights);
+- ``clip_update`` (DP, ``dp_clip`` C > 0): each update w_c - w_global scaled to norm <= C;
+- ``robust``: ``none`` (the weighted average), ``trimmed-mean`` (per coordinate, drop the
+  floor(trim C) lowest and highest values, weighted average of the rest with their weights
+  renormalised) or ``median`` (per coordinate, the weighted median);
+- ``dp_noise`` z > 0: Gaussian noise of std z C max_c a_c on every aggregated weight
+  (Flower's z C / C_sampled for equal weights: the most one clipped client moves the average).
+
 Everything the server decides is derived from (run seed, round, client index), so a
 resumed run replays the same choices from the round number alone.
 """
@@ -31,6 +43,9 @@ from ifl_hybrid.federated.fedcube import PAPER_HIGH, PAPER_LOW, fedcube_weights
 
 STRATEGIES = ("fedavg", "fedprox", "fedcube", "fedcubenq")
 CUBE_STRATEGIES = ("fedcube", "fedcubenq")
+ROBUST = ("none", "trimmed-mean", "median")
+CUBE_CAP = 2.0
+"""Default weight cap of FedCube and FedCubeNQ, a multiple of the equal share 1/C (docs/robustness.md)."""
 
 
 def check_strategy(name: str) -> str:
@@ -118,19 +133,132 @@ class Aggregate:
     arrays: dict[str, np.ndarray]
     weights: np.ndarray
     clients: tuple[str, ...]
+    noise_std: float = 0.0
+    update_norms: tuple[float, ...] = ()
 
 
 def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PAPER_LOW,
-              high: float = PAPER_HIGH) -> Aggregate:
+              high: float = PAPER_HIGH, max_weight: float = 0.0, robust: str = "none", trim: float = 0.25,
+              reference: Mapping[str, np.ndarray] | None = None, dp_clip: float = 0.0, dp_noise: float = 0.0,
+              noise_seed: Sequence[int] | int | None = None) -> Aggregate:
     """The global arrays of a round from its clients' updates (sorted by client index first,
-    so the float summation order never depends on the order replies arrived in)."""
+    so the float summation order never depends on the order replies arrived in).
+
+    ``max_weight`` (0: no cap), ``robust``, ``trim``, ``dp_clip`` and ``dp_noise`` as in the
+    module docstring; ``reference``: the global arrays the round started from (needed by
+    ``dp_clip`` and reported update norms); ``noise_seed``: seeds the DP noise."""
     ups = sorted(updates, key=lambda u: (u.index, u.name))
     if not ups:
         raise ConfigError("no client updates to aggregate")
     names = [u.name for u in ups]
     cubes = np.stack([np.asarray(u.cube, float).reshape(2, 3) for u in ups])
     w = aggregation_weights(strategy, [u.windows for u in ups], cubes, low=low, high=high, labels=names)
-    return Aggregate(weighted_average([u.arrays for u in ups], w), w, tuple(names))
+    if max_weight > 0:
+        w = cap_weights(w, max_weight / len(ups))
+    arrays = [u.arrays for u in ups]
+    norms: tuple[float, ...] = ()
+    if reference is not None:
+        norms = tuple(_norm({k: np.asarray(a[k], np.float64) - np.asarray(v, np.float64) for k, v in reference.items()})
+                      for a in arrays)
+    if dp_clip > 0:
+        if reference is None:
+            raise ConfigError("dp-clip needs the round's global arrays (reference)")
+        arrays = [clip_update(a, reference, dp_clip) for a in arrays]
+    key = check_robust(robust)
+    if key == "none":
+        out = weighted_average(arrays, w)
+    elif key == "trimmed-mean":
+        out = _coordinatewise(arrays, w, lambda x, ww: weighted_trimmed_mean(x, ww, trim))
+    else:
+        out = _coordinatewise(arrays, w, weighted_median)
+    std = 0.0
+    if dp_noise > 0:
+        if dp_clip <= 0:
+            raise ConfigError("dp-noise needs dp-clip > 0 (the noise is calibrated to the clipping norm)")
+        std = float(dp_noise * dp_clip * np.max(w))
+        rng = np.random.default_rng(noise_seed)
+        out = {k: (v.astype(np.float64) + rng.normal(0.0, std, v.shape)).astype(v.dtype) for k, v in out.items()}
+    return Aggregate(out, w, tuple(names), std, norms)
+
+
+def check_robust(name: str) -> str:
+    """The robust-aggregation name; ConfigError naming the known ones otherwise."""
+    key = str(name).lower()
+    if key not in ROBUST:
+        raise ConfigError(f"unknown robust {name!r}; robust: {', '.join(ROBUST)}")
+    return key
+
+
+def cap_weights(weights: Sequence[float] | np.ndarray, cap: float) -> np.ndarray:
+    """Weights (summing to 1) with none above ``cap``: each capped one is set to ``cap`` and the
+    excess shared by the others in proportion to their weights, repeated until none exceeds it
+    (water-filling). ``cap`` >= 1 / C (else no weights summing to 1 fit under it)."""
+    a = np.asarray(weights, dtype=float)
+    a = a / a.sum()
+    if cap * a.shape[0] < 1 - 1e-12:
+        raise ConfigError(f"a weight cap of {cap:g} cannot hold {a.shape[0]} weights summing to 1")
+    capped = np.zeros(a.shape, dtype=bool)
+    while True:
+        free = ~capped
+        rest = 1.0 - cap * capped.sum()
+        w = np.where(capped, cap, a * rest / a[free].sum() if free.any() else 0.0)
+        over = free & (w > cap * (1 + 1e-12))
+        if not over.any():
+            return w
+        capped |= over
+
+
+def _norm(arrays: Mapping[str, np.ndarray]) -> float:
+    return float(np.sqrt(sum(float(np.sum(np.square(np.asarray(v, np.float64)))) for v in arrays.values())))
+
+
+def clip_update(arrays: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarray], clip: float
+                ) -> dict[str, np.ndarray]:
+    """w_ref + (w - w_ref) min(1, clip / ||w - w_ref||_2) (norm over all arrays), in the arrays' dtypes."""
+    delta = {k: np.asarray(arrays[k], np.float64) - np.asarray(v, np.float64) for k, v in reference.items()}
+    n = _norm(delta)
+    scale = min(1.0, clip / n) if n > 0 else 1.0
+    return {k: (np.asarray(reference[k], np.float64) + scale * d).astype(np.asarray(arrays[k]).dtype)
+            for k, d in delta.items()}
+
+
+def weighted_trimmed_mean(x: np.ndarray, w: np.ndarray, trim: float) -> np.ndarray:
+    """Per column of x (C, P): drop the floor(trim C) smallest and largest values, weighted mean of
+    the rest with their weights w (C,) renormalised; shape (P,)."""
+    c = x.shape[0]
+    cut = int(np.floor(trim * c))
+    if not 0 <= trim < 0.5 or c - 2 * cut < 1:
+        raise ConfigError(f"trim must be in [0, 0.5) and leave a client, got {trim} with {c} clients")
+    order = np.argsort(x, axis=0, kind="stable")
+    xs = np.take_along_axis(x, order, axis=0)[cut:c - cut]
+    ws = np.asarray(w, float)[order][cut:c - cut]
+    return np.sum(xs * ws, axis=0) / np.sum(ws, axis=0)
+
+
+def weighted_median(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Per column of x (C, P) the weighted median with weights w (C,): the smallest value whose
+    cumulative weight reaches half the total; the mean of it and the next when it is exactly half
+    (so equal weights give numpy's median); shape (P,)."""
+    order = np.argsort(x, axis=0, kind="stable")
+    xs = np.take_along_axis(x, order, axis=0)
+    ws = np.asarray(w, float)[order]
+    cum = np.cumsum(ws, axis=0) / np.sum(ws, axis=0)
+    i = np.argmax(cum >= 0.5 - 1e-12, axis=0)
+    cols = np.arange(x.shape[1])
+    lo = xs[i, cols]
+    tie = np.abs(cum[i, cols] - 0.5) <= 1e-12
+    hi = xs[np.minimum(i + 1, x.shape[0] - 1), cols]
+    return np.where(tie, 0.5 * (lo + hi), lo)
+
+
+def _coordinatewise(arrays: Sequence[Mapping[str, np.ndarray]], weights: np.ndarray, fn: Any
+                    ) -> dict[str, np.ndarray]:
+    out = {}
+    for k in arrays[0]:
+        ref = np.asarray(arrays[0][k])
+        x = np.stack([np.asarray(a[k], np.float64).reshape(-1) for a in arrays])
+        out[k] = np.asarray(fn(x, np.asarray(weights, float))).reshape(ref.shape).astype(ref.dtype)
+    return out
 
 
 # ---------------------------------------------------------------------- round plan
