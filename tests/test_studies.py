@@ -12,7 +12,7 @@ import pytest
 
 from ifl_hybrid.cli import main
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.studies import build_report, load_results, load_study, run_study
+from ifl_hybrid.studies import build_report, load_results, load_study
 from ifl_hybrid.studies.report import anova, judge, summarise
 
 STUDY = """

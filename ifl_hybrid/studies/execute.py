@@ -83,9 +83,26 @@ def run_settings(study: Study, variant: Variant, seed: int, data: Path, device: 
     return s
 
 
-def _result(study: Study, variant: Variant, seed: int, payload: dict[str, Any]) -> dict[str, Any]:
+def device_name(device: str) -> str:
+    """The device a run trains on, in words: ``cpu`` or ``cuda:0 (NVIDIA H100 ...)``."""
+    import torch
+
+    from ifl_hybrid.training import resolve_device
+
+    d = resolve_device(device)
+    if d.type == "cuda":
+        return f"{d} ({torch.cuda.get_device_name(d)})"
+    try:
+        model = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                     if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        model = "unknown CPU"
+    return f"cpu ({model}, {os.cpu_count()} cores)"
+
+
+def _result(study: Study, variant: Variant, seed: int, payload: dict[str, Any], device: str) -> dict[str, Any]:
     out = {"study": study.name, "profile": study.profile, "variant": variant.name, "method": variant.method,
-           "model": variant.model, "pool": variant.pool, "seed": seed} | payload
+           "model": variant.model, "pool": variant.pool, "seed": seed, "device": device_name(device)} | payload
     out["provenance"] = run_metadata()
     write_json_atomic(study.run_dir(variant, seed) / RESULT_FILE, out)
     return out
@@ -205,7 +222,7 @@ def run_study(study: Study, only: list[str] | None = None, device: str = "auto",
         t0 = time.perf_counter()
         try:
             epochs = int(v.settings.get("central_epochs", v.settings.get("rounds", 10)))
-            r = _result(study, v, seed, train_centralised(run_settings(study, v, seed, data, device), epochs))
+            r = _result(study, v, seed, train_centralised(run_settings(study, v, seed, data, device), epochs), device)
             counts["done"] += 1
             line(v, seed, f"test MAE {r['test']['mean_mae']:.4f} N m ({time.perf_counter() - t0:.0f} s)")
         except IflHybridError as exc:
@@ -230,13 +247,13 @@ def run_study(study: Study, only: list[str] | None = None, device: str = "auto",
                 line(v, seed, f"failed: {res}")
                 continue
             r = _result(study, v, seed, {"test": res["test"], "prior_test": res.get("prior_test"),
-                                         "rounds": res["rounds"], "seconds": res.get("total_s")})
+                                         "rounds": res["rounds"], "seconds": res.get("total_s")}, device)
             counts["done"] += 1
             line(v, seed, f"test MAE {r['test']['mean_mae']:.4f} N m")
         print(f"study {study.name}: pool {pool} took {time.perf_counter() - t0:.0f} s", flush=True)
     for v, seed in [p for p in pending if p[0].method == "tracking"]:
         try:
-            r = _result(study, v, seed, track_models(study, v, seed))
+            r = _result(study, v, seed, track_models(study, v, seed), "cpu")
             counts["done"] += 1
             ee = ", ".join(f"{m} {x['ee_rms_mm']:.3f}" for m, x in r["tracking"].items())
             line(v, seed, f"EE RMS mm: {ee}")
