@@ -178,6 +178,23 @@ def test_faults_injected_are_survived(data, tmp_path, capsys):
     assert model is not None
 
 
+@pytest.mark.slow
+def test_straggler_past_the_round_timeout_is_a_dropout_and_the_run_goes_on(data, tmp_path, capsys):
+    """Client 10 sleeps 45 s in round 1 (seed 0: clients 7, 10, 14, 16) with a 20 s round timeout:
+    round 1 is aggregated from the other three, round 2 is complete, the late reply is never used."""
+    run = tmp_path / "straggler"
+    cfg = _toml(tmp_path / "run.toml", **{"round-timeout": 20.0})
+    rc = main(["federate", "--config", str(cfg), "--data", str(data), "--pool", "all", "--strategy", "fedavg",
+               "--rounds", "2", "--eval-every", "2", "--seed", "0", "--faults", "10:1:delay=45", "--out", str(run),
+               *TINY])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    rows = load_state(run).rows
+    assert rows[0]["rejected_kinds"] == ["timeout=1"] and rows[0]["valid"] == 3
+    assert rows[1]["valid"] == 4 and rows[1].get("rejected_kinds", []) == []
+    assert json.loads((run / "summary.json").read_text())["rejected"] == {"timeout": 1}
+
+
 @pytest.mark.parametrize("flags, message", [
     (["--pool", "everything"], "unknown pool 'everything'"),
     (["--strategy", "fedsgd"], "unknown strategy 'fedsgd'"),
