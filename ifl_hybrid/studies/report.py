@@ -154,15 +154,21 @@ def boxplots(study: Study, summary: dict[str, dict[str, Any]]) -> list[Path]:
         if not learn:
             break
         panels = list(dict.fromkeys(v.name.split("/")[0] for v in learn))
-        fig, axes = plt.subplots(1, len(panels), figsize=(max(4.0, 3.2 * len(panels)), 4.2), squeeze=False)
-        for ax, panel in zip(axes[0], panels, strict=True):
-            vs = [v for v in learn if v.name.split("/")[0] == panel]
-            ax.boxplot([summary[v.name][key]["values"] for v in vs], showmeans=True)
-            ax.set_xticks(range(1, len(vs) + 1), ["/".join(v.name.split("/")[1:]) or v.name for v in vs],
-                          rotation=60, ha="right", fontsize=8)
-            ax.set_title(panel)
-            ax.grid(axis="y", alpha=0.3)
-        axes[0][0].set_ylabel(label)
+        models = list(dict.fromkeys(v.model for v in learn))
+        fig, axes = plt.subplots(len(models), len(panels), figsize=(max(4.0, 3.0 * len(panels)), 3.4 * len(models)),
+                                 squeeze=False)
+        for row, model in enumerate(models):
+            for ax, panel in zip(axes[row], panels, strict=True):
+                vs = [v for v in learn if v.name.split("/")[0] == panel and v.model == model]
+                if not vs:
+                    ax.set_visible(False)
+                    continue
+                ax.boxplot([summary[v.name][key]["values"] for v in vs], showmeans=True)
+                names = ["/".join(p for p in v.name.split("/")[1:] if p != model) or v.name for v in vs]
+                ax.set_xticks(range(1, len(vs) + 1), names, rotation=45, ha="right", fontsize=8)
+                ax.set_title(f"{panel}, {model}", fontsize=9)
+                ax.grid(axis="y", alpha=0.3)
+            axes[row][0].set_ylabel(label, fontsize=8)
         fig.suptitle(f"{study.title} ({study.profile}, {study.seeds} seeds)", fontsize=10)
         fig.tight_layout()
         paths.append(save_figure_atomic(fig, study.results / f"boxplot_{key}.png", dpi=110))
@@ -283,7 +289,7 @@ def _claim_numbers(c: dict[str, Any]) -> str:
                 + (f" (paper {100 * exp:.0f} %)" if exp is not None else "") + (f", p = {p:.3g}" if p is not None else ""))
     if c["kind"] == "close":
         return f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, gap {_num(100 * (c.get('relative_gap') or 0), 1)} % (within {100 * c['within']:.0f} %)"
-    means = " < ".join(f"{n} {_num(m)}" for n, m in zip(c["variants"], c["mae"], strict=True))
+    means = ", ".join(f"{n} {_num(m)}" for n, m in zip(c["variants"], c["mae"], strict=True))
     if c["kind"] == "stable":
         return f"{means}; spread {_num(100 * (c.get('spread') or 0), 1)} % (within {100 * c['within']:.0f} %)"
     return means
