@@ -213,7 +213,7 @@ def build_report(study: Study) -> Path:
     tests = [anova(summary, a, b) for spec in study.anova for m in _models(study)
              for a, b in [_expand([str(spec["a"]), str(spec["b"])], m)] if a in summary and b in summary]
     claims = [judge(c, summary, m) for c in study.claims for m in
-              (_models(study) if any("{model}" in str(x) for x in c.values()) else [_models(study)[0]])]
+              (_models(study) if any("{model}" in str(x) for x in c.values()) else ["-"])]
     res = study.results
     write_json_atomic(res / "results.json", {"variants": summary, "profile": study.profile, "seeds": study.seeds})
     write_text_atomic(res / "results.csv", _csv(study, summary))
