@@ -237,7 +237,7 @@ def _markdown(study: Study, summary: dict[str, dict[str, Any]], tests: list[dict
              f"on {meta['platform']}.", ""]
     ds = study.dataset
     lines += [f"Dataset: {ds.get('kind', 'sim')}" + (f", {ds.get('path')}" if ds.get("path") else
-                                                    f" (simulated, {study.profile} profile, seed {ds.get('seed', 0)})"),
+                                                    f" (simulated, {study.data_profile} profile, seed {ds.get('seed', 0)})"),
               ""]
     learn = [v for v in study.variants if v.method != "tracking"]
     if learn:

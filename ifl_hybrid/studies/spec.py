@@ -9,7 +9,8 @@ The file (keys with dashes, as everywhere)::
     seed = 0
     [defaults]                 # every run: FederatedConfig keys, plus central-epochs (centralised runs)
     clients-per-round = 4
-    [profiles.quick]           # per profile: seeds and any run key
+    [profiles.quick]           # per profile: seeds, any run key; any other name too, e.g.
+                               # [profiles.long] with data-profile = "quick" (the simulated dataset)
     seeds = 5
     rounds = 30
     [matrix]                   # variants = the product of the lists; name from the pattern
@@ -40,6 +41,7 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.strategies import STRATEGIES
 
 PROFILES = ("quick", "paper")
+"""The profiles every study has; a study may define more (``data-profile`` names their dataset)."""
 METHODS = ("centralised", *STRATEGIES, "tracking")
 STUDY_FILE = "study.toml"
 STUDY_KEYS = {"central_epochs", "method", "models", "motion", "workspace", "duration", "name"}
@@ -75,6 +77,7 @@ class Study:
     title: str
     profile: str
     seeds: int
+    data_profile: str
     dataset: dict[str, Any]
     variants: tuple[Variant, ...]
     paper: dict[str, dict[str, float]]
@@ -123,12 +126,14 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: {exc}") from None
-    if profile not in PROFILES:
-        raise ConfigError(f"unknown profile {profile!r}; profiles: {', '.join(PROFILES)}")
     profiles = raw.get("profiles", {})
     if profile not in profiles:
-        raise ConfigError(f"{path}: no [profiles.{profile}] table")
+        raise ConfigError(f"unknown profile {profile!r}; {path} has: {', '.join(profiles) or 'none'}")
     prof = _keys(profiles[profile])
+    data_profile = str(prof.pop("data_profile", profile))
+    if data_profile not in PROFILES:
+        raise ConfigError(f"{path}: [profiles.{profile}] data-profile must be one of {', '.join(PROFILES)}, "
+                          f"got {data_profile!r}")
     n_seeds = int(seeds if seeds is not None else prof.pop("seeds", 1))
     prof.pop("seeds", None)
     if n_seeds < 1:
@@ -161,7 +166,7 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
     if dataset.get("kind", "sim") not in ("sim", "files"):
         raise ConfigError(f"{path}: [dataset] kind must be sim or files, got {dataset.get('kind')!r}")
     paper = {str(k): dict(v) for k, v in raw.get("paper", {}).items()}
-    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, dataset, tuple(variants), paper,
+    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, data_profile, dataset, tuple(variants), paper,
                  tuple(dict(a) for a in raw.get("anova", [])), tuple(dict(c) for c in raw.get("claims", [])), raw)
 
 
