@@ -85,22 +85,36 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     e.set_defaults(func=_evaluate)
 
 
+def train_on_files(spec: RobotSpec, paths: list[Path], wcfg: WindowConfig, mcfg: ModelConfig, tcfg: TrainConfig,
+                   residual_fraction: float = 0.2, file_rate: float | None = None, progress: bool = True,
+                   validate: bool = True) -> tuple[Any, Any, Any, Any]:
+    """Centralised training on trajectory files: prepare them (model rate, the prior for the hybrid),
+    hold out one validation block per trajectory (from the seed), ``train_local`` (reporting the
+    validation MAE per epoch when ``validate``).
+
+    Returns (arm, model, split, TrainResult); ``ifl-hybrid train`` and the studies' centralised runs.
+    """
+    arm = spec.load()
+    model = build_model(mcfg, paper_scaling(arm, residual_fraction), seed=tcfg.seed)
+    trajs = prepare_files(paths, arm, wcfg.rate_hz, model.make_prior(arm), file_rate)
+    split = split_windows(trajs, wcfg, seed=tcfg.seed)
+    if progress:
+        print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "
+              f"windows at {wcfg.rate_hz:g} Hz; model {mcfg.kind}, device {resolve_device(tcfg.device)}")
+    val = split.val if validate and len(split.val) else None
+    result = train_local(model, split.train, tcfg, val=val, progress=progress)
+    return arm, model, split, result
+
+
 def _train(args: argparse.Namespace) -> int:
     spec = _robot_spec(args)
-    arm = spec.load()
     wcfg = WindowConfig(args.window, args.stride, args.rate, args.val_fraction)
     mcfg = ModelConfig(args.model, window=args.window, prior_feature=args.prior_feature, spring=not args.no_spring,
                        prior_accel=not args.prior_no_accel)
     tcfg = TrainConfig(args.epochs, args.lr, args.batch_size, args.seed, device=args.device, threads=args.threads)
-    model = build_model(mcfg, paper_scaling(arm, args.residual_fraction), seed=args.seed)
     paths = expand_paths(args.data)
-    trajs = prepare_files(paths, arm, wcfg.rate_hz, model.make_prior(arm), args.file_rate)
-    split = split_windows(trajs, wcfg, seed=args.seed)
-    device = resolve_device(args.device)
-    print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "
-          f"windows at {wcfg.rate_hz:g} Hz; model {args.model}, device {device}")
-    result = train_local(model, split.train, tcfg, val=split.val if len(split.val) else None,
-                         progress=not args.no_progress)
+    arm, model, split, result = train_on_files(spec, paths, wcfg, mcfg, tcfg, args.residual_fraction, args.file_rate,
+                                               progress=not args.no_progress)
     reports: dict[str, Any] = {}
     if len(split.val):
         reports[args.model] = evaluate(model, split.val)

@@ -112,27 +112,25 @@ def train_centralised(settings: dict[str, Any], central_epochs: int) -> dict[str
     """One silo holding every file of the pool: ``train_local`` over all of them, tested on the pool's test set."""
     from ifl_hybrid.baseline import RobotSpec
     from ifl_hybrid.checkpoint import save_checkpoint
-    from ifl_hybrid.data.windows import WindowConfig, make_windows, prepare_files, split_windows
+    from ifl_hybrid.data.windows import WindowConfig, make_windows, prepare_files
     from ifl_hybrid.federated.pools import build_pool
     from ifl_hybrid.federated.runner import FederatedConfig
+    from ifl_hybrid.learn_commands import train_on_files
     from ifl_hybrid.models.hybrid import ModelConfig, build_model
     from ifl_hybrid.models.scaling import paper_scaling
-    from ifl_hybrid.training import TrainConfig, evaluate, prior_report, train_local
+    from ifl_hybrid.training import TrainConfig, evaluate, prior_report
 
     cfg = FederatedConfig.from_mapping(settings, "study")
     spec = RobotSpec(cfg.robot, cfg.side)
-    arm = spec.load()
     pool = build_pool(cfg.pool, cfg.data_dir)
     files = list(dict.fromkeys(p.path for c in pool.clients for p in c.pieces))
     wcfg = WindowConfig(cfg.window, cfg.stride, cfg.rate, cfg.val_fraction)
     mcfg = ModelConfig(cfg.model, hidden=cfg.hidden, window=cfg.window, prior_feature=cfg.prior_feature,
                        spring=cfg.spring)
-    model = build_model(mcfg, paper_scaling(arm, cfg.residual_fraction), seed=cfg.seed)
-    file_rate = cfg.file_rate or None
-    split = split_windows(prepare_files(files, arm, wcfg.rate_hz, model.make_prior(arm), file_rate), wcfg,
-                          seed=cfg.seed)
     tcfg = TrainConfig(central_epochs, cfg.lr, cfg.batch_size, cfg.seed, device=cfg.device, threads=cfg.threads)
-    res = train_local(model, split.train, tcfg, progress=False)
+    file_rate = cfg.file_rate or None
+    arm, model, split, res = train_on_files(spec, files, wcfg, mcfg, tcfg, cfg.residual_fraction, file_rate,
+                                            progress=False, validate=False)
     prior = build_model(ModelConfig("hybrid", hidden=1, spring=cfg.spring), paper_scaling(arm)).make_prior(arm)
     assert prior is not None
     test = make_windows(prepare_files(list(pool.test_files), arm, wcfg.rate_hz, prior, file_rate), wcfg.length, 1)
