@@ -117,15 +117,21 @@ class FederatedConfig:
         return cls(**kw)
 
 
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A TOML file's tables; ConfigError naming the file when it is not valid TOML."""
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from exc
+
+
 def load_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The keys of a TOML config file (a top-level table, or its [federate] table)."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"{p}: no such config file")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML ({exc})") from exc
+    data = read_toml(p)
     return dict(data.get("federate", data))
 
 

@@ -32,7 +32,6 @@ or ``tracking`` (``models``: the variants whose models drive the tracking loop).
 from __future__ import annotations
 
 import itertools
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -122,10 +121,9 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
     path = root / STUDY_FILE
     if not path.is_file():
         raise ConfigError(f"{root}: not a study folder (no {STUDY_FILE})")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    from ifl_hybrid.federated.runner import read_toml
+
+    raw = read_toml(path)
     profiles = raw.get("profiles", {})
     if profile not in profiles:
         raise ConfigError(f"unknown profile {profile!r}; {path} has: {', '.join(profiles) or 'none'}")
