@@ -1,5 +1,6 @@
 # The few verbs people type. Every target sets itself up first (a virtualenv in .venv,
-# the CPU build of torch 2.13.0 first, then the package with its test extras).
+# the CPU build of torch 2.13.0 first, then the package with its test extras, then the
+# native GRU kernels compiled for this CPU: about 10 s, cached under ~/.cache/ifl_hybrid).
 
 VENV    ?= .venv
 PY      := $(VENV)/bin/python
@@ -19,6 +20,7 @@ $(STAMP): pyproject.toml
 	$(PIP) install -q --upgrade pip
 	$(PIP) install -q torch==2.13.0
 	$(PIP) install -q -e '.[test]'
+	$(PY) -m ifl_hybrid.native
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -1,17 +1,22 @@
 """Training benchmarks: throughput of ``train_local`` against a plain loop, and time to accuracy.
 
-    python benchmarks/bench_training.py throughput [--windows 16384] [--repeats 5] [--threads N]
+    python benchmarks/bench_training.py throughput [--windows 16384] [--repeats 5] [--threads N] [--torch-ops]
+    python benchmarks/bench_training.py kernels [--repeats 30] [--threads N]
     python benchmarks/bench_training.py tta --data DIR [--epochs 40] [--seed 0]
     python benchmarks/bench_training.py tta --runs BRNN_RUN HYBRID_RUN   (from two `ifl-hybrid train` runs)
 
 throughput: windows per second of one epoch of ``train_local`` (the fused bidirectional
-GRU) and of a plain reference loop (two torch.nn.GRU, the same architecture and head,
+GRU: the native kernels of ifl_hybrid.native on the CPU; with --torch-ops also timed with
+them off) and of a plain reference loop (two torch.nn.GRU, the same architecture and head,
 the windows materialised as a (N, 25, 14) tensor, Adam 1e-3, batch 1024, MSE), measured
 in the same process, alternating, after one warm-up epoch each; prints every repeat,
 the medians, their ratio and the median of the per-repeat ratios (robust when other
 processes load the machine now and then). Both run on the same windows (the real Valencia
 recordings when found, else a synthetic motion). The machine's load average is printed
 too: on a shared machine, other processes stall multi-threaded ops.
+
+kernels: milliseconds per batch of the GRU forward (no grad) and forward + backward,
+native kernels against the torch-operations version, with their GFLOP/s.
 
 tta: window passes the hybrid needs to reach the pure BRNN's final validation MAE, as a
 fraction of the BRNN's passes (epoch granularity, the same validation blocks).
@@ -20,6 +25,7 @@ fraction of the BRNN's passes (epoch granularity, the same validation blocks).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -31,9 +37,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from ifl_hybrid import native
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.data.windows import PreparedTrajectory, WindowConfig, prepare_files, split_windows
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
+from ifl_hybrid.models.brnn import gru_kernel
 from ifl_hybrid.robot import load_arm
 from ifl_hybrid.training import TrainConfig, resolve_device, train_local
 
@@ -119,17 +127,26 @@ def throughput(args: argparse.Namespace) -> dict:
         sync()
         return len(ws) / (time.perf_counter() - t0)
 
-    time_plain(), time_fused()  # warm-up
-    runs: dict[str, list[float]] = {"plain": [], "train_local": []}
+    def time_torch_ops() -> float:
+        with native.disabled():
+            return time_fused()
+
+    loops = {"plain": time_plain, "train_local": time_fused}
+    if args.torch_ops:
+        loops["train_local_torch_ops"] = time_torch_ops
+    for f in loops.values():
+        f()  # warm-up (and the native build, if not cached)
+    kernel = gru_kernel(model.net.hidden, device)
+    runs: dict[str, list[float]] = {k: [] for k in loops}
     for r in range(args.repeats):
-        runs["plain"].append(time_plain())
-        runs["train_local"].append(time_fused())
-        print(f"repeat {r + 1}: plain {runs['plain'][-1]:9,.0f} windows/s   "
-              f"train_local {runs['train_local'][-1]:9,.0f} windows/s", flush=True)
+        for k, f in loops.items():
+            runs[k].append(f())
+        print(f"repeat {r + 1}: " + "   ".join(f"{k} {v[-1]:9,.0f} windows/s" for k, v in runs.items()), flush=True)
     med = {k: statistics.median(v) for k, v in runs.items()}
     pair = statistics.median(f / p for f, p in zip(runs["train_local"], runs["plain"], strict=True))
     res = {
         "windows": len(ws), "source": source, "batch_size": args.batch_size, "device": str(device),
+        "gru_kernel": kernel,
         "threads": torch.get_num_threads(), "cpu_count": os.cpu_count(), "loadavg_before": os.getloadavg(),
         "repeats": runs, "median_windows_per_s": med, "ratio": med["train_local"] / med["plain"],
         "median_paired_ratio": pair,
@@ -138,9 +155,59 @@ def throughput(args: argparse.Namespace) -> dict:
     print(f"median over {args.repeats} repeats ({len(ws)} windows, batch {args.batch_size}, {device}, "
           f"{res['threads']} threads): plain {med['plain']:,.0f} windows/s ({res['gflop_per_s']['plain']:.0f} "
           f"GFLOP/s), train_local {med['train_local']:,.0f} windows/s "
-          f"({res['gflop_per_s']['train_local']:.0f} GFLOP/s); ratio {res['ratio']:.2f}x "
+          f"({res['gflop_per_s']['train_local']:.0f} GFLOP/s, {kernel} GRU kernel); ratio {res['ratio']:.2f}x "
           f"(median of the per-repeat ratios {pair:.2f}x); load average before {res['loadavg_before'][0]:.2f}")
     return res
+
+
+def kernels(args: argparse.Namespace) -> dict:
+    """Milliseconds per batch of the BRNN's GRU forward and backward, native kernels vs torch operations."""
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    from ifl_hybrid.models import BRNN
+
+    torch.manual_seed(0)
+    net = BRNN(14, 7)
+    xa = torch.rand(2, 13, args.batch_size, 15)
+    xa[..., -1] = 1
+    y = torch.rand(args.batch_size, 7)
+    # multiply-adds x 2: forward input + hidden parts; backward dL/dh, both weight gradients
+    flop_fwd = 2 * 2 * args.batch_size * (13 * 15 * 192 + 12 * 64 * 192)
+    flop_bwd = flop_fwd + 2 * 2 * args.batch_size * 12 * 192 * 64
+
+    def timed(f) -> float:
+        for _ in range(3):
+            f()
+        ts = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            f()
+            ts.append(time.perf_counter() - t0)
+        return statistics.median(ts) * 1e3
+
+    out: dict = {"batch_size": args.batch_size, "threads": torch.get_num_threads()}
+    for name, ctx in (("native", None), ("torch_ops", native.disabled)):
+        def forward() -> torch.Tensor:
+            return net.forward_directions(xa)
+
+        def step() -> None:
+            net.zero_grad(set_to_none=True)
+            nn.functional.mse_loss(forward(), y).backward()
+
+        with ctx() if ctx else contextlib.nullcontext():
+            if name == "native" and gru_kernel(64, "cpu") != "native":
+                print("native kernels unavailable: skipped")
+                continue
+            with torch.no_grad():
+                fwd = timed(forward)
+            total = timed(step)
+        out[name] = {"forward_ms": fwd, "forward_backward_ms": total,
+                     "forward_gflop_per_s": flop_fwd / fwd / 1e6,
+                     "forward_backward_gflop_per_s": (flop_fwd + flop_bwd) / total / 1e6}
+        print(f"{name:9s}: forward {fwd:6.2f} ms ({flop_fwd / fwd / 1e6:5.0f} GFLOP/s), forward + backward "
+              f"{total:6.2f} ms ({(flop_fwd + flop_bwd) / total / 1e6:5.0f} GFLOP/s) per batch of {args.batch_size}, "
+              f"{out['threads']} threads, median of {args.repeats}", flush=True)
+    return out
 
 
 def _first_reaching(history: list[dict], level: float) -> dict | None:
@@ -187,6 +254,12 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--batch-size", type=int, default=1024)
     t.add_argument("--threads", type=int, default=os.cpu_count())
     t.add_argument("--device", default="auto")
+    t.add_argument("--torch-ops", action="store_true",
+                   help="also time train_local with the native GRU kernels off (the torch-operations recurrence)")
+    k = sub.add_parser("kernels")
+    k.add_argument("--repeats", type=int, default=30)
+    k.add_argument("--batch-size", type=int, default=1024)
+    k.add_argument("--threads", type=int, default=os.cpu_count())
     a = sub.add_parser("tta")
     a.add_argument("--data", nargs="+")
     a.add_argument("--runs", nargs=2, metavar=("BRNN_RUN", "HYBRID_RUN"))
@@ -194,10 +267,10 @@ def main(argv: list[str] | None = None) -> int:
     a.add_argument("--seed", type=int, default=0)
     a.add_argument("--threads", type=int, default=os.cpu_count())
     a.add_argument("--device", default="auto")
-    for q in (t, a):
+    for q in (t, k, a):
         q.add_argument("--json", type=Path, help="also write the figures as JSON")
     args = p.parse_args(argv)
-    res = throughput(args) if args.what == "throughput" else tta(args)
+    res = {"throughput": throughput, "kernels": kernels, "tta": tta}[args.what](args)
     if args.json:
         args.json.write_text(json.dumps(res, indent=2) + "\n")
     return 0

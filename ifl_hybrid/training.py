@@ -29,6 +29,7 @@ import torch.nn.functional as F
 from ifl_hybrid.data.windows import WindowSet
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.metrics import error_report
+from ifl_hybrid.models.brnn import gru_kernel
 from ifl_hybrid.models.hybrid import BRNNModel, EncodedWindows
 
 
@@ -81,6 +82,7 @@ class TrainResult:
         seconds: wall time of the epochs; windows_per_s: window_passes / seconds.
         history: per epoch {"epoch", "train_loss" (scaled MSE), "window_passes", "val_mean_mae" (N m, if val)}.
         validation: the last epoch's validation report (``evaluate``), or None.
+        gru_kernel: the GRU recurrence that ran: ``native`` (ifl_hybrid.native) or ``torch``.
     """
 
     epochs: int
@@ -89,6 +91,7 @@ class TrainResult:
     windows_per_s: float
     history: list[dict[str, float]] = field(default_factory=list)
     validation: dict[str, Any] | None = None
+    gru_kernel: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -148,7 +151,7 @@ def train_local(
         ref = [g.detach().to(device=device, dtype=p.dtype).clone() for g, p in zip(src, params, strict=True)]
     opt = torch.optim.Adam(params, lr=cfg.lr)
     gen = torch.Generator().manual_seed(int(cfg.seed))
-    result = TrainResult(0, 0, 0.0, 0.0)
+    result = TrainResult(0, 0, 0.0, 0.0, gru_kernel=gru_kernel(model.net.hidden, device))
     bar = None
     if progress:
         from tqdm.auto import tqdm

@@ -299,6 +299,10 @@ def run_federated_batch(runs: list[tuple[FederatedConfig, bool]], force: bool = 
     started = time.time()
     from flwr.simulation import run_simulation
 
+    from ifl_hybrid import native
+
+    native.bigru()  # build the GRU kernels once here, not in every client process at the same time
+
     from ifl_hybrid.federated.client_app import app as client_app
     from ifl_hybrid.federated.server_app import make_server_app
 

@@ -15,13 +15,18 @@ The GRU equations are torch.nn.GRU's (gate order r, z, n):
 
 and the weights are stored the same way, so ``gru_state_dicts`` gives each direction
 as a torch.nn.GRU state dict. Training runs them through ``BiGRUFunction``, a
-hand-written forward and backward of both directions as one batched recurrence
-(torch.bmm over the 2 directions): one input projection for all steps, a ones
-input column carrying the input bias, tanh as 2 sigmoid(2a) - 1, every
-per-step derivative factor computed in the forward pass so that the backward
-step is one multiply and one GEMM, the weight gradients as one GEMM over all
-steps, and work buffers reused between batches. It equals torch.nn.GRU to float32
-rounding (tests/test_models.py).
+hand-written forward and backward of both directions (one input-bias trick: a ones
+input column). On the CPU in float32 it calls the native kernels of
+``ifl_hybrid.native`` (bigru_source.py: each thread runs tiles of 24 windows through all
+steps in its own cache, register-blocked products and fused element-wise work, the
+weight gradients summed per thread; about 2.5x the plain torch.nn.GRU loop, see
+benchmarks/bench_training.py). Elsewhere (CUDA, other dtypes, hidden sizes other than
+16/32/64/128, no C++ compiler) it runs the same recurrence as torch operations
+batched over the 2 directions: one input projection for all steps, tanh as
+2 sigmoid(2a) - 1, every per-step derivative factor computed in the forward pass so
+that the backward step is one multiply and one GEMM, the weight gradients as one GEMM
+over all steps, and work buffers reused between batches. Both equal torch.nn.GRU to
+float32 rounding (tests/test_models.py, tests/test_native.py).
 """
 
 from __future__ import annotations
@@ -75,6 +80,11 @@ class BiGRUFunction(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, xa, w_ia, w_hh, b_hh, save):  # type: ignore[override]
+        ops = _native_ops(xa, w_hh.shape[2])
+        ctx.native = ops is not None
+        if ops is not None:
+            return BiGRUFunction._forward_native(ctx, ops, xa, w_ia.contiguous(), w_hh.contiguous(),
+                                                 b_hh.contiguous(), save)
         D, S, B, F1 = xa.shape
         H = w_hh.shape[2]
         x2 = xa.reshape(D, S * B, F1)
@@ -115,10 +125,30 @@ class BiGRUFunction(torch.autograd.Function):
         return out
 
     @staticmethod
+    def _forward_native(ctx, ops, xa, w_ia, w_hh, b_hh, save):
+        D, S, B, F1 = xa.shape
+        H = w_hh.shape[2]
+        hs, sv = _POOL.take((D, S + 1, B, H), xa), _POOL.take((D, S, B, 4 * H), xa)
+        ops.bigru_forward(xa, w_ia, w_hh, b_hh, hs, sv)
+        out = hs[:, S].clone()
+        ctx.pooled = save
+        if save:
+            ctx.save_for_backward(xa, w_hh, hs, sv)
+        else:
+            _POOL.give(hs, sv)
+        return out
+
+    @staticmethod
     def backward(ctx, dh):  # type: ignore[override]
         if not ctx.pooled:
             raise RuntimeError("BiGRUFunction: backward ran twice through one graph (retain_graph is not supported)")
         ctx.pooled = False
+        if ctx.native:
+            xa, w_hh, hs, sv = ctx.saved_tensors
+            ops = _native_ops(xa, w_hh.shape[2])
+            dw_ia, dw_hh, db_hh = ops.bigru_backward(dh.contiguous(), xa, w_hh, hs, sv)
+            _POOL.give(hs, sv)
+            return None, dw_ia, dw_hh, db_hh, None
         x2, w_hh, hs, fac, rzs = ctx.saved_tensors
         D, S1, B, H = hs.shape
         S = S1 - 1
@@ -136,6 +166,25 @@ class BiGRUFunction(torch.autograd.Function):
         db_hh = torch.cat([dw_ia[:, -1, H:], g[..., 3 * H :].sum(1)], 1)
         _POOL.give(hs, fac, rzs, buf)
         return None, dw_ia, dw_hh, db_hh, None
+
+
+NATIVE_HIDDEN = (16, 32, 64, 128)
+"""Hidden sizes the native kernels are built for."""
+
+
+def _native_ops(x: torch.Tensor, hidden: int):
+    """The native kernels (ifl_hybrid.native) for CPU float32 tensors, else None (torch operations)."""
+    if x.device.type != "cpu" or x.dtype != torch.float32 or hidden not in NATIVE_HIDDEN:
+        return None
+    from ifl_hybrid import native
+
+    return native.bigru()
+
+
+def gru_kernel(hidden: int, device: torch.device | str) -> str:
+    """Which recurrence BiGRUFunction runs for float32 on ``device``: ``native`` or ``torch``."""
+    probe = torch.empty(0, device=device)
+    return "native" if _native_ops(probe, hidden) is not None else "torch"
 
 
 def _input_gate_order(h: int) -> torch.Tensor:

@@ -1,0 +1,97 @@
+"""The native GRU kernels (ifl_hybrid.native): built here, equal to the torch-operations version
+and to torch.nn.GRU, NaN in -> NaN out, and a failed build falls back to torch operations."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from ifl_hybrid import native
+from ifl_hybrid.models import BRNN
+from ifl_hybrid.models.brnn import NATIVE_HIDDEN, gru_kernel
+
+
+def test_native_kernels_build_and_load_on_this_machine():
+    # this machine (and CI) has g++: the fast path must be the one that runs
+    assert native.bigru() is not None, "the native GRU kernels did not build (see the warning logged)"
+    assert native.library_path().exists()
+    assert gru_kernel(64, "cpu") == "native"
+    assert gru_kernel(24, "cpu") == "torch"  # a hidden size the kernels are not built for
+    with native.disabled():
+        assert gru_kernel(64, "cpu") == "torch"
+
+
+def _forward_backward(net: BRNN, x: torch.Tensor, y: torch.Tensor) -> list[torch.Tensor]:
+    net.zero_grad()
+    out = net(x)
+    ((out - y) ** 2).mean().backward()
+    return [out.detach().clone()] + [p.grad.clone() for p in net.parameters()]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("hidden,batch,window,features", [
+    (64, 1, 25, 14), (64, 23, 25, 14), (64, 70, 25, 21), (64, 1030, 25, 14),
+    (16, 5, 9, 3), (32, 49, 7, 14), (128, 31, 11, 14), (24, 10, 25, 14),
+])
+def test_native_equals_torch_operations(hidden, batch, window, features, threads):
+    """Forward and every gradient, batches that are not multiples of the kernels' tiles and blocks."""
+    prev = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        torch.manual_seed(hidden + batch)
+        net = BRNN(features, 7, hidden=hidden, window=window)
+        x, y = torch.rand(batch, window, features) * 2 - 1, torch.rand(batch, 7)
+        got = _forward_backward(net, x, y)
+        with native.disabled():
+            ref = _forward_backward(net, x, y)
+    finally:
+        torch.set_num_threads(prev)
+    names = ["output"] + [n for n, _ in net.named_parameters()]
+    for name, a, b in zip(names, got, ref, strict=True):
+        torch.testing.assert_close(a, b, rtol=2e-4, atol=2e-6, msg=lambda m, n=name: f"{n}: {m}")
+
+
+def test_saturated_gates_and_nan_propagation():
+    torch.manual_seed(3)
+    net = BRNN(14, 7)
+    x = torch.rand(30, 25, 14)
+    with torch.no_grad():
+        net.weight_ih.mul_(400)  # gates saturate: exp arguments far outside [-87, 88]
+    big = net(x)
+    with native.disabled():
+        torch.testing.assert_close(big, net(x), rtol=1e-5, atol=1e-5)
+    assert bool(torch.isfinite(big).all())
+    with torch.no_grad():
+        net.weight_hh[0, 5, 3] = float("nan")
+    out = net(x)
+    assert bool(torch.isnan(out).all()), "a NaN weight must give NaN outputs, not be clamped away"
+    out.sum().backward()
+    assert bool(torch.isnan(net.weight_hh.grad).any())
+
+
+def test_failed_build_falls_back_to_torch_operations(tmp_path):
+    """No working compiler: a warning naming the failure, and training still runs (torch operations)."""
+    code = (
+        "import torch; from ifl_hybrid import native; from ifl_hybrid.models import BRNN\n"
+        "from ifl_hybrid.models.brnn import gru_kernel\n"
+        "assert native.bigru() is None\n"
+        "assert gru_kernel(64, 'cpu') == 'torch'\n"
+        "net = BRNN(14, 7); net(torch.rand(4, 25, 14)).sum().backward()\n"
+        "assert net.weight_hh.grad is not None\n"
+    )
+    env = {**os.environ, "CXX": "/bin/false", "IFL_HYBRID_NATIVE_CACHE": str(tmp_path / "cache")}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "native GRU kernels unavailable" in proc.stderr and "building bigru.cpp failed" in proc.stderr
+    assert not any((tmp_path / "cache").glob("*.so")), "no library may be left by a failed build"
+    assert not any((tmp_path / "cache").glob(".build-*")), "the build's temporary folder must be removed"
+
+
+def test_native_hidden_sizes_are_the_kernels():
+    src = native.BIGRU_CPP
+    for h in NATIVE_HIDDEN:
+        assert f"case {h}:" in src
