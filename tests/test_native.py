@@ -95,3 +95,18 @@ def test_native_hidden_sizes_are_the_kernels():
     src = native.BIGRU_CPP
     for h in NATIVE_HIDDEN:
         assert f"case {h}:" in src
+
+
+def test_backward_runs_the_version_the_forward_ran():
+    torch.manual_seed(4)
+    net = BRNN(14, 7)
+    x = torch.rand(12, 25, 14)
+    out = net(x)  # native forward
+    with native.disabled():
+        out.sum().backward()  # must still use the native backward (its saved tensors)
+    got = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad()
+    with native.disabled():
+        net(x).sum().backward()
+    for a, b in zip(got, (p.grad for p in net.parameters()), strict=True):
+        torch.testing.assert_close(a, b, rtol=2e-4, atol=2e-6)

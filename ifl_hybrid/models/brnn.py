@@ -81,7 +81,7 @@ class BiGRUFunction(torch.autograd.Function):
     @staticmethod
     def forward(ctx, xa, w_ia, w_hh, b_hh, save):  # type: ignore[override]
         ops = _native_ops(xa, w_hh.shape[2])
-        ctx.native = ops is not None
+        ctx.native_ops = ops  # the backward pass runs the same version as the forward one
         if ops is not None:
             return BiGRUFunction._forward_native(ctx, ops, xa, w_ia.contiguous(), w_hh.contiguous(),
                                                  b_hh.contiguous(), save)
@@ -143,10 +143,9 @@ class BiGRUFunction(torch.autograd.Function):
         if not ctx.pooled:
             raise RuntimeError("BiGRUFunction: backward ran twice through one graph (retain_graph is not supported)")
         ctx.pooled = False
-        if ctx.native:
+        if ctx.native_ops is not None:
             xa, w_hh, hs, sv = ctx.saved_tensors
-            ops = _native_ops(xa, w_hh.shape[2])
-            dw_ia, dw_hh, db_hh = ops.bigru_backward(dh.contiguous(), xa, w_hh, hs, sv)
+            dw_ia, dw_hh, db_hh = ctx.native_ops.bigru_backward(dh.contiguous(), xa, w_hh, hs, sv)
             _POOL.give(hs, sv)
             return None, dw_ia, dw_hh, db_hh, None
         x2, w_hh, hs, fac, rzs = ctx.saved_tensors
