@@ -4,6 +4,7 @@ and to torch.nn.GRU, NaN in -> NaN out, and a failed build falls back to torch o
 from __future__ import annotations
 
 import os
+import platform
 import subprocess
 import sys
 
@@ -110,3 +111,36 @@ def test_backward_runs_the_version_the_forward_ran():
         net(x).sum().backward()
     for a, b in zip(got, (p.grad for p in net.parameters()), strict=True):
         torch.testing.assert_close(a, b, rtol=2e-4, atol=2e-6)
+
+
+AVX2_CHECK = """
+import torch
+from ifl_hybrid import native
+from ifl_hybrid.models import BRNN
+assert native.bigru() is not None, "the AVX2 build failed"
+for hidden, batch in ((16, 7), (64, 70), (128, 25)):
+    torch.manual_seed(hidden)
+    net = BRNN(14, 7, hidden=hidden)
+    x, y = torch.rand(batch, 25, 14), torch.rand(batch, 7)
+    res = []
+    for ctx in (None, native.disabled):
+        net.zero_grad()
+        if ctx:
+            with ctx():
+                out = net(x); ((out - y) ** 2).mean().backward()
+        else:
+            out = net(x); ((out - y) ** 2).mean().backward()
+        res.append([out.detach()] + [p.grad.clone() for p in net.parameters()])
+    for a, b in zip(*res):
+        torch.testing.assert_close(a, b, rtol=2e-4, atol=2e-6)
+print("ok")
+"""
+
+
+@pytest.mark.skipif(platform.machine() != "x86_64", reason="an x86-64 instruction-set level")
+def test_avx2_build_equals_torch_operations(tmp_path):
+    """The kernels' other register blocking (8-float vectors, 16 registers), built for AVX2 only."""
+    env = {**os.environ, "IFL_HYBRID_NATIVE_ARCH": "x86-64-v3", "IFL_HYBRID_NATIVE_CACHE": str(tmp_path)}
+    proc = subprocess.run([sys.executable, "-c", AVX2_CHECK], env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and "ok" in proc.stdout, proc.stderr[-3000:]
+    assert len(list(tmp_path.glob("bigru-*.so"))) == 1

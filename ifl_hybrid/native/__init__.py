@@ -3,7 +3,8 @@
 ``bigru()`` returns the ``torch.ops.ifl_hybrid_native`` namespace with ``bigru_forward``
 and ``bigru_backward`` (C++ source: ``bigru_source.BIGRU_CPP``), or None when they cannot
 be had: no C++ compiler, a failed build (logged as a warning with the compiler's message),
-or ``IFL_HYBRID_NATIVE=0`` in the environment. The callers then run the same recurrence as
+or ``IFL_HYBRID_NATIVE=0`` in the environment (advised on CPUs without AVX2, where the
+kernels are slower than torch's MKL code). The callers then run the same recurrence as
 torch operations (slower; the same results to float32 rounding).
 
 The library is built with the system's ``g++`` (or ``$CXX``) against the installed torch's
@@ -36,7 +37,10 @@ from ifl_hybrid.native.bigru_source import BIGRU_CPP
 
 log = logging.getLogger(__name__)
 
-COMPILE_FLAGS = ["-O3", "-march=native", "-ffast-math", "-fno-finite-math-only", "-mrecip=vec-div", "-fopenmp",
+ARCH = os.environ.get("IFL_HYBRID_NATIVE_ARCH", "native")
+"""The -march the kernels are built for: this CPU, unless ``$IFL_HYBRID_NATIVE_ARCH`` says another
+(e.g. x86-64-v3 for AVX2 only: how the kernels run on CPUs without AVX-512)."""
+COMPILE_FLAGS = ["-O3", f"-march={ARCH}", "-ffast-math", "-fno-finite-math-only", "-mrecip=vec-div", "-fopenmp",
                  "-fPIC", "-std=c++20"]
 """-fopenmp: at::parallel_for is a header template whose ``#pragma omp parallel`` needs it; the
 library links torch's own libgomp (never a second OpenMP runtime). -ffast-math (reassociation,

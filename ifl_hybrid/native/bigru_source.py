@@ -11,13 +11,17 @@ BIGRU_CPP = r"""// Fused CPU kernels of the BRNN's two GRU directions (ifl_hybri
 // hidden bias: a small matrix product with the packed weights), then one element-wise pass
 // gives the gates, the next hidden state and what the backward pass needs. The backward
 // pass runs each tile back through its steps the same way (element-wise local derivatives,
-// then dL/dh of the previous step as a register-blocked product with W_hh); the weight
-// gradients are then three large matrix products over all rows and steps (ATen / MKL).
-// One parallel region per pass: no thread hand-over between steps, no per-step buffers.
+// then dL/dh of the previous step as a register-blocked product with W_hh) and adds the
+// tile's weight gradients to per-thread sums while the tile is in cache; the sums are added
+// up in a fixed order afterwards. One parallel region per pass: no thread hand-over between
+// steps, no per-step buffers.
 //
-// Vectors are GCC vector extensions of 16 floats (one AVX-512 register, two AVX2 ones);
-// the library is compiled for the machine it runs on (-march=native). H (hidden units)
-// must be 16, 32, 64 or 128; the Python side uses torch operations otherwise.
+// Vectors are GCC vector extensions of kLanes floats, one register of the best vector unit
+// the library is compiled for (-march=native: 16 with AVX-512, 8 with AVX2, 4 otherwise);
+// the products run over column chunks of up to 4 vectors x kBlock rows of accumulators, so
+// the accumulators, the chunk's weight vectors and a broadcast fit the register file (32
+// AVX-512 or 16 AVX2/SSE registers). H (hidden units) must be 16, 32, 64 or 128; the Python
+// side uses torch operations otherwise.
 //
 // Shapes (D directions, S = h + 1 steps, B rows, F1 = inputs + 1, H hidden units):
 //   xa (D, S, B, F1)   inputs with a ones column last (it carries the input bias)
@@ -25,10 +29,9 @@ BIGRU_CPP = r"""// Fused CPU kernels of the BRNN's two GRU directions (ifl_hybri
 //   w_hh (D, 3H, H)    hidden weights, gate rows (r, z, n); b_hh (D, 3H)
 //   hs (D, S+1, B, H)  out: hidden states, hs[:, 0] = 0
 //   sv (D, S, B, 4H)   out: per step [r | z | n | gh_n], gh_n = W_hn h + b_hn
-// Backward, from dh (D, B, H) = dL/d(last hidden state):
-//   g (D, S, B, 4H)    out: per step [dL/da_n | dL/da_r | dL/da_z | dL/d gh_n]; columns
-//                      0..3H are the gradient of the input part (n, r, z), H..4H that of
-//                      the hidden part (r, z, n)
+// Backward, from dh (D, B, H) = dL/d(last hidden state), per tile and step
+//   g (kTile, 4H)      [dL/da_n | dL/da_r | dL/da_z | dL/d gh_n]; columns 0..3H are the
+//                      gradient of the input part (n, r, z), H..4H that of the hidden part (r, z, n)
 //   returns dw_ia (D, F1, 3H), dw_hh (D, 3H, H), db_hh (D, 3H).
 
 #include <ATen/ATen.h>
@@ -41,21 +44,43 @@ BIGRU_CPP = r"""// Fused CPU kernels of the BRNN's two GRU directions (ifl_hybri
 #include <cstring>
 #include <initializer_list>
 #include <tuple>
+#include <type_traits>
 #include <vector>
 
 namespace {
 
-typedef float v16 __attribute__((vector_size(64)));
-typedef float v16u __attribute__((vector_size(64), aligned(4)));  // unaligned loads and stores
+#if defined(__AVX512F__)
+constexpr int kLanes = 16;
+constexpr int kChunkMax = 4;  // 6 x 4 accumulators + 4 weight vectors + 1 broadcast of 32 registers
+#elif defined(__AVX__)
+constexpr int kLanes = 8;
+constexpr int kChunkMax = 2;  // 6 x 2 + 2 + 1 of 16 registers
+#else
+constexpr int kLanes = 4;
+constexpr int kChunkMax = 2;
+#endif
+constexpr int64_t kBlock = 6;  // rows accumulated together
+constexpr int64_t kTile = 24;  // rows a thread runs through all steps at once (a multiple of kBlock)
 
-// Rows whose outputs are accumulated together in registers: kBlock x NV accumulators of 16 floats
-// (24 of AVX-512's 32 registers for H = 64), plus NV weight vectors and one broadcast.
+typedef float vec __attribute__((vector_size(4 * kLanes)));
+typedef float vecu __attribute__((vector_size(4 * kLanes), aligned(4)));  // unaligned loads and stores
+
+// Vectors per column chunk for H = kLanes x NV: what one accumulate call holds per row.
 template <int NV>
-constexpr int64_t kBlock = NV >= 8 ? 3 : 6;
-constexpr int64_t kTile = 24;  // rows a thread runs through all steps at once (a multiple of every kBlock)
+constexpr int kChunk = NV < kChunkMax ? NV : kChunkMax;
 
-inline v16 load(const float* p) { return *reinterpret_cast<const v16u*>(p); }
-inline void store(float* p, v16 v) { *reinterpret_cast<v16u*>(p) = v; }
+// An empty asm that makes the compiler hold v in a vector register: the weight vectors are then
+// loaded once per k and row block, not folded into every row's multiply-add as a memory operand.
+inline void keep_in_register(vec& v) {
+#if defined(__x86_64__)
+  asm("" : "+v"(v));
+#elif defined(__aarch64__)
+  asm("" : "+w"(v));
+#endif
+}
+
+inline vec load(const float* p) { return *reinterpret_cast<const vecu*>(p); }
+inline void store(float* p, vec v) { *reinterpret_cast<vecu*>(p) = v; }
 
 // exp(x) for x in [-87, 88] (clamped), float32, relative error ~2e-7: 2^k exp(r), |r| <= ln2 / 2,
 // a degree-7 polynomial for exp(r); written element-wise so that the compiler vectorises it.
@@ -81,20 +106,20 @@ inline float exp_clamped(float x) {
 inline float sigmoid(float a) { return 1.0f / (1.0f + exp_clamped(-a)); }
 inline float tanh_(float a) { return 2.0f / (1.0f + exp_clamped(-2.0f * a)) - 1.0f; }
 
-// acc[b][v] += sum_k xs[b][k * xstride] * w[k * ws + 16 v .. + 15] for b < RB, v < NV: a register-blocked
-// product of RB rows (or, with xstride, columns) of x with K rows of w.
-template <int NV, int64_t RB = kBlock<NV>>
-inline void accumulate(v16 (&acc)[RB][NV], const float* const (&xs)[RB], int64_t K, const float* w, int64_t ws,
-                       int64_t xstride = 1) {
+// acc[b][v] += sum_k xs[b][k * xstride] * w[k * ws + kLanes v .. + kLanes - 1] for b < kBlock, v < CV:
+// a register-blocked product of kBlock rows (or, with xstride, columns) of x with K rows of w.
+template <int CV>
+inline void accumulate(vec (&acc)[kBlock][CV], const float* const (&xs)[kBlock], int64_t K, const float* w,
+                       int64_t ws, int64_t xstride = 1) {
   for (int64_t k = 0; k < K; ++k) {
-    v16 wk[NV];
-    for (int v = 0; v < NV; ++v) {
-      wk[v] = load(w + k * ws + 16 * v);
-      asm("" : "+v"(wk[v]));  // keep it in a register: one load per weight vector, not one per row
+    vec wk[CV];
+    for (int v = 0; v < CV; ++v) {
+      wk[v] = load(w + k * ws + kLanes * v);
+      keep_in_register(wk[v]);
     }
-    for (int64_t b = 0; b < RB; ++b) {
+    for (int64_t b = 0; b < kBlock; ++b) {
       const float xb = xs[b][k * xstride];
-      for (int v = 0; v < NV; ++v) acc[b][v] += wk[v] * xb;
+      for (int v = 0; v < CV; ++v) acc[b][v] += wk[v] * xb;
     }
   }
 }
@@ -126,7 +151,9 @@ Packed pack(const at::Tensor& w_ia, const at::Tensor& w_hh, const at::Tensor& b_
 template <int NV>
 void forward_tile(const Packed& w, const float* xa, float* hs, float* sv, int64_t d, int64_t b0, int64_t b1,
                   int64_t S, int64_t B, int64_t F1) {
-  constexpr int64_t H = 16 * NV, RB = kBlock<NV>;
+  constexpr int64_t H = kLanes * NV;
+  constexpr int CV = kChunk<NV>;
+  constexpr int64_t CW = CV * kLanes;  // columns per chunk
   float gates[kTile * 4 * H];  // per row [r | z | in_n | hn] pre-activations
   const float zeros[H] = {};
   for (int64_t t = 0; t < S; ++t) {
@@ -134,24 +161,26 @@ void forward_tile(const Packed& w, const float* xa, float* hs, float* sv, int64_
     const float* h_t = hs + ((d * (S + 1) + t) * B) * H;
     float* h_n = hs + ((d * (S + 1) + t + 1) * B) * H;
     float* s_t = sv + ((d * S + t) * B) * 4 * H;
-    for (int64_t bb = b0; bb < b1; bb += RB) {
-      const float* xs[RB];
-      const float* hr[RB];
-      for (int64_t b = 0; b < RB; ++b) {  // rows past b1 repeat row bb; their results are not kept
+    for (int64_t bb = b0; bb < b1; bb += kBlock) {
+      const float* xs[kBlock];
+      const float* hr[kBlock];
+      for (int64_t b = 0; b < kBlock; ++b) {  // rows past b1 repeat row bb; their results are not kept
         const int64_t row = bb + b < b1 ? bb + b : bb;
         xs[b] = x_t + row * F1;
         hr[b] = t > 0 ? h_t + row * H : zeros;
       }
       float* out = gates + (bb - b0) * 4 * H;
-      for (int c = 0; c < 4; ++c) {  // chunks r, z, in_n, hn
-        v16 acc[RB][NV];
-        for (int64_t b = 0; b < RB; ++b)
-          for (int v = 0; v < NV; ++v)
-            acc[b][v] = c == 2 ? v16{} : load(&w.bias[(c == 3 ? 2 : c) * H + 16 * v]);
-        if (c != 3) accumulate<NV>(acc, xs, F1, &w.px[(c == 2 ? 2 : c) * H], 3 * H);
-        if (c != 2 && t > 0) accumulate<NV>(acc, hr, H, &w.ph[(c == 3 ? 2 : c) * H], 3 * H);
-        for (int64_t b = 0; b < RB; ++b)
-          for (int v = 0; v < NV; ++v) store(out + b * 4 * H + c * H + 16 * v, acc[b][v]);
+      for (int c = 0; c < 4; ++c) {  // gates r, z, in_n, hn
+        const int64_t wc = (c == 3 ? 2 : c) * H;  // the gate's columns in the packed weights
+        for (int64_t col = 0; col < H; col += CW) {
+          vec acc[kBlock][CV];
+          for (int64_t b = 0; b < kBlock; ++b)
+            for (int v = 0; v < CV; ++v) acc[b][v] = c == 2 ? vec{} : load(&w.bias[wc + col + kLanes * v]);
+          if (c != 3) accumulate<CV>(acc, xs, F1, &w.px[wc + col], 3 * H);
+          if (c != 2 && t > 0) accumulate<CV>(acc, hr, H, &w.ph[wc + col], 3 * H);
+          for (int64_t b = 0; b < kBlock; ++b)
+            for (int v = 0; v < CV; ++v) store(out + b * 4 * H + c * H + col + kLanes * v, acc[b][v]);
+        }
       }
     }
     for (int64_t b = b0; b < b1; ++b) {
@@ -174,30 +203,34 @@ void forward_tile(const Packed& w, const float* xa, float* hs, float* sv, int64_
   }
 }
 
-// acc rows r0 .. r0 + RB (clipped to rows) of an (rows, NV x 16) accumulator += x^T w over k < K, where
-// x[k][r] = xs0[k * xstride + r] and w[k] = w0 + k * ws.
+// out (rows, H) += x^T w over k < K, where x[k][r] = xs0[k * xstride + r] and w[k] = w0 + k * ws
+// (rows past the last are recomputed from row r0 and not kept).
 template <int NV>
 inline void accumulate_transposed(float* out, int64_t rows, const float* xs0, int64_t xstride, const float* w0,
                                   int64_t ws, int64_t K) {
-  constexpr int64_t RB = kBlock<NV>;
-  constexpr int64_t H = 16 * NV;
-  for (int64_t r0 = 0; r0 < rows; r0 += RB) {
-    const float* xs[RB];
-    v16 acc[RB][NV];
-    for (int64_t b = 0; b < RB; ++b) {
-      const int64_t r = r0 + b < rows ? r0 + b : r0;  // past the last row: recompute row r0, not kept
-      xs[b] = xs0 + r;
-      for (int v = 0; v < NV; ++v) acc[b][v] = load(out + r * H + 16 * v);
+  constexpr int64_t H = kLanes * NV;
+  constexpr int CV = kChunk<NV>;
+  constexpr int64_t CW = CV * kLanes;
+  for (int64_t r0 = 0; r0 < rows; r0 += kBlock) {
+    int64_t r[kBlock];
+    const float* xs[kBlock];
+    for (int64_t b = 0; b < kBlock; ++b) {
+      r[b] = r0 + b < rows ? r0 + b : r0;
+      xs[b] = xs0 + r[b];
     }
-    accumulate<NV>(acc, xs, K, w0, ws, xstride);
-    for (int64_t b = 0; b < RB && r0 + b < rows; ++b)
-      for (int v = 0; v < NV; ++v) store(out + (r0 + b) * H + 16 * v, acc[b][v]);
+    for (int64_t col = 0; col < H; col += CW) {
+      vec acc[kBlock][CV];
+      for (int64_t b = 0; b < kBlock; ++b)
+        for (int v = 0; v < CV; ++v) acc[b][v] = load(out + r[b] * H + col + kLanes * v);
+      accumulate<CV>(acc, xs, K, w0 + col, ws, xstride);
+      for (int64_t b = 0; b < kBlock && r0 + b < rows; ++b)
+        for (int v = 0; v < CV; ++v) store(out + (r0 + b) * H + col + kLanes * v, acc[b][v]);
+    }
   }
 }
 
 // Per-thread weight-gradient sums of one direction: dw_ia (F1, 3H) columns (n, r, z) stored as three
 // (F1, H) blocks, dw_hh (3H, H), the n part of db_hh (H).
-template <int NV>
 struct GradSums {
   float* ia;  // 3 blocks (n, r, z) of (F1, H)
   float* hh;  // (3H, H)
@@ -207,8 +240,10 @@ struct GradSums {
 // Backward of rows b0 .. b1 of direction d through all steps, adding the weight gradients to sums.
 template <int NV>
 void backward_tile(const float* whh, const float* dh_last, const float* xa, const float* hs, const float* sv,
-                   GradSums<NV> sums, int64_t d, int64_t b0, int64_t b1, int64_t S, int64_t B, int64_t F1) {
-  constexpr int64_t H = 16 * NV, RB = kBlock<NV>;
+                   GradSums sums, int64_t d, int64_t b0, int64_t b1, int64_t S, int64_t B, int64_t F1) {
+  constexpr int64_t H = kLanes * NV;
+  constexpr int CV = kChunk<NV>;
+  constexpr int64_t CW = CV * kLanes;
   const int64_t rows = b1 - b0;
   float g[kTile * 4 * H], dh[kTile * H], dz[kTile * H];
   std::memcpy(dh, dh_last + (d * B + b0) * H, rows * H * sizeof(float));
@@ -244,17 +279,21 @@ void backward_tile(const float* whh, const float* dh_last, const float* xa, cons
     if (t == 0) break;  // h_0 = 0: no gradient of W_hh, none needed for h_0
     // dw_hh += [da_r | da_z | d gh_n]^T h_t
     accumulate_transposed<NV>(sums.hh, 3 * H, g + H, 4 * H, h_t, H, rows);
-    for (int64_t bb = 0; bb < rows; bb += RB) {  // dh = dz + [da_r | da_z | d gh_n] W_hh
-      const float* gs[RB];
-      v16 acc[RB][NV];
-      for (int64_t b = 0; b < RB; ++b) {
-        const int64_t row = bb + b < rows ? bb + b : bb;
-        gs[b] = g + row * 4 * H + H;
-        for (int v = 0; v < NV; ++v) acc[b][v] = load(dz + row * H + 16 * v);
+    for (int64_t bb = 0; bb < rows; bb += kBlock) {  // dh = dz + [da_r | da_z | d gh_n] W_hh
+      int64_t row[kBlock];
+      const float* gs[kBlock];
+      for (int64_t b = 0; b < kBlock; ++b) {
+        row[b] = bb + b < rows ? bb + b : bb;
+        gs[b] = g + row[b] * 4 * H + H;
       }
-      accumulate<NV>(acc, gs, 3 * H, whh, H);
-      for (int64_t b = 0; b < RB && bb + b < rows; ++b)
-        for (int v = 0; v < NV; ++v) store(dh + (bb + b) * H + 16 * v, acc[b][v]);
+      for (int64_t col = 0; col < H; col += CW) {
+        vec acc[kBlock][CV];
+        for (int64_t b = 0; b < kBlock; ++b)
+          for (int v = 0; v < CV; ++v) acc[b][v] = load(dz + row[b] * H + col + kLanes * v);
+        accumulate<CV>(acc, gs, 3 * H, whh + col, H);
+        for (int64_t b = 0; b < kBlock && bb + b < rows; ++b)
+          for (int v = 0; v < CV; ++v) store(dh + (bb + b) * H + col + kLanes * v, acc[b][v]);
+      }
     }
   }
 }
@@ -267,13 +306,14 @@ void check_cpu_float(std::initializer_list<const at::Tensor*> ts) {
           "contiguous CPU float32 tensors only");
 }
 
+// f(std::integral_constant<int, H / kLanes>) for the supported hidden sizes.
 template <typename F>
 void dispatch_hidden(int64_t H, F&& f) {
   switch (H) {
-    case 16: f(std::integral_constant<int, 1>{}); break;
-    case 32: f(std::integral_constant<int, 2>{}); break;
-    case 64: f(std::integral_constant<int, 4>{}); break;
-    case 128: f(std::integral_constant<int, 8>{}); break;
+    case 16: f(std::integral_constant<int, 16 / kLanes>{}); break;
+    case 32: f(std::integral_constant<int, 32 / kLanes>{}); break;
+    case 64: f(std::integral_constant<int, 64 / kLanes>{}); break;
+    case 128: f(std::integral_constant<int, 128 / kLanes>{}); break;
     default: TORCH_CHECK(false, "ifl_hybrid_native.bigru: hidden size must be 16, 32, 64 or 128, got ", H);
   }
 }
@@ -331,7 +371,7 @@ std::tuple<at::Tensor, at::Tensor, at::Tensor> bigru_backward(const at::Tensor& 
       for (int64_t i = begin; i < end; ++i) {
         const int64_t d = i / tiles, b0 = (i % tiles) * kTile;
         float* base = psum + (tid * D + d) * per_dir;
-        GradSums<NV> gs{base, base + 3 * F1 * H, base + 3 * F1 * H + 3 * H * H};
+        GradSums gs{base, base + 3 * F1 * H, base + 3 * F1 * H + 3 * H * H};
         backward_tile<NV>(pwh + d * 3 * H * H, pdh, pxa, phs, psv, gs, d, b0, std::min(b0 + kTile, B), S, B, F1);
       }
     });
