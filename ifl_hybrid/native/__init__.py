@@ -48,12 +48,16 @@ vectorised floor, reciprocal division) but -fno-finite-math-only, so that a NaN 
 kernels comes out as NaN; only when compiling, not when linking, where it would link
 crtfastmath.o and flush denormals in the whole process."""
 
+BUILD_TIMEOUT_S = 600
+"""A compile or link step that takes longer is given up (about 10 s here)."""
+
 _lock = threading.Lock()
 _state: dict[str, Any] = {}
 _enabled = [True]
 
 
 def cache_dir() -> Path:
+    """Where built libraries are kept: ``$IFL_HYBRID_NATIVE_CACHE`` or ``~/.cache/ifl_hybrid/native``."""
     return Path(os.environ.get("IFL_HYBRID_NATIVE_CACHE") or Path.home() / ".cache" / "ifl_hybrid" / "native")
 
 
@@ -100,7 +104,10 @@ def build(lib: Path) -> Path:
         src, obj, tmp_lib = Path(tmp) / "bigru.cpp", Path(tmp) / "bigru.o", Path(tmp) / lib.name
         src.write_text(BIGRU_CPP)
         for cmd in _build_commands(src, obj, tmp_lib):
-            proc = subprocess.run(cmd, capture_output=True, text=True)
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT_S)
+            except subprocess.TimeoutExpired as exc:
+                raise RuntimeError(f"building bigru.cpp failed: {cmd[0]} ran over {BUILD_TIMEOUT_S} s") from exc
             if proc.returncode != 0:
                 raise RuntimeError(f"building bigru.cpp failed ({cmd[0]} exit {proc.returncode}):\n"
                                    f"{proc.stderr[-4000:]}")
