@@ -203,11 +203,12 @@ void forward_tile(const Packed& w, const float* xa, float* hs, float* sv, int64_
   }
 }
 
-// out (rows, H) += x^T w over k < K, where x[k][r] = xs0[k * xstride + r] and w[k] = w0 + k * ws
-// (rows past the last are recomputed from row r0 and not kept).
-template <int NV>
-inline void accumulate_transposed(float* out, int64_t rows, const float* xs0, int64_t xstride, const float* w0,
-                                  int64_t ws, int64_t K) {
+// out[r] = init[r] + sum_k x_row(r)[k * xstride] * w[k * ws ..] for rows r < rows, where out and init
+// are rows of H floats (init may be out): register blocks of kBlock rows x one column chunk; rows
+// past the last are recomputed from the block's first row and not kept.
+template <int NV, typename XRow>
+inline void add_row_products(const float* init, float* out, int64_t rows, XRow x_row, int64_t xstride,
+                             const float* w, int64_t ws, int64_t K) {
   constexpr int64_t H = kLanes * NV;
   constexpr int CV = kChunk<NV>;
   constexpr int64_t CW = CV * kLanes;
@@ -216,17 +217,24 @@ inline void accumulate_transposed(float* out, int64_t rows, const float* xs0, in
     const float* xs[kBlock];
     for (int64_t b = 0; b < kBlock; ++b) {
       r[b] = r0 + b < rows ? r0 + b : r0;
-      xs[b] = xs0 + r[b];
+      xs[b] = x_row(r[b]);
     }
     for (int64_t col = 0; col < H; col += CW) {
       vec acc[kBlock][CV];
       for (int64_t b = 0; b < kBlock; ++b)
-        for (int v = 0; v < CV; ++v) acc[b][v] = load(out + r[b] * H + col + kLanes * v);
-      accumulate<CV>(acc, xs, K, w0 + col, ws, xstride);
+        for (int v = 0; v < CV; ++v) acc[b][v] = load(init + r[b] * H + col + kLanes * v);
+      accumulate<CV>(acc, xs, K, w + col, ws, xstride);
       for (int64_t b = 0; b < kBlock && r0 + b < rows; ++b)
         for (int v = 0; v < CV; ++v) store(out + (r0 + b) * H + col + kLanes * v, acc[b][v]);
     }
   }
+}
+
+// out (rows, H) += x^T w over k < K, where x[k][r] = xs0[k * xstride + r] and w[k] = w0 + k * ws.
+template <int NV>
+inline void accumulate_transposed(float* out, int64_t rows, const float* xs0, int64_t xstride, const float* w0,
+                                  int64_t ws, int64_t K) {
+  add_row_products<NV>(out, out, rows, [xs0](int64_t r) { return xs0 + r; }, xstride, w0, ws, K);
 }
 
 // Per-thread weight-gradient sums of one direction: dw_ia (F1, 3H) columns (n, r, z) stored as three
@@ -242,8 +250,6 @@ template <int NV>
 void backward_tile(const float* whh, const float* dh_last, const float* xa, const float* hs, const float* sv,
                    GradSums sums, int64_t d, int64_t b0, int64_t b1, int64_t S, int64_t B, int64_t F1) {
   constexpr int64_t H = kLanes * NV;
-  constexpr int CV = kChunk<NV>;
-  constexpr int64_t CW = CV * kLanes;
   const int64_t rows = b1 - b0;
   float g[kTile * 4 * H], dh[kTile * H], dz[kTile * H];
   std::memcpy(dh, dh_last + (d * B + b0) * H, rows * H * sizeof(float));
@@ -279,22 +285,8 @@ void backward_tile(const float* whh, const float* dh_last, const float* xa, cons
     if (t == 0) break;  // h_0 = 0: no gradient of W_hh, none needed for h_0
     // dw_hh += [da_r | da_z | d gh_n]^T h_t
     accumulate_transposed<NV>(sums.hh, 3 * H, g + H, 4 * H, h_t, H, rows);
-    for (int64_t bb = 0; bb < rows; bb += kBlock) {  // dh = dz + [da_r | da_z | d gh_n] W_hh
-      int64_t row[kBlock];
-      const float* gs[kBlock];
-      for (int64_t b = 0; b < kBlock; ++b) {
-        row[b] = bb + b < rows ? bb + b : bb;
-        gs[b] = g + row[b] * 4 * H + H;
-      }
-      for (int64_t col = 0; col < H; col += CW) {
-        vec acc[kBlock][CV];
-        for (int64_t b = 0; b < kBlock; ++b)
-          for (int v = 0; v < CV; ++v) acc[b][v] = load(dz + row[b] * H + col + kLanes * v);
-        accumulate<CV>(acc, gs, 3 * H, whh + col, H);
-        for (int64_t b = 0; b < kBlock && bb + b < rows; ++b)
-          for (int v = 0; v < CV; ++v) store(dh + (bb + b) * H + col + kLanes * v, acc[b][v]);
-      }
-    }
+    // dh = dz + [da_r | da_z | d gh_n] W_hh
+    add_row_products<NV>(dz, dh, rows, [g](int64_t r) { return g + r * 4 * H + H; }, 1, whh, H, 3 * H);
   }
 }
 
