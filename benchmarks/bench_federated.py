@@ -30,7 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ifl_hybrid.federated.runner import FederatedConfig, run_federated
+from ifl_hybrid.federated.runner import federated_config, run_federated
 from ifl_hybrid.federated.state import load_state
 
 
@@ -60,14 +60,14 @@ def main() -> None:
     results = []
     for setup in args.setups.split(","):
         cpus, threads = (int(x) for x in setup.split("x"))
-        cfg = FederatedConfig(data_dir=str(data), pool="all", strategy="fedavg", model=args.model,
+        cfg = federated_config(data_dir=str(data), pool="all", strategy="fedavg", model=args.model,
                               rounds=args.rounds, local_epochs=args.local_epochs, seed=0, eval_every=args.rounds,
                               out=str(root / f"c{cpus}t{threads}"), client_cpus=float(cpus), threads=threads)
         load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         summary = run_federated(cfg, force=True)
         total = time.perf_counter() - t0
-        rows = load_state(cfg.out).rows[1:]
+        rows = load_state(cfg.fed.out).rows[1:]
 
         def med(key: str, rows=rows) -> float:
             return statistics.median(float(r[key]) for r in rows)

@@ -26,7 +26,6 @@ import argparse
 
 import numpy as np
 
-from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.errors import InvalidCubeError
 from ifl_hybrid.federated.fedcube import fedcube_weights
 from ifl_hybrid.federated.local import LocalTask, client_cube, client_split, load_arm_cached
@@ -34,6 +33,7 @@ from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.strategies import cap_weights, sample_clients
 from ifl_hybrid.federated.validation import DEFAULT_MIN_VOLUME, arm_reachable_box, check_cube
 from ifl_hybrid.models.hybrid import ModelConfig
+from ifl_hybrid.robot import RobotSpec
 
 
 def honest_cubes(data: str, pool: str) -> tuple[list[str], np.ndarray]:

@@ -39,7 +39,7 @@ from torch import nn
 
 from ifl_hybrid import native
 from ifl_hybrid.data import expand_paths
-from ifl_hybrid.data.windows import PreparedTrajectory, WindowConfig, prepare_files, split_windows
+from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, prepare_files, split_windows
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
 from ifl_hybrid.models.brnn import gru_kernel
 from ifl_hybrid.robot import load_arm
@@ -89,7 +89,7 @@ def _windows(n_windows: int):
         dq = np.gradient(q, axis=0) * 100
         trajs = [PreparedTrajectory("synthetic", q, dq, 10 * np.sin(q) + dq, 100.0)]
         source = "synthetic"
-    split = split_windows(trajs, WindowConfig(val_fraction=0.0), seed=0)
+    split = split_windows(trajs, DataConfig(val_fraction=0.0), seed=0)
     ws = split.train.with_centres(split.train.centres[:n_windows])
     return arm, ws, source
 
@@ -226,7 +226,7 @@ def tta(args: argparse.Namespace) -> dict:
         hist = {}
         for kind in ("brnn", "hybrid"):
             model = build_model(ModelConfig(kind), paper_scaling(arm), seed=args.seed)
-            split = split_windows(prepare_files(paths, arm, 100.0, model.make_prior(arm)), WindowConfig(),
+            split = split_windows(prepare_files(paths, arm, 100.0, model.make_prior(arm)), DataConfig(),
                                   seed=args.seed)
             res = train_local(model, split.train, TrainConfig(args.epochs, seed=args.seed, device=args.device),
                               val=split.val, on_epoch=lambda h, k=kind: print(k, h, flush=True))

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,27 +27,7 @@ from ifl_hybrid.prior.identified import fit_identified_prior
 from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel, trajectory_columns
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.provenance import run_metadata, save_figure_atomic, write_json_atomic
-from ifl_hybrid.robot import Arm, load_arm
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """How to load the arm: a registry name and side, or a URDF with its chain."""
-
-    robot: str | None = "baxter"
-    side: str | None = "left"
-    urdf: str | None = None
-    joints: tuple[str, ...] | None = None
-    tip: str | None = None
-
-    def load(self) -> Arm:
-        if self.urdf:
-            return load_arm(self.urdf, side=None, joints=self.joints, tip_frame=self.tip)
-        return load_arm(self.robot or "baxter", side=self.side)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"robot": self.robot, "side": self.side, "urdf": self.urdf,
-                "joints": list(self.joints) if self.joints else None, "tip": self.tip}
+from ifl_hybrid.robot import Arm, RobotSpec
 
 
 def analytic_models(arm: Arm, fit_on: Sequence[Trajectory] = ()) -> list[TorqueModel]:

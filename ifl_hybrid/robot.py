@@ -23,11 +23,13 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ifl_hybrid.errors import (
+    ConfigError,
     DataFormatError,
     MissingDependencyError,
     UnknownJointError,
@@ -325,3 +327,47 @@ def load_arm(
         name=desc.name,
         side=side_name,
     )
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """How to load the arm (the ``[robot]`` table of a run config): a registry name and side,
+    or any URDF with its chain (joint names base to tip, tip frame)."""
+
+    robot: str | None = "baxter"
+    side: str | None = "left"
+    urdf: str | None = None
+    joints: tuple[str, ...] | None = None
+    tip: str | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.joints, str):
+            object.__setattr__(self, "joints", tuple(j.strip() for j in self.joints.split(",") if j.strip()))
+        elif self.joints is not None:
+            object.__setattr__(self, "joints", tuple(str(j) for j in self.joints) or None)
+        if self.urdf and not (self.joints and self.tip):
+            raise ConfigError(f"robot: urdf {self.urdf!r} needs joints (j1,...,jn, base to tip) and tip (a frame)")
+        if not self.urdf and not self.robot:
+            raise ConfigError("robot: give a registry robot name (robot = \"baxter\") or a urdf path")
+
+    def load(self) -> Arm:
+        if self.urdf:
+            return load_arm(self.urdf, side=None, joints=self.joints, tip_frame=self.tip)
+        return load_arm(self.robot or "baxter", side=self.side)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"robot": self.robot, "side": self.side, "urdf": self.urdf,
+                "joints": list(self.joints) if self.joints else None, "tip": self.tip}
+
+    to_dict = as_dict
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RobotSpec:
+        """From ``as_dict()`` (or a ``[robot]`` table); unknown keys are a ConfigError."""
+        unknown = sorted(set(d) - {"robot", "side", "urdf", "joints", "tip"})
+        if unknown:
+            raise ConfigError(f"robot: unknown key(s) {', '.join(unknown)}; keys: robot, side, urdf, joints, tip")
+        urdf = d.get("urdf") or None
+        return cls(None if urdf and "robot" not in d else d.get("robot", "baxter"),
+                   None if urdf and "side" not in d else d.get("side", "left"), urdf, d.get("joints") or None,
+                   d.get("tip") or None)

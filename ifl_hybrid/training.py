@@ -63,6 +63,13 @@ class TrainConfig:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """From ``to_dict()`` or a ``[train]`` table; unknown keys are a ConfigError."""
+        from ifl_hybrid.data.windows import checked_keys
+
+        return cls(**checked_keys(cls, d, "train"))
+
 
 def resolve_device(name: str) -> torch.device:
     """``auto`` -> cuda when available, else cpu; an unavailable cuda is an error."""

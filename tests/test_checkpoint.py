@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 import torch
 
-from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
-from ifl_hybrid.data.windows import PreparedTrajectory, WindowConfig, make_windows
+from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, make_windows
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
-from ifl_hybrid.robot import describe_robot, load_arm
+from ifl_hybrid.robot import RobotSpec, describe_robot, load_arm
 from ifl_hybrid.training import TrainConfig, train_local
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -27,17 +26,21 @@ def _windows(prior: bool) -> object:
     return make_windows([PreparedTrajectory("x", q, dq, rng.uniform(-5, 5, (T, 7)), 100.0, p)])
 
 
-@pytest.mark.parametrize("cfg", [ModelConfig("brnn"), ModelConfig("hybrid", prior_feature=True, spring=False)])
+@pytest.mark.parametrize("cfg", [ModelConfig("brnn", residual_fraction=0.3),
+                                 ModelConfig("hybrid", prior_feature=True, residual_fraction=0.3)])
 def test_round_trip_gives_bit_identical_predictions(left_arm, tmp_path, cfg):
+    from ifl_hybrid.prior.choice import PriorConfig
+
     ws = _windows(cfg.kind == "hybrid")
-    model = build_model(cfg, paper_scaling(left_arm, 0.3), seed=1)
+    model = build_model(cfg, paper_scaling(left_arm, 0.3), seed=1, prior=PriorConfig("nominal-no-accel", spring=False))
     train_local(model, ws, TrainConfig(epochs=1, batch_size=32, device="cpu"))
-    out = save_checkpoint(tmp_path / "run", model, robot=RobotSpec("baxter", "left"), window=WindowConfig(),
-                          training=TrainConfig(epochs=1).to_dict(), metrics={"note": 1})
+    out = save_checkpoint(tmp_path / "run", model, robot=RobotSpec("baxter", "left"), data=DataConfig(),
+                          metrics={"note": 1})
     assert sorted(p.name for p in out.iterdir()) == ["config.json", "metrics.json", "model.pt", "provenance.json"]
     assert not list(tmp_path.glob("run.tmp-*"))
     ck = load_checkpoint(out)
     assert ck.model.config == cfg and ck.model.scaling == model.scaling and ck.metrics == {"note": 1}
+    assert ck.model.prior_config == PriorConfig("nominal-no-accel", spring=False)
     assert ck.provenance["version"] and "git_commit" in ck.provenance
     a, b = model.predict(ws), ck.model.predict(ws)
     assert np.array_equal(a.torque, b.torque)
@@ -50,7 +53,7 @@ def test_rewrite_replaces_and_a_crashed_write_never_shadows(left_arm, tmp_path):
     s = paper_scaling(left_arm)
     first = build_model(ModelConfig("brnn"), s, seed=1)
     second = build_model(ModelConfig("brnn"), s, seed=2)
-    kw = {"robot": RobotSpec("baxter", "left"), "window": WindowConfig()}
+    kw = {"robot": RobotSpec("baxter", "left"), "data": DataConfig()}
     save_checkpoint(tmp_path / "run", first, **kw)
     # a crash mid-write leaves only a temporary folder, which nothing loads
     crashed = tmp_path / "run.tmp-99999"
@@ -66,7 +69,7 @@ def test_rewrite_replaces_and_a_crashed_write_never_shadows(left_arm, tmp_path):
 
 def test_mismatched_arm_or_files_are_clear_errors(left_arm, tmp_path):
     model = build_model(ModelConfig("brnn"), paper_scaling(left_arm), seed=0)
-    out = save_checkpoint(tmp_path / "run", model, robot=RobotSpec("baxter", "left"), window=WindowConfig())
+    out = save_checkpoint(tmp_path / "run", model, robot=RobotSpec("baxter", "left"), data=DataConfig())
     ck = load_checkpoint(out)
     # another joint count: the first six joints of the arm only
     urdf = describe_robot("baxter", "left").urdf_path()

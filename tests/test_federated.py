@@ -17,7 +17,7 @@ from ifl_hybrid.cli import main
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, resolve_client, train_round
 from ifl_hybrid.federated.pools import build_pool
-from ifl_hybrid.federated.runner import FederatedConfig, validate
+from ifl_hybrid.federated.runner import federated_config, validate
 from ifl_hybrid.federated.state import load_state
 from ifl_hybrid.federated.strategies import CUBE_CAP, ClientUpdate, aggregate, sample_clients
 
@@ -77,7 +77,7 @@ def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data,
     header = lines[0].split(",")
     assert [row.split(",")[header.index("test_mean_mae")] != "" for row in lines[1:]] == [False, True, True]
     cfg = json.loads((cubenq_run / "config.json").read_text())
-    assert cfg["config"]["strategy"] == "fedcubenq" and cfg["config"]["hidden"] == 4
+    assert cfg["config"]["federation"]["strategy"] == "fedcubenq" and cfg["config"]["model"]["hidden"] == 4
     assert "git_commit" in cfg["provenance"]
     out = cubenq_run / "eval.json"
     assert main(["evaluate", str(cubenq_run / "model"), *map(str, pool.test_files), "--out", str(out)]) == 0
@@ -199,7 +199,7 @@ def test_straggler_past_the_round_timeout_is_a_dropout_and_the_run_goes_on(data,
     (["--pool", "everything"], "unknown pool 'everything'"),
     (["--strategy", "fedsgd"], "unknown strategy 'fedsgd'"),
     (["--pool", "n70", "--clients-per-round", "9"], r"clients-per-round \(9\) is larger than pool 'n70' \(8 clients\)"),
-    (["--strategy", "fedprox", "--mu", "-0.1"], "mu must be >= 0"),
+    (["--strategy", "fedprox", "--mu", "-0.1"], "mu must be a number >= 0, got -0.1"),
     (["--rounds", "0"], "rounds must be an integer >= 1"),
     (["--model", "gru"], "unknown model kind 'gru'"),
     (["--min-replies", "5"], r"min-replies \(5\) is larger than clients-per-round \(4\)"),
@@ -229,7 +229,7 @@ def test_missing_files_and_unknown_config_keys(data, tmp_path, capsys):
     assert main(["federate", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
     assert "unknown key 'local-epoch'" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="online-segments must be an integer >= 1"):
-        validate(FederatedConfig(data_dir=str(data), out=str(tmp_path / "r"), online_segments=0))
+        validate(federated_config(data_dir=str(data), out=str(tmp_path / "r"), online_segments=0))
 
 
 def test_client_round_online_growth_and_fedprox(data):
@@ -238,12 +238,15 @@ def test_client_round_online_growth_and_fedprox(data):
     assert spec == pool.clients[0] and index == 0
     robot, _ = resolve_client({"data-dir": str(data), "client-name": "robot1"}, None, None)
     assert robot.name == "robot1" and len(robot.pieces) == 24
-    from ifl_hybrid.federated.local import client_split, load_arm_cached, robot_spec
+    from ifl_hybrid.federated.local import client_split, load_arm_cached
     from ifl_hybrid.models.hybrid import ModelConfig, build_model
     from ifl_hybrid.models.scaling import paper_scaling
+    from ifl_hybrid.robot import RobotSpec
+    from ifl_hybrid.training import TrainConfig
 
-    task = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(), epochs=2, batch_size=64, seed=3, validate=False)
-    arm = load_arm_cached(robot_spec(task.robot))
+    task = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(),
+                     train=TrainConfig(epochs=2, batch_size=64, threads=1).to_dict(), seed=3, validate=False)
+    arm = load_arm_cached(RobotSpec.from_dict(task.robot))
     g = {k: v.numpy() for k, v in build_model(ModelConfig("hybrid", hidden=4), paper_scaling(arm), 0)
          .state_dict().items()}
     full = train_round(task, spec, g)

@@ -41,8 +41,8 @@ def test_train_then_evaluate_matches_the_baseline_json(small_data, tmp_path, cap
     assert len(metrics["train"]["history"]) == 2 and set(metrics["validation"]["blocks"]) == {
         "Random_ang_vel_torq", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq"}
     config = json.loads((run / "config.json").read_text())
-    assert config["model"]["kind"] == "hybrid" and config["training"]["seed"] == 3
-    assert config["robot"]["robot"] == "baxter" and config["window"]["rate_hz"] == 100.0
+    assert config["model"]["kind"] == "hybrid" and config["train"]["seed"] == 3
+    assert config["robot"]["robot"] == "baxter" and config["data"]["rate_hz"] == 100.0
 
     files = sorted(str(p) for p in train.iterdir())
     ev = tmp_path / "eval.json"
@@ -73,7 +73,7 @@ def test_brnn_run_is_seeded(small_data, tmp_path, capsys):
 
 @pytest.mark.parametrize("extra,message", [
     (["--lr", "0"], "learning rate must be > 0, got 0.0"),
-    (["--window", "24"], "window length must be an odd integer"),
+    (["--window", "24"], "data.window (window length) must be an odd integer"),
     (["--device", "tpu"], "device must be auto, cpu or cuda"),
 ])
 def test_bad_settings_exit_2_with_one_line(small_data, tmp_path, capsys, extra, message):

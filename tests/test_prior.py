@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from ifl_hybrid.baseline import RobotSpec, run_baseline
+from ifl_hybrid.baseline import run_baseline
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.prior import RigidBodyPrior, S1Spring, fit_identified_prior
 from ifl_hybrid.prior.identified import COULOMB_SMOOTHING
+from ifl_hybrid.robot import RobotSpec
 
 
 def test_spring_torque_worked_by_hand():

@@ -76,7 +76,7 @@ def test_variants_resolve_with_precedence_and_bad_keys_are_named(tmp_path):
     assert s.seeds == 2 and load_study(tmp_path / "s", "paper").variant("o70/fedavg/hybrid").settings["rounds"] == 500
     assert load_study(tmp_path / "s", "quick", seeds=5).seeds == 5
     bad = _write(tmp_path / "bad", STUDY.replace("hidden = 4", "hiden = 4"))
-    with pytest.raises(ConfigError, match=r"bad/study.toml: variant 'o70/centralised/hybrid': unknown key\(s\) hiden"):
+    with pytest.raises(ConfigError, match=r"bad/study.toml: variant 'o70/centralised/hybrid': unknown key 'hiden'"):
         load_study(bad)
     with pytest.raises(ConfigError, match="unknown method 'fedsgd'"):
         load_study(_write(tmp_path / "m", STUDY.replace('"fedcubenq"]', '"fedsgd"]')))

@@ -7,7 +7,6 @@ import json
 import numpy as np
 import pytest
 
-from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.checkpoint import save_checkpoint
 from ifl_hybrid.cli import main
 from ifl_hybrid.control.commands import load_model, plan_motion
@@ -22,9 +21,10 @@ from ifl_hybrid.control.tracking import (
 )
 from ifl_hybrid.data import Trajectory, write_paper_file
 from ifl_hybrid.data.paper_format import PAPER_JOINTS
-from ifl_hybrid.data.windows import WindowConfig
+from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models import MinMaxScaling, ModelConfig, build_model, paper_scaling
+from ifl_hybrid.robot import RobotSpec
 from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path
 from ifl_hybrid.sim.plant import SEAPlant, asbuilt_params
 from ifl_hybrid.sim.workspaces import Workspace
@@ -120,7 +120,7 @@ def test_gains_must_be_positive(capsys):
 
 def _run(tmp_path, name, cfg, scaling, side="left"):
     model = build_model(cfg, scaling, seed=0)
-    return save_checkpoint(tmp_path / name, model, robot=RobotSpec("baxter", side), window=WindowConfig())
+    return save_checkpoint(tmp_path / name, model, robot=RobotSpec("baxter", side), data=DataConfig())
 
 
 def test_model_for_another_arm_or_joint_count_is_refused(tmp_path, left_arm, right_arm):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from ifl_hybrid.data.windows import PreparedTrajectory, WindowConfig, make_windows, split_windows
+from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, make_windows, split_windows
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
 from ifl_hybrid.training import TrainConfig, evaluate, proximal_term, resolve_device, train_local
@@ -87,7 +87,7 @@ def test_r2_and_mae_against_a_hand_worked_example(left_arm):
 
 def test_same_seed_gives_identical_weights_and_training_learns(left_arm):
     s = paper_scaling(left_arm)
-    split = split_windows([_synthetic(500, 1), _synthetic(400, 2)], WindowConfig(), seed=0)
+    split = split_windows([_synthetic(500, 1), _synthetic(400, 2)], DataConfig(), seed=0)
 
     def run(seed: int):
         model = build_model(ModelConfig("brnn"), s, seed=seed)
@@ -106,7 +106,7 @@ def test_same_seed_gives_identical_weights_and_training_learns(left_arm):
 
 
 def test_hybrid_trains_on_the_residual(left_arm):
-    split = split_windows([_synthetic(600, 3, prior=True)], WindowConfig(), seed=0)
+    split = split_windows([_synthetic(600, 3, prior=True)], DataConfig(), seed=0)
     model = build_model(ModelConfig("hybrid"), paper_scaling(left_arm), seed=0)
     before = evaluate(model, split.val)["mean_mae"]
     train_local(model, split.train, TrainConfig(epochs=5, lr=3e-3, batch_size=128, device="cpu"))

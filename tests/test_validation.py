@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.faults import apply_fault, fault_for, parse_faults
 from ifl_hybrid.federated.fedcube import fedcube_weights
@@ -23,6 +22,7 @@ from ifl_hybrid.federated.validation import (
     reachable_box,
     update_norm,
 )
+from ifl_hybrid.robot import RobotSpec
 
 G = {"w": np.zeros((2, 3), np.float32), "b": np.zeros(3, np.float32)}
 

@@ -8,8 +8,8 @@ import pytest
 from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.data.windows import (
+    DataConfig,
     PreparedTrajectory,
-    WindowConfig,
     make_windows,
     prepare_trajectory,
     split_windows,
@@ -62,7 +62,7 @@ def test_short_trajectory_is_a_clear_error():
 
 def test_validation_block_never_overlaps_training_windows():
     trajs = [_prepared(400, "t1"), _prepared(257, "t2")]
-    split = split_windows(trajs, WindowConfig(val_fraction=0.2), seed=3)
+    split = split_windows(trajs, DataConfig(val_fraction=0.2), seed=3)
     for name, o, stop in split.train.segments:
         a, b = split.blocks[name]
         assert b - a == round(0.2 * (stop - o))
@@ -153,6 +153,6 @@ def test_paper_scaling_round_trip(left_arm):
 
 
 def test_window_config_errors():
-    for bad in ({"length": 24}, {"stride": 0}, {"val_fraction": 1.0}, {"rate_hz": 0}):
+    for bad in ({"window": 24}, {"stride": 0}, {"val_fraction": 1.0}, {"rate_hz": 0}, {"file_rate_hz": -1.0}):
         with pytest.raises(ConfigError):
-            WindowConfig(**bad)
+            DataConfig(**bad)

@@ -31,11 +31,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ifl_hybrid.control.pinocchio_callbacks import RneaCallback
+from ifl_hybrid.control.pinocchio_callbacks import RneaCallback, TorqueModelCallback
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN
 from ifl_hybrid.models.hybrid import BRNNModel
-from ifl_hybrid.prior.rnea import RigidBodyPrior
+from ifl_hybrid.prior.choice import QuasiStaticPrior
+from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel
 from ifl_hybrid.prior.spring import S1Spring
 
 IN_NAMES = ("q", "dq", "ddq")
@@ -86,9 +87,21 @@ def brnn_expr(net: BRNN, X: ca.MX) -> ca.MX:
     return ca.mtimes(_dm(net.head.weight), ca.vertcat(h_f, h_b)) + _dm(net.head.bias)
 
 
-def prior_expr(prior: RigidBodyPrior, rnea: RneaCallback, q: ca.MX, dq: ca.MX, ddq: ca.MX) -> ca.MX:
-    """RigidBodyPrior.torque as an expression of (n, 1) columns: RNEA(q, dq, ddq) - tau_s1(q_s1), N m."""
-    tau = rnea(q, dq, ddq)
+def prior_callback(prior: TorqueModel) -> RneaCallback | TorqueModelCallback:
+    """The callback ``prior_expr`` calls: Pinocchio's RNEA for the nominal priors (the spring and the
+    quasi-static case as expressions around it), the whole numeric torque for an identified prior."""
+    if isinstance(prior, RigidBodyPrior):
+        return RneaCallback(prior.arm.model, name="rnea_nominal")
+    return TorqueModelCallback(prior)
+
+
+def prior_expr(prior: TorqueModel, rnea: RneaCallback | TorqueModelCallback, q: ca.MX, dq: ca.MX,
+               ddq: ca.MX) -> ca.MX:
+    """The prior's torque as an expression of (n, 1) columns, N m: RNEA(q, dq, ddq) - tau_s1(q_s1) for the
+    nominal prior (ddq = 0 for the quasi-static one); the callback's torque for an identified prior."""
+    if isinstance(rnea, TorqueModelCallback) or not isinstance(prior, RigidBodyPrior):
+        return rnea(q, dq, ddq)
+    tau = rnea(q, dq, ca.MX.zeros(ddq.shape) if isinstance(prior, QuasiStaticPrior) else ddq)
     if prior.spring is not None and prior.s1_index is not None:
         i = prior.s1_index
         e = ca.DM.zeros(prior.arm.n, 1)
@@ -141,17 +154,17 @@ def _window_symbols(n: int, L: int) -> list[ca.MX]:
     return [ca.MX.sym(k, n, L) for k in IN_NAMES]
 
 
-def model_function(model: BRNNModel, prior: RigidBodyPrior | None = None, rate_hz: float = 100.0) -> CasadiModel:
+def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: float = 100.0) -> CasadiModel:
     """The CasADi form of a trained ``BRNNModel`` (kind brnn) or ``HybridModel`` (kind hybrid).
 
     ``prior`` (the hybrid's ``model.make_prior(arm)`` on the nominal arm) is required for the hybrid.
     """
     s, cfg = model.scaling, model.config
-    n, L, h = s.n, cfg.window, cfg.window // 2
+    n, L, h = s.n, model.window, model.window // 2
     if model.kind == "hybrid" and prior is None:
         raise ConfigError("the hybrid model's CasADi form needs its prior (model.make_prior(arm))")
-    if prior is not None and prior.arm.n != n:
-        raise ConfigError(f"the prior's arm {prior.arm.name} has {prior.arm.n} joints, the model {n}")
+    if prior is not None and prior.arm.n != n:  # type: ignore[attr-defined]
+        raise ConfigError(f"the prior's arm has {prior.arm.n} joints, the model {n}")  # type: ignore[attr-defined]
     q, dq, ddq = _window_symbols(n, L)
     low, rng = ca.DM(s.input_low()), ca.DM(s.input_range())
     X = (ca.vertcat(q, dq) - ca.repmat(low, 1, L)) / ca.repmat(rng, 1, L)
@@ -160,7 +173,7 @@ def model_function(model: BRNNModel, prior: RigidBodyPrior | None = None, rate_h
     tau_p: Any
     if model.kind == "hybrid":
         assert prior is not None
-        rnea = RneaCallback(prior.arm.model, name="rnea_nominal")
+        rnea = prior_callback(prior)
         callbacks = (rnea,)
         cols = range(L) if cfg.prior_feature else (h,)
         p = {k: prior_expr(prior, rnea, q[:, k], dq[:, k], ddq[:, k]) for k in cols}
@@ -176,15 +189,16 @@ def model_function(model: BRNNModel, prior: RigidBodyPrior | None = None, rate_h
     return CasadiModel(fn, model.kind, L, rate_hz, callbacks)
 
 
-def prior_function(prior: RigidBodyPrior, window: int = 25, rate_hz: float = 100.0) -> CasadiModel:
-    """The rigid-body prior (RNEA + s1 spring) with the window interface: the torque at the centre column."""
-    n, h = prior.arm.n, window // 2
+def prior_function(prior: TorqueModel, window: int = 25, rate_hz: float = 100.0) -> CasadiModel:
+    """An analytic prior (RNEA + s1 spring, or an identified one) with the window interface: the torque at
+    the centre column."""
+    n, h = prior.arm.n, window // 2  # type: ignore[attr-defined]
     q, dq, ddq = _window_symbols(n, window)
-    rnea = RneaCallback(prior.arm.model, name="rnea_nominal")
+    rnea = prior_callback(prior)
     tau = prior_expr(prior, rnea, q[:, h], dq[:, h], ddq[:, h])
     fn = ca.Function("prior", [q, dq, ddq], [tau, tau, ca.DM.zeros(n, 1)], list(IN_NAMES), list(OUT_NAMES))
     return CasadiModel(fn, "prior", window, rate_hz, (rnea,))
 
 
-__all__ = ["CasadiModel", "brnn_expr", "gru_last_state", "model_function", "prior_expr", "prior_function",
-           "s1_spring_expr"]
+__all__ = ["CasadiModel", "brnn_expr", "gru_last_state", "model_function", "prior_callback", "prior_expr",
+           "prior_function", "s1_spring_expr"]

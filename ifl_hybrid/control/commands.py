@@ -102,7 +102,7 @@ def load_model(run: str | Path, nominal: Arm) -> CasadiModel:
                           f"{nominal.side} arm (--arm {ckpt.robot.side} or a {nominal.side}-arm model)")
     ckpt.check_arm(nominal)
     m = ckpt.model.double()
-    return model_function(m, m.make_prior(nominal), rate_hz=ckpt.window.rate_hz)
+    return model_function(m, m.reference_prior(nominal) if m.kind == "hybrid" else None, rate_hz=ckpt.data.rate_hz)
 
 
 def track(side: str, motion: Motion, models: list[str], gains: PDGains | None = None, dt: float = 1e-3,

@@ -5,7 +5,9 @@ enter CasADi graphs as callbacks into Pinocchio's C++ routines:
 
 - :class:`RneaCallback` ``rnea(q, v, a) -> tau``: inverse dynamics, tau in N m for
   q (rad), v (rad/s), a (rad/s^2), each a dense (n, 1) column;
-- :class:`AbaCallback` ``aba(q, v, tau) -> a``: forward dynamics, a in rad/s^2.
+- :class:`AbaCallback` ``aba(q, v, tau) -> a``: forward dynamics, a in rad/s^2;
+- :class:`TorqueModelCallback` ``prior(q, v, a) -> tau``: any analytic prior (an identified
+  one), numerically, derivatives by finite differences.
 
 Both evaluate through ``eval_buffer`` (CasADi hands over its raw buffers, no DM
 is built: the callback costs a few microseconds above Pinocchio itself, see
@@ -155,4 +157,21 @@ class AbaCallback(_Dynamics):
         return pin.aba(self.model, self.data, q, v, tau)
 
 
-__all__ = ["AbaCallback", "RneaCallback"]
+class TorqueModelCallback(_Dynamics):
+    """``prior(q, v, a) -> tau`` for any TorqueModel (an identified prior: regressor, friction, spring), evaluated
+    numerically; its derivatives come from CasADi's finite differences (``enable_fd``), not analytically."""
+
+    kind = "rnea"
+
+    def __init__(self, prior: Any, name: str | None = None) -> None:
+        self.prior = prior
+        super().__init__(prior.arm.model, name or "prior_torque", {"enable_fd": True})
+
+    def has_jacobian(self) -> bool:
+        return False
+
+    def _dyn(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return np.asarray(self.prior.torque(q[None, :], v[None, :], a[None, :]), float)[0]
+
+
+__all__ = ["AbaCallback", "RneaCallback", "TorqueModelCallback"]

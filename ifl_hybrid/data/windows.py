@@ -25,7 +25,8 @@ from __future__ import annotations
 import os
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -36,23 +37,63 @@ from ifl_hybrid.robot import Arm
 
 
 @dataclass(frozen=True)
-class WindowConfig:
-    """Window length (samples, odd), training stride, model rate (Hz), validation fraction."""
+class DataConfig:
+    """How recordings become model inputs (the ``[data]`` table of a run config).
 
-    length: int = 25
+    Attributes:
+        window: samples per window (odd); the one place the window length is set.
+        stride: training window stride, samples.
+        rate_hz: the model rate, Hz (faster files are brought down to it).
+        val_fraction: the validation block of each trajectory, fraction of its samples.
+        file_rate_hz: the rate of files that record none (no time column), Hz; None: from the files.
+        ddq: the acceleration estimator spec (``auto``: the default for the file's rate; see
+            ``data/derivatives.py``), used wherever a prior needs ddq.
+    """
+
+    window: int = 25
     stride: int = 1
     rate_hz: float = 100.0
     val_fraction: float = 0.2
+    file_rate_hz: float | None = None
+    ddq: str = "auto"
 
     def __post_init__(self) -> None:
-        if int(self.length) != self.length or self.length < 3 or self.length % 2 == 0:
-            raise ConfigError(f"window length must be an odd integer >= 3, got {self.length}")
-        if int(self.stride) != self.stride or self.stride < 1:
-            raise ConfigError(f"window stride must be an integer >= 1, got {self.stride}")
-        if not (self.rate_hz > 0 and np.isfinite(self.rate_hz)):
-            raise ConfigError(f"model rate must be > 0 Hz, got {self.rate_hz}")
-        if not 0 <= self.val_fraction < 1:
-            raise ConfigError(f"validation fraction must be in [0, 1), got {self.val_fraction}")
+        if isinstance(self.window, bool) or int(self.window) != self.window or self.window < 3 or self.window % 2 == 0:
+            raise ConfigError(f"data.window (window length) must be an odd integer >= 3, got {self.window}")
+        if isinstance(self.stride, bool) or int(self.stride) != self.stride or self.stride < 1:
+            raise ConfigError(f"data.stride (window stride) must be an integer >= 1, got {self.stride}")
+        if not (isinstance(self.rate_hz, int | float) and self.rate_hz > 0 and np.isfinite(self.rate_hz)):
+            raise ConfigError(f"data.rate-hz (model rate) must be > 0 Hz, got {self.rate_hz}")
+        if not (isinstance(self.val_fraction, int | float) and 0 <= self.val_fraction < 1):
+            raise ConfigError(f"data.val-fraction (validation fraction) must be in [0, 1), got {self.val_fraction}")
+        if self.file_rate_hz is not None and not (self.file_rate_hz > 0 and np.isfinite(self.file_rate_hz)):
+            raise ConfigError(f"data.file-rate-hz must be > 0 Hz (or absent), got {self.file_rate_hz}")
+        if not isinstance(self.ddq, str) or not self.ddq:
+            raise ConfigError(f"data.ddq must be an estimator spec such as 'auto' or 'savgol:2:0.09', got {self.ddq!r}")
+
+    @property
+    def length(self) -> int:
+        """The window length (``window``), samples."""
+        return int(self.window)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> DataConfig:
+        """From ``to_dict()`` or a ``[data]`` table; unknown keys are a ConfigError."""
+        return cls(**checked_keys(cls, d, "data"))
+
+
+def checked_keys(cls: type, d: dict[str, Any], table: str) -> dict[str, Any]:
+    """``d`` with dashes as underscores, refusing keys that are not fields of dataclass ``cls``."""
+    known = [f.name for f in fields(cls)]
+    out = {str(k).replace("-", "_"): v for k, v in d.items()}
+    unknown = sorted(k for k in out if k not in known)
+    if unknown:
+        raise ConfigError(f"[{table}]: unknown key(s) {', '.join(k.replace('_', '-') for k in unknown)}; "
+                          f"keys: {', '.join(k.replace('_', '-') for k in known)}")
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,8 +146,13 @@ class PreparedTrajectory:
                 for i, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
 
 
+def with_ddq(traj: Trajectory, ddq: str = "auto") -> Trajectory:
+    """``traj`` with its accelerations estimated by the ``ddq`` spec (``auto``: the default for its rate)."""
+    return traj.with_accelerations() if ddq == "auto" else traj.with_accelerations(ddq)  # type: ignore[call-arg]
+
+
 def prepare_trajectory(traj: Trajectory, arm: Arm, rate_hz: float = 100.0,
-                       prior: TorqueModel | None = None) -> PreparedTrajectory:
+                       prior: TorqueModel | None = None, ddq: str = "auto") -> PreparedTrajectory:
     """Bring a trajectory to the model rate and the arm's joint order; add the prior torque.
 
     Accelerations (only needed by the prior) come from the native rate; then every
@@ -118,7 +164,7 @@ def prepare_trajectory(traj: Trajectory, arm: Arm, rate_hz: float = 100.0,
     if k < 1 or abs(ratio - k) > 1e-6 * ratio:
         raise DataFormatError(f"{traj.source}: its rate {traj.rate_hz:g} Hz is not an integer multiple of "
                               f"the model rate {rate_hz:g} Hz")
-    t = traj.with_accelerations() if prior is not None else traj
+    t = with_ddq(traj, ddq) if prior is not None else traj
     t = t.downsample(k)
     q, dq, tau = t.q[:, cols], t.dq[:, cols], t.tau[:, cols]
     p = None
@@ -198,7 +244,7 @@ def _stack(trajs: Sequence[PreparedTrajectory], length: int) -> tuple[dict[str, 
 
 def make_windows(trajs: Sequence[PreparedTrajectory], length: int = 25, stride: int = 1) -> WindowSet:
     """Every full window of every trajectory, centres ``stride`` samples apart."""
-    WindowConfig(length, stride)
+    DataConfig(length, stride)
     arrays, offsets = _stack(trajs, length)
     h = length // 2
     centres = [o + np.arange(h, len(t) - h, stride) for t, o in zip(trajs, offsets, strict=False)]
@@ -230,7 +276,7 @@ class Split:
     blocks: dict[str, tuple[int, int]]
 
 
-def split_windows(trajs: Sequence[PreparedTrajectory], cfg: WindowConfig = WindowConfig(),
+def split_windows(trajs: Sequence[PreparedTrajectory], cfg: DataConfig = DataConfig(),
                   seed: int = 0) -> Split:
     """Training windows (stride ``cfg.stride``) outside each trajectory's validation block,
     validation windows (stride 1) inside it. Both share the same row arrays."""
@@ -250,9 +296,15 @@ def split_windows(trajs: Sequence[PreparedTrajectory], cfg: WindowConfig = Windo
     return Split(base.with_centres(np.concatenate(train)), base.with_centres(np.concatenate(val)), blocks)
 
 
-def prepare_files(paths: Sequence[str | os.PathLike[str]], arm: Arm, rate_hz: float = 100.0,
+def prepare_files(paths: Sequence[str | os.PathLike[str]], arm: Arm, data: DataConfig | float = 100.0,
                   prior: TorqueModel | None = None, file_rate_hz: float | None = None) -> list[PreparedTrajectory]:
-    """Load trajectory files (either layout) and prepare each for the model (see ``prepare_trajectory``)."""
+    """Load trajectory files (either layout) and prepare each for the model (see ``prepare_trajectory``).
+
+    ``data``: the run's DataConfig (model rate, file rate, ddq estimator), or just the model rate
+    in Hz (then ``file_rate_hz`` and the default estimator).
+    """
     from ifl_hybrid.data import load_trajectory
 
-    return [prepare_trajectory(load_trajectory(p, rate_hz=file_rate_hz), arm, rate_hz, prior) for p in paths]
+    cfg = data if isinstance(data, DataConfig) else DataConfig(rate_hz=float(data), file_rate_hz=file_rate_hz)
+    return [prepare_trajectory(load_trajectory(p, rate_hz=cfg.file_rate_hz), arm, cfg.rate_hz, prior, ddq=cfg.ddq)
+            for p in paths]

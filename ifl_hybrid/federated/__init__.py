@@ -1,6 +1,6 @@
 """Federated training: pure aggregation functions here; Flower glue in client_app / server_app.
 
-Importing this package does not import Flower: the run-level names (``FederatedConfig``,
+Importing this package does not import Flower: the run-level names (``federated_config``,
 ``run_federated``, ``load_state``, ...) are loaded on first use.
 """
 
@@ -27,7 +27,7 @@ from ifl_hybrid.federated.strategies import (
 )
 
 _LAZY = {
-    "FederatedConfig": "ifl_hybrid.federated.runner",
+    "federated_config": "ifl_hybrid.federated.runner",
     "run_federated": "ifl_hybrid.federated.runner",
     "run_federated_batch": "ifl_hybrid.federated.runner",
     "validate_config": "ifl_hybrid.federated.runner",

@@ -1,6 +1,9 @@
 """Flower ClientApp: translates messages to and from ``local.train_round``.
 
 - ``query``: replies which client this node is (``{"client": {"name", "index", "pieces"}}``);
+- ``query.identify`` (round 0 of an identified prior): the least-squares statistics of the
+  client's data (ArrayRecord ``stats``: A^T A, A^T b, b^T b; ConfigRecord ``identify``: their
+  meta), never the data themselves;
 - ``train``: the global weights (ArrayRecord ``arrays``) and the round's task (JSON in the
   ConfigRecord ``config``) in; the trained weights (ArrayRecord ``arrays``), a MetricRecord
   ``metrics`` (``num-examples`` = training windows, train loss, seconds, wall-clock start and
@@ -19,7 +22,7 @@ from typing import Any
 from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MetricRecord, RecordDict
 from flwr.clientapp import ClientApp
 
-from ifl_hybrid.federated.local import LocalTask, resolve_client, train_round
+from ifl_hybrid.federated.local import LocalTask, client_statistics, resolve_client, train_round
 
 app = ClientApp()
 
@@ -36,6 +39,17 @@ def _who(context: Context, task: LocalTask) -> tuple[Any, int]:
 def query(msg: Message, context: Context) -> Message:
     spec, index = _who(context, _task(msg))
     content = RecordDict({"client": ConfigRecord({"name": spec.name, "index": index, "pieces": len(spec.pieces)})})
+    return Message(content, reply_to=msg)
+
+
+@app.query("identify")
+def identify(msg: Message, context: Context) -> Message:
+    """Round 0 of an identified prior: the least-squares statistics of this client's data, once."""
+    task = _task(msg)
+    spec, _ = _who(context, task)
+    stats = client_statistics(task, spec)
+    content = RecordDict({"stats": ArrayRecord(array_dict={k: Array(v) for k, v in stats.to_arrays().items()}),
+                          "identify": ConfigRecord({"meta": json.dumps(stats.to_meta()), "name": spec.name})})
     return Message(content, reply_to=msg)
 
 

@@ -7,8 +7,10 @@
 
 Writes RUN/config.json (resolved config, provenance), RUN/metrics.csv (one row per
 round), RUN/state.npz (server state, every round), RUN/model (the final global model:
-``ifl-hybrid evaluate RUN/model FILES``) and RUN/summary.json. Every setting can be
-given in the TOML file with the flag's name (``local-epochs = 10``). Exit status 2 on
+``ifl-hybrid evaluate RUN FILES``) and RUN/summary.json. Every setting can be given in
+the TOML file in its table (``[train] epochs = 10``, ``[federation] rounds = 30``,
+``[prior] kind = "identified-rbd"``). With an identified prior, round 0 sums the clients'
+least-squares statistics and solves it on the server (RUN/prior_fit.json). Exit status 2 on
 bad input (before anything starts) and when the Flower run fails.
 """
 
@@ -19,52 +21,34 @@ import os
 import sys
 from typing import Any
 
+from ifl_hybrid.config import flatten, nest
+from ifl_hybrid.config_flags import add_config_flags, config_from_flags, table_flags
+from ifl_hybrid.federated.config import FIELDS as FEDERATION_FIELDS
 from ifl_hybrid.federated.pools import POOL_NAMES
 from ifl_hybrid.federated.strategies import STRATEGIES
-
-_BOOL = {"prior_feature", "spring", "online", "validate", "save_replies", "verbose", "cube_checks"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("federate", help="federated training (FedAvg, FedProx, FedCube, FedCubeNQ) on Flower",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     a = p.add_argument
-    a("--config", help="TOML file with any of the settings below (flags override it)")
     a("--resume", metavar="RUN", help="continue the interrupted run RUN (optionally with a larger --rounds)")
     a("--force", action="store_true", help="replace a run already in --out")
     a("--data", dest="data_dir", metavar="DIR", help="dataset folder the pool is built from")
     a("--pool", help=f"client pool: {', '.join(POOL_NAMES)} (default all)")
     a("--strategy", help=f"{', '.join(STRATEGIES)} (default fedavg)")
-    a("--model", help="brnn | hybrid (default hybrid)")
     a("--rounds", type=int, help="federated rounds (default 10)")
-    a("--local-epochs", type=int, help="epochs per client per round (default 10)")
     a("--clients-per-round", type=int, help="clients sampled per round (default 4)")
     a("--mu", type=float, help="FedProx proximal weight, >= 0 (default 0.25; fedprox only)")
-    a("--seed", type=int, help="run seed: initial weights, sampling, client seeds, validation blocks (default 0)")
     a("--out", help="run folder RUN")
     a("--eval-every", type=int, help="evaluate the global model on the test set every N rounds (default 10)")
-    a("--lr", type=float, help="Adam learning rate (default 1e-3)")
-    a("--batch-size", type=int, help="windows per batch (default 1024)")
-    a("--window", type=int, help="samples per window, odd (default 25)")
-    a("--stride", type=int, help="training window stride (default 1)")
-    a("--rate", type=float, help="model rate in Hz (default 100)")
-    a("--val-fraction", type=float, help="validation block per trajectory (default 0.2)")
-    a("--file-rate", type=float, help="rate of the files in Hz, when not recorded in them")
-    a("--hidden", type=int, help="GRU units (default 64)")
-    a("--prior-feature", action="store_const", const=True, help="hybrid: the prior torque as extra inputs")
-    a("--no-spring", dest="spring", action="store_const", const=False, help="hybrid: prior without the s1 spring")
-    a("--residual-fraction", type=float, help="hybrid residual scale, fraction of the torque limits (default 0.2)")
     a("--cube-range", choices=("paper", "reference-code"),
       help="FedCube weight range: paper [0.1, 1] (default) or the published code's [0.1, 0.211]")
     a("--online", action="store_const", const=True, help="online learning: data grow by one segment per selection")
     a("--online-segments", type=int, help="K sequential segments per client (default 475)")
-    a("--robot", help="registry robot (default baxter)")
-    a("--side", help="arm side (default left)")
-    a("--threads", type=int, help="torch CPU threads per client (default 2)")
     a("--client-cpus", type=float, help="Ray CPUs per client (default 2, capped at --ray-cpus: on 2 cores one "
       "client at a time; 1: two at a time)")
     a("--ray-cpus", type=int, help="CPUs Ray may use (default all)")
-    a("--device", help="client device: cpu | cuda[:k] | auto (default cpu)")
     a("--no-validate", dest="validate", action="store_const", const=False,
       help="clients skip the validation-block MAE")
     a("--test-files", nargs="+", help="test files (default: the pool's test set)")
@@ -85,12 +69,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     g("--dp-noise", type=float, help="differential privacy: Gaussian noise multiplier z (default 0)")
     g("--faults", help="inject faults: CLIENT:ROUND:KIND[=VALUE],... (kinds: crash error delay nan shape names "
       "dtype scale noise windows forged-cube; ROUND * = every round)")
+    add_config_flags(p, "--local-epochs")
     p.set_defaults(func=_federate)
 
 
-def _flags(args: argparse.Namespace) -> dict[str, Any]:
-    skip = {"config", "resume", "force", "func", "command", "cube_range"}
-    out = {k: v for k, v in vars(args).items() if k not in skip and v is not None}
+def _federation_flags(args: argparse.Namespace) -> dict[str, Any]:
+    """The given ``[federation]`` flags as flat keys."""
+    out = {k: v for k, v in vars(args).items() if k in FEDERATION_FIELDS and v is not None}
     if args.cube_range:
         from ifl_hybrid.federated.fedcube import PAPER_HIGH, REFERENCE_CODE_HIGH
 
@@ -99,30 +84,30 @@ def _flags(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _federate(args: argparse.Namespace) -> int:
-    from ifl_hybrid.federated.runner import FederatedConfig, load_config_file, resume_config, run_federated
+    from ifl_hybrid.federated.runner import load_config_file, resume_config, run_federated
 
-    flags = _flags(args)
+    fed_flags = _federation_flags(args)
     if args.resume:
+        flags = table_flags(args) | fed_flags
         if args.config:
-            flags = {**{k.replace("-", "_"): v for k, v in load_config_file(args.config).items()}, **flags}
+            flags = flatten(nest(load_config_file(args.config), args.config)) | flags
         cfg = resume_config(args.resume, flags)
     else:
-        base = load_config_file(args.config) if args.config else {}
-        merged = {k.replace("-", "_"): v for k, v in base.items()} | flags
-        cfg = FederatedConfig.from_mapping(merged, args.config or "flags")
-    print(f"federate: pool {cfg.pool}, strategy {cfg.strategy}, model {cfg.model}, rounds {cfg.rounds}, "
-          f"{cfg.clients_per_round} clients/round, {cfg.local_epochs} local epochs, seed {cfg.seed} -> {cfg.out}"
-          + (" (resumed)" if args.resume else ""), flush=True)
+        cfg = config_from_flags(args, federated=True, extra=fed_flags)
+    fed = cfg.fed
+    print(f"federate: pool {fed.pool}, strategy {fed.strategy}, model {cfg.model.kind} on prior {cfg.prior.kind}, "
+          f"rounds {fed.rounds}, {fed.clients_per_round} clients/round, {cfg.train.epochs} local epochs, "
+          f"seed {cfg.seed} -> {fed.out}" + (" (resumed)" if args.resume else ""), flush=True)
     try:
         summary = run_federated(cfg, resume=bool(args.resume), force=args.force)
     except KeyboardInterrupt:
         # Flower's ServerApp thread is not a daemon and would wait for its round's replies:
         # leave at once; RUN/state.npz holds the last finished round.
-        print(f"interrupted: --resume {cfg.out} continues from the last finished round", file=sys.stderr, flush=True)
+        print(f"interrupted: --resume {fed.out} continues from the last finished round", file=sys.stderr, flush=True)
         os._exit(130)
     test, prior = summary["test"], summary.get("prior_test") or {}
     print(f"done: {summary['rounds']} rounds; test mean MAE {test['mean_mae']:.4f} N m "
           f"({prior.get('name', 'prior')}: {prior.get('mean_mae', float('nan')):.4f} N m); "
           f"median Flower overhead {100 * (summary['median_overhead_fraction'] or 0):.1f} % of a round; "
-          f"start-up {summary['startup_s']:.1f} s; model in {cfg.out}/model")
+          f"start-up {summary['startup_s']:.1f} s; model in {fed.out}/model")
     return 0

@@ -17,19 +17,19 @@ client; every client holds the same files, so the figures are the same).
 
 from __future__ import annotations
 
+import json
 import math
 import statistics
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.checkpoint import save_checkpoint
-from ifl_hybrid.data.windows import WindowConfig, WindowSet, make_windows, prepare_files
+from ifl_hybrid.data.windows import WindowSet, make_windows, prepare_files
 from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.federated.faults import fault_for, parse_faults
 from ifl_hybrid.federated.local import LocalTask, load_arm_cached
@@ -52,10 +52,14 @@ from ifl_hybrid.federated.strategies import (
     sample_clients,
 )
 from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
-from ifl_hybrid.models.hybrid import ModelConfig, build_model
+from ifl_hybrid.models.hybrid import build_model
 from ifl_hybrid.models.scaling import paper_scaling
+from ifl_hybrid.prior.choice import PriorConfig
 from ifl_hybrid.provenance import write_json_atomic
 from ifl_hybrid.training import evaluate, prior_report
+
+PRIOR_FIT_FILE = "prior_fit.json"
+"""RUN/prior_fit.json: an identified prior's parameters, solved in round 0 from the clients' statistics."""
 
 
 class FederatedRunError(IflHybridError):
@@ -78,18 +82,22 @@ def union_seconds(intervals: list[tuple[float, float]]) -> float:
 
 
 class Coordinator:
-    """Server-side state and decisions of one federated run (``cfg``: a runner.FederatedConfig)."""
+    """Server-side state and decisions of one federated run (``cfg``: a federated config.RunConfig)."""
 
     def __init__(self, cfg: Any, resume: bool = False, started: float | None = None) -> None:
         self.cfg, self.started = cfg, started if started is not None else time.time()
-        self.out = Path(cfg.out)
-        self.robot = RobotSpec(cfg.robot, cfg.side)
+        self.fed = fed = cfg.fed
+        self.out = Path(fed.out)
+        self.robot = cfg.robot
         self.arm = load_arm_cached(self.robot)
-        self.mcfg = ModelConfig(cfg.model, hidden=cfg.hidden, window=cfg.window, prior_feature=cfg.prior_feature,
-                                spring=cfg.spring)
-        self.wcfg = WindowConfig(cfg.window, cfg.stride, cfg.rate, cfg.val_fraction)
-        self.model = build_model(self.mcfg, paper_scaling(self.arm, cfg.residual_fraction), seed=cfg.seed)
-        self.pool = build_pool(cfg.pool, cfg.data_dir) if cfg.data_dir else None
+        self.prior_fit: dict[str, Any] | None = None
+        if resume and (self.out / PRIOR_FIT_FILE).is_file():
+            self.prior_fit = json.loads((self.out / PRIOR_FIT_FILE).read_text())
+        # the weights do not depend on the prior: an identified prior is set after round 0 (set_prior_fit)
+        self.model = build_model(cfg.model, paper_scaling(self.arm, cfg.model.residual_fraction), seed=cfg.seed,
+                                 window=cfg.data.window, prior=cfg.prior if self.prior_fit or not cfg.prior.identified
+                                 else PriorConfig("nominal", cfg.prior.spring), prior_fit=self.prior_fit)
+        self.pool = build_pool(fed.pool, fed.data_dir) if fed.data_dir else None
         self.fp = fingerprint(cfg.weights_config())
         if resume:
             self.state = load_state(self.out)
@@ -105,11 +113,24 @@ class Coordinator:
         self._prior: dict[str, Any] | None = None
         self._pending: dict[int, dict[str, Any]] = {}
         self.startup_s: float | None = None
-        self.faults = parse_faults(cfg.faults)
+        self.faults = parse_faults(fed.faults)
 
     def min_replies(self) -> int:
         """Valid replies a round needs to be aggregated: ``min-replies``, or ceil(clients per round / 2)."""
-        return int(self.cfg.min_replies) or math.ceil(self.cfg.clients_per_round / 2)
+        return int(self.fed.min_replies) or math.ceil(self.fed.clients_per_round / 2)
+
+    # ------------------------------------------------------------------ prior
+    def needs_identification(self) -> bool:
+        """An identified prior not yet fitted: round 0 collects the clients' statistics."""
+        return self.cfg.prior.identified and self.prior_fit is None
+
+    def set_prior_fit(self, fit: dict[str, Any]) -> None:
+        """The identified prior solved from the summed statistics: kept in RUN/prior_fit.json (resume),
+        sent in every task, saved with the model."""
+        write_json_atomic(self.out / PRIOR_FIT_FILE, fit)
+        self.prior_fit = fit
+        self.model.prior_config, self.model.prior_fit = self.cfg.prior, fit
+        self._test = None
 
     # ------------------------------------------------------------------ weights
     def arrays(self) -> dict[str, np.ndarray]:
@@ -120,10 +141,19 @@ class Coordinator:
 
     # ------------------------------------------------------------------ clients
     def expected_clients(self) -> int:
-        return len(self.pool) if self.pool is not None else int(self.cfg.expected_clients)
+        return len(self.pool) if self.pool is not None else int(self.fed.expected_clients)
 
     def query_task(self) -> LocalTask:
-        return LocalTask(pool=self.cfg.pool if self.pool is not None else None, data_dir=self.cfg.data_dir or None)
+        """What a query (who are you; round 0: your identification statistics) sends: the run's tables."""
+        return self.base_task()
+
+    def base_task(self) -> LocalTask:
+        """The run's sub-configs as a client receives them (no per-round values yet)."""
+        c = self.cfg
+        return LocalTask(robot=c.robot.as_dict(), data=c.data.to_dict(),
+                         prior={"config": c.prior.to_dict(), "fit": self.prior_fit}, model=c.model.to_dict(),
+                         train=c.train.to_dict(), segments=c.fed.online_segments, validate=c.fed.validate,
+                         pool=c.fed.pool if self.pool is not None else None, data_dir=c.fed.data_dir or None)
 
     def order_clients(self, identities: list[tuple[int, str, int]]) -> list[int]:
         """(index, name, node id) of every node -> node ids in client order; checks the pool's names."""
@@ -142,19 +172,16 @@ class Coordinator:
 
     def plan(self, server_round: int) -> list[tuple[int, LocalTask]]:
         """(client position, task) for each client sampled in ``server_round``."""
-        c = self.cfg
+        c, seed = self.fed, self.cfg.seed
         n = len(self.names)
-        idx = sample_clients(n, c.clients_per_round, c.seed, server_round)
+        idx = sample_clients(n, c.clients_per_round, seed, server_round)
         used = np.zeros(n, dtype=int)
         if c.online:
             for r in range(1, server_round + 1):
-                used[sample_clients(n, c.clients_per_round, c.seed, r)] += 1
+                used[sample_clients(n, c.clients_per_round, seed, r)] += 1
             used = np.minimum(used, c.online_segments)
-        base = LocalTask(self.mcfg.to_dict(), c.residual_fraction, self.robot.as_dict(), asdict(self.wcfg),
-                         c.file_rate or None, c.local_epochs, c.lr, c.batch_size, 0, c.seed,
-                         c.mu if c.strategy == "fedprox" else 0.0, c.threads, c.device, 0, c.online_segments,
-                         c.validate, c.pool if self.pool is not None else None, c.data_dir or None)
-        return [(int(i), LocalTask(**{**asdict(base), "seed": client_seed(c.seed, server_round, int(i)),
+        base = replace(self.base_task(), prox_mu=c.mu if c.strategy == "fedprox" else 0.0)
+        return [(int(i), LocalTask(**{**asdict(base), "seed": client_seed(seed, server_round, int(i)),
                                       "segments_used": int(used[i]),
                                       "fault": fault_for(self.faults, self.names[i], int(i), server_round)}))
                 for i in idx]
@@ -163,7 +190,7 @@ class Coordinator:
     def check(self, updates: list[ClientUpdate]) -> tuple[list[ClientUpdate], list[Rejection]]:
         """The updates that pass ``validation.check_update`` against this round's global arrays, and
         the rejections of the others (cube checks for the cube strategies only: others ignore cubes)."""
-        c = self.cfg
+        c = self.fed
         cubes = c.strategy in CUBE_STRATEGIES
         box = arm_reachable_box(self.robot) if cubes and c.cube_checks else None
         good, bad = [], []
@@ -178,7 +205,7 @@ class Coordinator:
                   rejected: list[Rejection] | None = None) -> Aggregate | None:
         """Check the round's updates, aggregate the valid ones with the run's strategy (None: the
         round is skipped, fewer than ``min_replies()`` valid) and keep the round's figures."""
-        c = self.cfg
+        c = self.fed
         valid, bad = self.check(updates)
         rejected = sorted([*(rejected or []), *bad], key=lambda x: x.client)
         for rej in rejected:
@@ -194,7 +221,7 @@ class Coordinator:
             return None
         agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
                         robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
-                        dp_noise=c.dp_noise, noise_seed=[int(c.seed) & 0xFFFFFFFF, server_round, 0x4450])
+                        dp_noise=c.dp_noise, noise_seed=[self.cfg.seed & 0xFFFFFFFF, server_round, 0x4450])
         ups = sorted(valid, key=lambda u: (u.index, u.name))
         w = agg.weights
 
@@ -213,17 +240,17 @@ class Coordinator:
             "client_train_busy_s": train_busy, "round_s": round_s, "overhead_s": round_s - busy,
             "overhead_fraction": (round_s - busy) / round_s if round_s > 0 else None,
             "overhead_train_fraction": (round_s - train_busy) / round_s if round_s > 0 else None,
-            "segments": [int(u.metrics.get("segments-used", 0)) for u in ups] if self.cfg.online else None,
+            "segments": [int(u.metrics.get("segments-used", 0)) for u in ups] if c.online else None,
         }
-        if self.cfg.save_replies:
+        if c.save_replies:
             self._save_replies(server_round, ups, agg)
         return agg
 
     def max_weight(self) -> float:
         """The weight cap as a multiple of the equal share (0: none): ``max-weight``; -1 (the default):
         ``CUBE_CAP`` for the cube strategies, none for FedAvg and FedProx."""
-        m = float(self.cfg.max_weight)
-        return (CUBE_CAP if self.cfg.strategy in CUBE_STRATEGIES else 0.0) if m < 0 else m
+        m = float(self.fed.max_weight)
+        return (CUBE_CAP if self.fed.strategy in CUBE_STRATEGIES else 0.0) if m < 0 else m
 
     def _save_replies(self, server_round: int, ups: list[ClientUpdate], agg: Aggregate) -> None:
         d = self.out / "replies"
@@ -237,15 +264,18 @@ class Coordinator:
     def test_windows(self) -> WindowSet:
         """The replicated test set's windows (stride 1), prepared with the prior (for both kinds)."""
         if self._test is None:
-            files = list(self.cfg.test_files) or (list(self.pool.test_files) if self.pool is not None else [])
+            files = self.test_files()
             if not files:
                 raise ConfigError("no test files: give test-files (deployment) or a pool's data folder")
-            prior = build_model(ModelConfig("hybrid", hidden=1, spring=self.cfg.spring),
-                                paper_scaling(self.arm)).make_prior(self.arm)
-            trajs = prepare_files(files, self.arm, self.wcfg.rate_hz, prior, self.cfg.file_rate or None)
-            self._test = make_windows(trajs, self.wcfg.length, 1)
-            self._prior = prior_report(self._test, self.arm.short_joint_names) | {"name": prior.name if prior else None}
+            prior = self.model.reference_prior(self.arm)
+            trajs = prepare_files(files, self.arm, self.cfg.data, prior)
+            self._test = make_windows(trajs, self.cfg.data.window, 1)
+            self._prior = prior_report(self._test, self.arm.short_joint_names) | {"name": prior.name}
         return self._test
+
+    def test_files(self) -> list[str]:
+        """The replicated test set: ``test-files``, else the pool's."""
+        return list(self.fed.test_files) or ([str(p) for p in self.pool.test_files] if self.pool is not None else [])
 
     def evaluate_global(self) -> dict[str, Any]:
         return evaluate(self.model, self.test_windows(), self.arm.short_joint_names)
@@ -255,7 +285,7 @@ class Coordinator:
         t0 = time.perf_counter()
         self._load(arrays)
         row = self._pending.pop(server_round, {"round": server_round})
-        if server_round % self.cfg.eval_every == 0 or server_round == self.cfg.rounds:
+        if server_round % self.fed.eval_every == 0 or server_round == self.fed.rounds:
             row["test_mean_mae"] = float(self.evaluate_global()["mean_mae"])
         self.state = ServerState(server_round, {k: np.array(v) for k, v in arrays.items()}, self.fp,
                                  self.state.rows + [row])
@@ -266,7 +296,7 @@ class Coordinator:
         return row
 
     def _progress(self, row: dict[str, Any]) -> None:
-        parts = [f"round {row['round']}/{self.cfg.rounds}", f"clients {','.join(row.get('clients', []))}",
+        parts = [f"round {row['round']}/{self.fed.rounds}", f"clients {','.join(row.get('clients', []))}",
                  "weights " + ",".join(f"{x:.3f}" for x in row.get("weights", []))]
         if row.get("train_loss") is not None:
             parts.append(f"loss {row['train_loss']:.4g}")
@@ -304,7 +334,8 @@ class Coordinator:
         tfracs = [r["overhead_train_fraction"] for r in done if r.get("overhead_train_fraction") is not None]
         ok = [r for r in done if not r.get("skipped")]
         summary = {
-            "rounds": self.state.round, "strategy": self.cfg.strategy, "model": self.cfg.model, "pool": self.cfg.pool,
+            "rounds": self.state.round, "strategy": self.fed.strategy, "model": self.cfg.model.kind,
+            "prior": self.model.reference_prior(self.arm).name, "pool": self.fed.pool,
             "test": report, "prior_test": self._prior, "startup_s": self.startup_s,
             "median_overhead_fraction": statistics.median(fracs) if fracs else None,
             "median_overhead_train_fraction": statistics.median(tfracs) if tfracs else None,
@@ -314,10 +345,8 @@ class Coordinator:
             "resumed_at": self.resumed_at or None, "total_s": time.time() - self.started,
             "rejected": self.rejected_counts(), "skipped_rounds": [r["round"] for r in rows if r.get("skipped")],
         }
-        save_checkpoint(self.out / "model", self.model, robot=self.robot, window=self.wcfg,
-                        training=self.cfg.to_dict(), metrics={"federated": summary},
-                        data={"test_files": [str(p) for p in (self.cfg.test_files or (
-                            self.pool.test_files if self.pool else ()))], "pool": self.cfg.pool,
-                              "data_dir": self.cfg.data_dir})
+        save_checkpoint(self.out / "model", self.model, config=self.cfg, metrics={"federated": summary},
+                        inputs={"test_files": [str(p) for p in self.test_files()], "pool": self.fed.pool,
+                                "data_dir": self.fed.data_dir})
         write_json_atomic(self.out / "summary.json", summary)
         return summary

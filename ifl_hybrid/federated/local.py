@@ -23,24 +23,25 @@ Per round (``train_round``):
 from __future__ import annotations
 
 import functools
+import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from ifl_hybrid.baseline import RobotSpec
 from ifl_hybrid.cubes import BoundingCube
 from ifl_hybrid.data import expand_paths
-from ifl_hybrid.data.windows import PreparedTrajectory, Split, WindowConfig, prepare_files, split_windows
+from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, Split, prepare_files, split_windows
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.faults import apply_fault
 from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import paper_scaling
-from ifl_hybrid.robot import Arm
+from ifl_hybrid.prior.choice import PriorConfig, build_prior
+from ifl_hybrid.robot import Arm, RobotSpec
 from ifl_hybrid.training import TrainConfig, evaluate, train_local
 
 
@@ -48,25 +49,22 @@ from ifl_hybrid.training import TrainConfig, evaluate, train_local
 class LocalTask:
     """Everything the server tells a client for one round (sent as JSON in a ConfigRecord).
 
-    ``seed``: this client's training seed this round; ``split_seed``: the run seed (validation
-    blocks); ``segments_used`` / ``segments``: online learning (0 = all data); ``pool`` and
-    ``data_dir``: how a simulated client finds its pool member; ``fault``: an injected fault
-    (``faults.py``; "" for none).
+    The run's sub-configs travel whole, as dicts: ``robot``, ``data``, ``prior`` (``config``: the
+    ``[prior]`` table, ``fit``: an identified prior's fitted parameters or None), ``model`` and
+    ``train`` (its ``seed`` is the run seed; ``seed`` below is this client's training seed this
+    round); each is rebuilt and validated on arrival (``configs()``). ``segments_used`` /
+    ``segments``: online learning (0 = all data); ``validate``: report the validation-block MAE;
+    ``pool`` and ``data_dir``: how a simulated client finds its pool member; ``prox_mu``: FedProx
+    (0: off); ``fault``: an injected fault (``faults.py``; "" for none).
     """
 
-    model: dict[str, Any] = field(default_factory=lambda: ModelConfig().to_dict())
-    residual_fraction: float = 0.2
     robot: dict[str, Any] = field(default_factory=lambda: RobotSpec().as_dict())
-    window: dict[str, Any] = field(default_factory=lambda: asdict(WindowConfig()))
-    file_rate_hz: float | None = None
-    epochs: int = 10
-    lr: float = 1e-3
-    batch_size: int = 1024
+    data: dict[str, Any] = field(default_factory=lambda: DataConfig().to_dict())
+    prior: dict[str, Any] = field(default_factory=lambda: {"config": PriorConfig().to_dict(), "fit": None})
+    model: dict[str, Any] = field(default_factory=lambda: ModelConfig().to_dict())
+    train: dict[str, Any] = field(default_factory=lambda: TrainConfig().to_dict())
     seed: int = 0
-    split_seed: int = 0
     prox_mu: float = 0.0
-    threads: int = 1
-    device: str = "cpu"
     segments_used: int = 0
     segments: int = 475
     validate: bool = True
@@ -76,8 +74,34 @@ class LocalTask:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LocalTask:
-        known = set(cls.__dataclass_fields__)
-        return cls(**{k: v for k, v in d.items() if k in known})
+        """The task from its JSON form; unknown keys are a ConfigError (a server of another version)."""
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(f"the server's task has unknown key(s) {', '.join(unknown)}: client and server "
+                              f"run different versions of ifl_hybrid")
+        return cls(**d)
+
+    def configs(self) -> tuple[RobotSpec, DataConfig, PriorConfig, ModelConfig, TrainConfig]:
+        """The sub-configs, validated (ConfigError naming the table on a bad value)."""
+        prior = self.prior if isinstance(self.prior, dict) else {}
+        out = []
+        for table, cls, value in (("robot", RobotSpec, self.robot), ("data", DataConfig, self.data),
+                                  ("prior", PriorConfig, prior.get("config", {})),
+                                  ("model", ModelConfig, self.model), ("train", TrainConfig, self.train)):
+            try:
+                out.append(cls.from_dict(dict(value)))
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"the server's task: bad [{table}] table ({exc})") from None
+        return tuple(out)  # type: ignore[return-value]
+
+    @property
+    def prior_fit(self) -> dict[str, Any] | None:
+        return self.prior.get("fit") if isinstance(self.prior, dict) else None
+
+    def local_train_config(self) -> TrainConfig:
+        """This round's training settings: the run's [train] with this client's seed and FedProx mu."""
+        t = self.configs()[4]
+        return replace(t, seed=int(self.seed), prox_mu=float(self.prox_mu))
 
 
 @dataclass
@@ -88,11 +112,6 @@ class LocalResult:
     windows: int
     cube: np.ndarray
     metrics: dict[str, float]
-
-
-def robot_spec(d: dict[str, Any]) -> RobotSpec:
-    return RobotSpec(d.get("robot"), d.get("side"), d.get("urdf"), tuple(d["joints"]) if d.get("joints") else None,
-                     d.get("tip"))
 
 
 @functools.lru_cache(maxsize=4)
@@ -124,12 +143,15 @@ def resolve_client(node_config: dict[str, Any], pool: str | None, data_dir: str 
 
 
 @functools.lru_cache(maxsize=64)
-def _prepared(pieces: tuple[Piece, ...], robot: RobotSpec, kind: str, spring: bool, rate_hz: float,
-              file_rate_hz: float | None) -> tuple[PreparedTrajectory, ...]:
+def _prepared(pieces: tuple[Piece, ...], robot: RobotSpec, data: DataConfig, prior: PriorConfig | None,
+              prior_fit_json: str) -> tuple[PreparedTrajectory, ...]:
+    """The pieces prepared at the model rate, with the prior torque unless ``prior`` is None (cached per
+    process, keyed by the pieces, the arm, the data config and the prior with its fitted parameters)."""
     arm = load_arm_cached(robot)
-    model = build_model(ModelConfig(kind, hidden=1, spring=spring), paper_scaling(arm))
+    fit = json.loads(prior_fit_json) if prior_fit_json else None
     files = list(dict.fromkeys(p.path for p in pieces))
-    whole = dict(zip(files, prepare_files(files, arm, rate_hz, model.make_prior(arm), file_rate_hz), strict=True))
+    torque = build_prior(arm, prior, fit) if prior is not None else None
+    whole = dict(zip(files, prepare_files(files, arm, data, torque), strict=True))
     out = []
     for p in pieces:
         t = whole[p.path]
@@ -139,12 +161,32 @@ def _prepared(pieces: tuple[Piece, ...], robot: RobotSpec, kind: str, spring: bo
 
 
 def client_split(task: LocalTask, spec: ClientSpec) -> Split:
-    """The client's training and validation windows over all its data (cached trajectories)."""
-    mcfg = ModelConfig.from_dict(task.model)
-    w = WindowConfig(**task.window)
-    trajs = _prepared(spec.pieces, robot_spec(task.robot), mcfg.kind, mcfg.spring, float(w.rate_hz),
-                      task.file_rate_hz)
-    return split_windows(list(trajs), w, seed=task.split_seed)
+    """The client's training and validation windows over all its data (cached trajectories). The pure
+    BRNN's windows carry no prior torque."""
+    robot, data, prior, mcfg, train = task.configs()
+    fit = task.prior_fit if mcfg.kind == "hybrid" else None
+    trajs = _prepared(spec.pieces, robot, data, prior if mcfg.kind == "hybrid" else None,
+                      json.dumps(fit, sort_keys=True) if fit else "")
+    return split_windows(list(trajs), data, seed=train.seed)
+
+
+def client_statistics(task: LocalTask, spec: ClientSpec):  # type: ignore[no-untyped-def]
+    """The identification statistics of this client's pieces (its whole data, ddq by the run's estimator at
+    the files' own rate): what it sends in round 0 of an identified prior."""
+    from ifl_hybrid.data import load_trajectory
+    from ifl_hybrid.data.windows import with_ddq
+    from ifl_hybrid.prior import identification_statistics
+
+    robot, data, prior, _, _ = task.configs()
+    arm = load_arm_cached(robot)
+    trajs = []
+    for path in dict.fromkeys(p.path for p in spec.pieces):
+        whole = with_ddq(load_trajectory(path, rate_hz=data.file_rate_hz), data.ddq)
+        for p in spec.pieces:
+            if p.path == path:
+                trajs.append(whole.cut(p.parts)[p.index] if p.parts > 1 else whole)
+    spring = prior.spring and "s1" in arm.short_joint_names
+    return identification_statistics(arm, trajs, prior.kind, spring=spring)
 
 
 def online_stop(n_rows: int, used: int, segments: int) -> int:
@@ -184,10 +226,10 @@ _CUBES: dict[tuple[Any, ...], np.ndarray] = {}
 def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray]) -> LocalResult:
     """One round on this client: from the global arrays to its trained arrays, windows and cube."""
     t_start = time.time()
-    robot = robot_spec(task.robot)
+    robot, data, prior, mcfg, _ = task.configs()
     arm = load_arm_cached(robot)
-    mcfg = ModelConfig.from_dict(task.model)
-    model: BRNNModel = build_model(mcfg, paper_scaling(arm, task.residual_fraction))
+    model: BRNNModel = build_model(mcfg, paper_scaling(arm, mcfg.residual_fraction), window=data.window,
+                                   prior=prior, prior_fit=task.prior_fit)
     try:
         model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in global_arrays.items()}, strict=True)
     except RuntimeError as exc:
@@ -198,7 +240,7 @@ def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.n
     if key not in _CUBES:
         _CUBES[key] = client_cube(arm, split.train.q[:rows], spec.name)
     cube = _CUBES[key]
-    cfg = TrainConfig(task.epochs, task.lr, task.batch_size, task.seed, task.prox_mu, task.device, task.threads)
+    cfg = task.local_train_config()
     t_train = time.time()
     res = train_local(model, split.train, cfg)
     t_end = time.time()

@@ -13,8 +13,11 @@ round, and records every rejection in the round's row (docs/robustness.md).
 Before round 1 a query round asks every node which client it is (``client_app.query``),
 so client sampling never depends on Flower's random node ids.
 
-``app`` (for ``flwr run .``) reads the run config (``[tool.flwr.app.config]``, keys as
-``runner.FederatedConfig`` with dashes, plus ``resume = true``); ``make_server_app(cfg)``
+With an identified prior, round 0 (``identify_prior``) asks every client once for the
+least-squares statistics of its data and solves the summed problem on the server.
+
+``app`` (for ``flwr run .``) reads the run config (``[tool.flwr.app.config]``: the tables of
+``config.RunConfig``, which Flower passes as dotted keys, plus ``resume = true``); ``make_server_app(cfg)``
 builds the same app around a config for ``ifl-hybrid federate``.
 """
 
@@ -77,7 +80,7 @@ class IflStrategy(FedAvg):
     """
 
     def __init__(self, coord: Coordinator, nodes: list[int], offset: int = 0) -> None:
-        k = coord.cfg.clients_per_round
+        k = coord.fed.clients_per_round
         super().__init__(fraction_train=k / len(nodes), fraction_evaluate=0.0, min_train_nodes=k,
                          min_evaluate_nodes=0, min_available_nodes=len(nodes))
         self.coord, self.nodes, self.offset = coord, nodes, offset
@@ -109,7 +112,7 @@ class IflStrategy(FedAvg):
                               _reason(m.error.reason or "")) for m in failed]
         got = {m.metadata.src_node_id for m in replies}
         rejected += [Rejection(self.coord.names[i], "timeout",
-                               f"no reply within round-timeout {self.coord.cfg.round_timeout:g} s")
+                               f"no reply within round-timeout {self.coord.fed.round_timeout:g} s")
                      for i in sent if self.nodes[i] not in got]
         updates = []
         for m in valid:
@@ -133,15 +136,15 @@ class IflStrategy(FedAvg):
 def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
     """Wait for the expected nodes, ask each which client it is; node ids in client order."""
     want = coord.expected_clients()
-    deadline = time.time() + coord.cfg.round_timeout
+    deadline = time.time() + coord.fed.round_timeout
     while len(nodes := list(grid.get_node_ids())) < want:
         if time.time() > deadline:
             raise FederatedRunError(f"only {len(nodes)} of {want} nodes connected within "
-                                    f"{coord.cfg.round_timeout:g} s")
+                                    f"{coord.fed.round_timeout:g} s")
         time.sleep(0.05)
     task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
     msgs = [Message(RecordDict({"config": task}), message_type=MessageType.QUERY, dst_node_id=n) for n in nodes]
-    replies = list(grid.send_and_receive(msgs, timeout=coord.cfg.round_timeout))
+    replies = list(grid.send_and_receive(msgs, timeout=coord.fed.round_timeout))
     bad = _errors(replies)
     if bad or len(replies) != len(nodes):
         why = "; ".join(bad) or f"{len(nodes) - len(replies)} nodes did not reply"
@@ -151,13 +154,41 @@ def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
     return coord.order_clients(ids)
 
 
+def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
+    """Round 0 of an identified prior: every client sends the least-squares statistics of its data
+    once (``query.identify``); the server sums them, solves, and the prior is fixed for the run."""
+    from ifl_hybrid.prior import IdentificationStatistics, solve_identification
+
+    t0 = time.perf_counter()
+    task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
+    msgs = [Message(RecordDict({"config": task}), message_type=f"{MessageType.QUERY}.identify", dst_node_id=n)
+            for n in nodes]
+    replies = list(grid.send_and_receive(msgs, timeout=coord.fed.round_timeout))
+    names = dict(zip(nodes, coord.names, strict=True))
+    bad = _errors(replies, names)
+    if bad or len(replies) != len(nodes):
+        why = "; ".join(bad) or f"{len(nodes) - len(replies)} clients did not reply"
+        raise FederatedRunError(f"round 0 (identification of the {coord.cfg.prior.kind} prior) failed: {why}")
+    stats = []
+    for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
+        meta = json.loads(str(m.content.config_records["identify"]["meta"]))
+        stats.append(IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records["stats"]), meta))
+    prior = solve_identification(stats, coord.arm, coord.cfg.prior.kind)
+    coord.set_prior_fit(prior.to_dict())
+    samples = sum(int(s.n_samples) for s in stats)
+    print(f"round 0: {coord.cfg.prior.kind} prior identified from {len(stats)} clients' statistics "
+          f"({samples} samples) in {time.perf_counter() - t0:.2f} s", flush=True)
+
+
 def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = None) -> dict[str, Any]:
     """The whole server side of a run on a Grid (simulation or deployment)."""
     coord = Coordinator(cfg, resume=resume, started=started)
     if hasattr(grid, "pull_interval"):  # the simulation's in-memory grid polls every 0.1 s by default
-        grid.pull_interval = float(cfg.poll_interval)
+        grid.pull_interval = float(cfg.fed.poll_interval)
     nodes = identify_clients(grid, coord)
-    todo = cfg.rounds - coord.state.round
+    if coord.needs_identification():
+        identify_prior(grid, coord, nodes)
+    todo = cfg.fed.rounds - coord.state.round
     if todo > 0:
         strategy = IflStrategy(coord, nodes, offset=coord.state.round)
 
@@ -168,7 +199,7 @@ def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = No
             mae = row.get("test_mean_mae")
             return MetricRecord({"test-mean-mae": mae}) if mae is not None else None
 
-        strategy.start(grid, to_arrayrecord(coord.state.arrays), num_rounds=todo, timeout=cfg.round_timeout,
+        strategy.start(grid, to_arrayrecord(coord.state.arrays), num_rounds=todo, timeout=cfg.fed.round_timeout,
                        evaluate_fn=after_round)
     return coord.finish()
 
@@ -191,7 +222,7 @@ def make_server_app(runs: Any, resume: bool = False, started: float | None = Non
             except IflHybridError as exc:
                 if len(batch) == 1:
                     raise
-                print(f"error: {cfg.out}: {exc}", flush=True)
+                print(f"error: {cfg.fed.out}: {exc}", flush=True)
                 if failures is not None:
                     failures[i] = exc
 
@@ -203,13 +234,14 @@ app = ServerApp()
 
 @app.main()
 def main(grid: Grid, context: Context) -> None:
-    """``flwr run``: the run config is the FederatedConfig (plus ``resume``)."""
-    from ifl_hybrid.federated.runner import FederatedConfig, prepare_run_dir, validate
+    """``flwr run``: the run config is the nested RunConfig (dotted keys, plus ``resume`` and ``force``)."""
+    from ifl_hybrid.config import RunConfig
+    from ifl_hybrid.federated.runner import prepare_run_dir, validate
 
     run_config = dict(context.run_config)
     resume = bool(run_config.pop("resume", False))
     force = bool(run_config.pop("force", False))
-    cfg = FederatedConfig.from_mapping(run_config, "run config")
+    cfg = RunConfig.from_mapping(run_config, "run config", federated=True)
     validate(cfg)
     prepare_run_dir(cfg, resume, force=force)
     serve(grid, cfg, resume=resume)

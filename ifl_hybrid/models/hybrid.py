@@ -10,9 +10,8 @@
   ``(tau - tau_prior) / r_max`` with the fixed scale ``r_max`` of
   ``MinMaxScaling.residual_max`` (see models/scaling.py). With ``prior_feature`` the
   prior torque at every window sample, min-max scaled, is an extra input (F = 3n).
-  With ``prior_accel=False`` the prior leaves out its inertial term M(q) ddq
-  (``QuasiStaticPrior``): on the real Baxter recordings the differentiated
-  accelerations make the full prior a worse base (docs/learning.md).
+  Which prior is the model's ``PriorConfig`` (prior/choice.py: nominal, nominal-no-accel,
+  identified, identified-rbd; an identified one carries its fitted parameters).
 
 Both share one interface used by the training loop: ``encode`` turns a WindowSet
 into device tensors once (scaled input rows, scaled targets, the prior), ``forward``
@@ -29,49 +28,41 @@ import numpy as np
 import torch
 from torch import nn
 
-from ifl_hybrid.data.windows import WindowSet
+from ifl_hybrid.data.windows import DataConfig, WindowSet
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN, HIDDEN
 from ifl_hybrid.models.scaling import MinMaxScaling
-from ifl_hybrid.prior.rnea import RigidBodyPrior
-from ifl_hybrid.prior.spring import S1Spring
+from ifl_hybrid.prior.choice import PriorConfig, QuasiStaticPrior, build_prior
+from ifl_hybrid.prior.rnea import TorqueModel
 from ifl_hybrid.robot import Arm
+
+__all__ = ["MODEL_KINDS", "BRNNModel", "EncodedWindows", "HybridModel", "ModelConfig", "Prediction",
+           "QuasiStaticPrior", "build_model"]
 
 MODEL_KINDS = ("brnn", "hybrid")
 
 
-class QuasiStaticPrior(RigidBodyPrior):
-    """The rigid-body prior without its inertial term: RNEA(q, dq, 0) (gravity, Coriolis,
-    centrifugal) minus the spring. For recordings whose accelerations (differentiated
-    velocities) are too noisy, or whose elastic joints decouple motor torque from link
-    acceleration, for the inertial term to help."""
-
-    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
-        return super().torque(q, dq, np.zeros_like(np.asarray(ddq, dtype=float)))
-
-
 @dataclass(frozen=True)
 class ModelConfig:
-    """What model to build: kind (brnn | hybrid), GRU width, window length (samples, odd), prior options."""
+    """What network to build (the ``[model]`` table): kind (brnn | hybrid), GRU width, the prior torque
+    as extra inputs, the hybrid residual's scale (fraction of the torque limits). The window length
+    is the data's (``DataConfig.window``); the prior is its own choice (``PriorConfig``)."""
 
     kind: str = "brnn"
     hidden: int = HIDDEN
-    window: int = 25
     prior_feature: bool = False
-    spring: bool = True
-    prior_accel: bool = True
+    residual_fraction: float = 0.2
 
     def __post_init__(self) -> None:
         if self.kind not in MODEL_KINDS:
-            raise ConfigError(f"unknown model kind {self.kind!r}; kinds: {', '.join(MODEL_KINDS)}")
-        if int(self.hidden) != self.hidden or self.hidden < 1:
-            raise ConfigError(f"hidden units must be an integer >= 1, got {self.hidden}")
-        if int(self.window) != self.window or self.window < 3 or self.window % 2 == 0:
-            raise ConfigError(f"window length must be an odd integer >= 3, got {self.window}")
+            raise ConfigError(f"model.kind: unknown model kind {self.kind!r}; kinds: {', '.join(MODEL_KINDS)}")
+        if isinstance(self.hidden, bool) or int(self.hidden) != self.hidden or self.hidden < 1:
+            raise ConfigError(f"model.hidden (GRU units) must be an integer >= 1, got {self.hidden}")
         if self.prior_feature and self.kind != "hybrid":
-            raise ConfigError("prior_feature needs the hybrid model (the pure BRNN has no prior)")
-        if not self.prior_accel and self.kind != "hybrid":
-            raise ConfigError("prior_accel=False needs the hybrid model (the pure BRNN has no prior)")
+            raise ConfigError("model.prior-feature needs the hybrid model (the pure BRNN has no prior)")
+        r = self.residual_fraction
+        if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r <= 10:
+            raise ConfigError(f"model.residual-fraction must be in (0, 10], got {r!r}")
 
     def n_features(self, n_joints: int) -> int:
         return (3 if self.prior_feature else 2) * n_joints
@@ -81,8 +72,10 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
-        known = {k: d[k] for k in ("kind", "hidden", "window", "prior_feature", "spring", "prior_accel") if k in d}
-        return cls(**known)
+        """From ``to_dict()`` or a ``[model]`` table; unknown keys are a ConfigError."""
+        from ifl_hybrid.data.windows import checked_keys
+
+        return cls(**checked_keys(cls, d, "model"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,23 +133,36 @@ class BRNNModel(nn.Module):
 
     kind = "brnn"
 
-    def __init__(self, config: ModelConfig, scaling: MinMaxScaling) -> None:
+    def __init__(self, config: ModelConfig, scaling: MinMaxScaling, window: int = 25,
+                 prior: PriorConfig | None = None, prior_fit: dict[str, Any] | None = None) -> None:
         super().__init__()
         if config.kind != self.kind:
             raise ConfigError(f"{type(self).__name__} needs kind {self.kind!r}, got {config.kind!r}")
-        self.config, self.scaling = config, scaling
-        self.net = BRNN(config.n_features(scaling.n), scaling.n, config.hidden, config.window)
+        DataConfig(window=window)
+        if abs(scaling.residual_fraction - config.residual_fraction) > 1e-12:
+            raise ConfigError(f"the scaling's residual fraction {scaling.residual_fraction:g} differs from "
+                              f"model.residual-fraction {config.residual_fraction:g}")
+        self.config, self.scaling, self.window = config, scaling, int(window)
+        self.prior_config = prior if prior is not None else PriorConfig()
+        self.prior_fit = prior_fit
+        if self.kind == "hybrid" and self.prior_config.identified and not prior_fit:
+            raise ConfigError(f"the hybrid on prior {self.prior_config.kind!r} needs the prior's fitted parameters")
+        self.net = BRNN(config.n_features(scaling.n), scaling.n, config.hidden, self.window)
 
     # ------------------------------------------------------------------ data
-    def make_prior(self, arm: Arm) -> RigidBodyPrior | None:
+    def make_prior(self, arm: Arm) -> TorqueModel | None:
         """The prior the data must be prepared with (None: the pure model needs none)."""
         return None
+
+    def reference_prior(self, arm: Arm) -> TorqueModel:
+        """The analytic prior of this model's ``[prior]`` choice, for reports beside the model."""
+        return build_prior(arm, self.prior_config, self.prior_fit)
 
     def _check(self, ws: WindowSet) -> None:
         if ws.n_joints != self.scaling.n:
             raise ConfigError(f"the model is for {self.scaling.n} joints, the data have {ws.n_joints}")
-        if ws.length != self.config.window:
-            raise ConfigError(f"the model reads {self.config.window}-sample windows, the data have {ws.length}")
+        if ws.length != self.window:
+            raise ConfigError(f"the model reads {self.window}-sample windows, the data have {ws.length}")
 
     def _inputs(self, ws: WindowSet) -> np.ndarray:
         return self.scaling.scale_inputs(ws.q, ws.dq)
@@ -218,12 +224,8 @@ class HybridModel(BRNNModel):
 
     kind = "hybrid"
 
-    def make_prior(self, arm: Arm) -> RigidBodyPrior:
-        spring = S1Spring() if self.config.spring and "s1" in arm.short_joint_names else None
-        name = "prior+spring" if spring else "prior"
-        if not self.config.prior_accel:
-            return QuasiStaticPrior(arm, spring, f"{name} (ddq=0)")
-        return RigidBodyPrior(arm, spring, name)
+    def make_prior(self, arm: Arm) -> TorqueModel:
+        return self.reference_prior(arm)
 
     def _check(self, ws: WindowSet) -> None:
         super()._check(ws)
@@ -252,11 +254,13 @@ class HybridModel(BRNNModel):
         return base + out * r
 
 
-def build_model(config: ModelConfig, scaling: MinMaxScaling, seed: int | None = None) -> BRNNModel:
-    """The model of ``config.kind``; ``seed`` fixes the initial weights."""
+def build_model(config: ModelConfig, scaling: MinMaxScaling, seed: int | None = None, *, window: int = 25,
+                prior: PriorConfig | None = None, prior_fit: dict[str, Any] | None = None) -> BRNNModel:
+    """The model of ``config.kind`` over ``window``-sample windows, on the ``prior`` choice (with its
+    fitted parameters for an identified prior); ``seed`` fixes the initial weights."""
     cls = HybridModel if config.kind == "hybrid" else BRNNModel
     if seed is None:
-        return cls(config, scaling)
+        return cls(config, scaling, window, prior, prior_fit)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(int(seed))
-        return cls(config, scaling)
+        return cls(config, scaling, window, prior, prior_fit)

@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -73,7 +74,7 @@ def data_folder(study: Study, variant: Variant, cache: Path) -> Path:
 
 
 def run_settings(study: Study, variant: Variant, seed: int, data: Path, device: str) -> dict[str, Any]:
-    """The FederatedConfig keys of one run (study-only keys left out)."""
+    """The run-config keys of one run (study-only keys left out)."""
     s = {k: v for k, v in variant.settings.items() if k not in STUDY_KEYS}
     s |= {"data_dir": str(data), "seed": seed, "out": str(study.run_dir(variant, seed)), "device": device}
     if study.dataset.get("kind") == "files":
@@ -109,37 +110,34 @@ def _result(study: Study, variant: Variant, seed: int, payload: dict[str, Any], 
 
 
 def train_centralised(settings: dict[str, Any], central_epochs: int) -> dict[str, Any]:
-    """One silo holding every file of the pool: ``train_local`` over all of them, tested on the pool's test set."""
-    from ifl_hybrid.baseline import RobotSpec
+    """One silo holding every file of the pool: ``train_on_files`` over all of them (an identified
+    prior fitted on them), tested on the pool's test set."""
+    from ifl_hybrid.centralised import train_on_files
     from ifl_hybrid.checkpoint import save_checkpoint
-    from ifl_hybrid.data.windows import WindowConfig, make_windows, prepare_files
+    from ifl_hybrid.data.windows import make_windows, prepare_files
     from ifl_hybrid.federated.pools import build_pool
-    from ifl_hybrid.federated.runner import FederatedConfig
-    from ifl_hybrid.learn_commands import train_on_files
-    from ifl_hybrid.models.hybrid import ModelConfig, build_model
-    from ifl_hybrid.models.scaling import paper_scaling
-    from ifl_hybrid.training import TrainConfig, evaluate, prior_report
+    from ifl_hybrid.training import evaluate, prior_report
 
-    cfg = FederatedConfig.from_mapping(settings, "study")
-    spec = RobotSpec(cfg.robot, cfg.side)
-    pool = build_pool(cfg.pool, cfg.data_dir)
+    fcfg = study_config(settings, "study")
+    fed = fcfg.fed
+    cfg = replace(fcfg, train=replace(fcfg.train, epochs=int(central_epochs)), federation=None)
+    pool = build_pool(fed.pool, fed.data_dir)
     files = list(dict.fromkeys(p.path for c in pool.clients for p in c.pieces))
-    wcfg = WindowConfig(cfg.window, cfg.stride, cfg.rate, cfg.val_fraction)
-    mcfg = ModelConfig(cfg.model, hidden=cfg.hidden, window=cfg.window, prior_feature=cfg.prior_feature,
-                       spring=cfg.spring)
-    tcfg = TrainConfig(central_epochs, cfg.lr, cfg.batch_size, cfg.seed, device=cfg.device, threads=cfg.threads)
-    file_rate = cfg.file_rate or None
-    arm, model, split, res = train_on_files(spec, files, wcfg, mcfg, tcfg, cfg.residual_fraction, file_rate,
-                                            progress=False, validate=False)
-    prior = build_model(ModelConfig("hybrid", hidden=1, spring=cfg.spring), paper_scaling(arm)).make_prior(arm)
-    assert prior is not None
-    test = make_windows(prepare_files(list(pool.test_files), arm, wcfg.rate_hz, prior, file_rate), wcfg.length, 1)
+    arm, model, split, res = train_on_files(cfg, files, progress=False, validate=False)
+    prior = model.reference_prior(arm)
+    test = make_windows(prepare_files(list(pool.test_files), arm, cfg.data, prior), cfg.data.window, 1)
     report = evaluate(model, test, arm.short_joint_names)
-    save_checkpoint(Path(cfg.out) / "model", model, robot=spec, window=wcfg, training=tcfg.to_dict(),
-                    metrics={"train": res.to_dict(), "test": report},
-                    data={"files": [str(f) for f in files], "test_files": [str(f) for f in pool.test_files]})
+    save_checkpoint(Path(fed.out) / "model", model, config=cfg, metrics={"train": res.to_dict(), "test": report},
+                    inputs={"files": [str(f) for f in files], "test_files": [str(f) for f in pool.test_files]})
     return {"test": report, "prior_test": prior_report(test, arm.short_joint_names) | {"name": prior.name},
             "train_windows": len(split.train), "window_passes": res.window_passes, "seconds": res.seconds}
+
+
+def study_config(settings: dict[str, Any], where: str):  # type: ignore[no-untyped-def]
+    """A variant's run settings (its short keys, dotted keys or tables) as a federated RunConfig."""
+    from ifl_hybrid.config import RunConfig
+
+    return RunConfig.from_mapping(settings, where, federated=True, legacy="accept")
 
 
 def track_models(study: Study, variant: Variant, seed: int) -> dict[str, Any]:
@@ -192,7 +190,7 @@ def is_done(study: Study, variant: Variant, seed: int) -> bool:
 def run_study(study: Study, only: list[str] | None = None, device: str = "auto", cache: Path | None = None,
               ) -> dict[str, int]:
     """Every unfinished run of the study; returns counts of done / skipped / failed runs."""
-    from ifl_hybrid.federated.runner import FederatedConfig, run_federated_batch
+    from ifl_hybrid.federated.runner import run_federated_batch
     from ifl_hybrid.federated.state import STATE_FILE, load_state
 
     cache = cache or default_cache(study)
@@ -229,12 +227,12 @@ def run_study(study: Study, only: list[str] | None = None, device: str = "auto",
     groups: dict[tuple[str, str], list[tuple[Variant, int, Any, bool]]] = {}
     for v, seed in [p for p in pending if p[0].federated]:
         data = data_folder(study, v, cache)
-        cfg = FederatedConfig.from_mapping(run_settings(study, v, seed, data, device), f"{study.name}/{v.name}")
-        state = Path(cfg.out) / STATE_FILE
-        resume = state.is_file() and 0 < load_state(cfg.out).round < cfg.rounds
+        cfg = study_config(run_settings(study, v, seed, data, device), f"{study.name}/{v.name}")
+        state = Path(cfg.fed.out) / STATE_FILE
+        resume = state.is_file() and 0 < load_state(cfg.fed.out).round < cfg.fed.rounds
         if state.is_file() and not resume:
             state.unlink()  # finished but its result was not written, or an empty state: run it again
-        groups.setdefault((cfg.data_dir, cfg.pool), []).append((v, seed, cfg, resume))
+        groups.setdefault((cfg.fed.data_dir, cfg.fed.pool), []).append((v, seed, cfg, resume))
     for (_, pool), runs in groups.items():
         print(f"study {study.name}: pool {pool}: {len(runs)} federated run(s) in one simulation", flush=True)
         t0 = time.perf_counter()

@@ -7,7 +7,8 @@ The file (keys with dashes, as everywhere)::
     kind = "sim"               # or kind = "files": path (relative to the study folder), test = [names],
     arm = "left"               #    file-rate (Hz, when the files hold no time column), arm
     seed = 0
-    [defaults]                 # every run: FederatedConfig keys, plus central-epochs (centralised runs)
+    [defaults]                 # every run: run-config keys (short names as the flags', dotted keys
+                               # such as "prior.kind", or tables [defaults.prior]), plus central-epochs
     clients-per-round = 4
     [profiles.quick]           # per profile: seeds, any run key; any other name too, e.g.
                                # [profiles.long] with data-profile = "quick" (the simulated dataset)
@@ -44,7 +45,7 @@ PROFILES = ("quick", "paper")
 METHODS = ("centralised", *STRATEGIES, "tracking")
 STUDY_FILE = "study.toml"
 STUDY_KEYS = {"central_epochs", "method", "models", "motion", "workspace", "duration", "name"}
-"""Keys a variant may hold besides the FederatedConfig ones."""
+"""Keys a variant may hold besides the run config's (``config.nest``: short names, dotted keys, tables)."""
 
 
 @dataclass(frozen=True)
@@ -169,16 +170,13 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
 
 
 def _variant(path: Path, name: str, settings: dict[str, Any]) -> Variant:
-    from ifl_hybrid.federated.runner import FederatedConfig
+    from ifl_hybrid.config import nest
 
     method = str(settings.pop("method", "fedavg"))
     if method not in METHODS:
         raise ConfigError(f"{path}: variant {name!r}: unknown method {method!r}; methods: {', '.join(METHODS)}")
     settings.pop("name", None)
-    known = {f for f in FederatedConfig.__dataclass_fields__} | STUDY_KEYS
-    unknown = sorted(k for k in settings if k not in known)
-    if unknown:
-        raise ConfigError(f"{path}: variant {name!r}: unknown key(s) {', '.join(k.replace('_', '-') for k in unknown)}")
+    nest({k: v for k, v in settings.items() if k not in STUDY_KEYS}, f"{path}: variant {name!r}", legacy="accept")
     if method in STRATEGIES:
         settings["strategy"] = method
     return Variant(name, method, settings)

@@ -1,0 +1,183 @@
+"""One nested run config that travels whole: ``robot``, ``data``, ``prior``, ``model``, ``train``,
+and for federated runs ``federation``.
+
+The same tables everywhere: a TOML file (``[model]``, ``[prior]``, ...), ``study.toml``, Flower's
+run config (``[tool.flwr.app.config.model]``, or dotted keys ``model.kind = "hybrid"``), the
+flags (each maps onto one key, ``FLAT_KEYS``), what a client receives in its task (the sub-configs
+as dicts, rebuilt and validated on arrival) and what a checkpoint or run folder records.
+
+``RunConfig.from_mapping(d)`` reads nested tables, dotted keys and the old flat keys of the
+first releases (``local-epochs = 5``, ``rate = 100``), the latter with a deprecation warning
+that names the table to move them to. Every key is checked: an unknown one is a ConfigError
+naming the source and the table.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+from ifl_hybrid.data.windows import DataConfig
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.config import RUN_SETTINGS, FederationConfig
+from ifl_hybrid.models.hybrid import ModelConfig
+from ifl_hybrid.prior.choice import PriorConfig
+from ifl_hybrid.robot import RobotSpec
+from ifl_hybrid.training import TrainConfig
+
+TABLES = {"robot": RobotSpec, "data": DataConfig, "prior": PriorConfig, "model": ModelConfig,
+          "train": TrainConfig, "federation": FederationConfig}
+
+FLAT_KEYS: dict[str, tuple[str, str]] = {
+    "robot": ("robot", "robot"), "side": ("robot", "side"), "urdf": ("robot", "urdf"),
+    "joints": ("robot", "joints"), "tip": ("robot", "tip"),
+    "window": ("data", "window"), "stride": ("data", "stride"), "rate": ("data", "rate_hz"),
+    "val_fraction": ("data", "val_fraction"), "file_rate": ("data", "file_rate_hz"), "ddq": ("data", "ddq"),
+    "prior": ("prior", "kind"), "spring": ("prior", "spring"),
+    "model": ("model", "kind"), "hidden": ("model", "hidden"), "prior_feature": ("model", "prior_feature"),
+    "residual_fraction": ("model", "residual_fraction"),
+    "local_epochs": ("train", "epochs"), "epochs": ("train", "epochs"), "lr": ("train", "lr"),
+    "batch_size": ("train", "batch_size"), "seed": ("train", "seed"), "threads": ("train", "threads"),
+    "device": ("train", "device"),
+    **{f.name: ("federation", f.name) for f in fields(FederationConfig)},
+}
+"""Flat key (a flag's name, the first releases' config keys) -> (table, key)."""
+
+FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
+    "model": {"kind": "hybrid"}, "train": {"epochs": 10, "threads": 2, "device": "cpu"}, "federation": {}}
+"""Where a federated run's defaults differ from the tables' own: the hybrid, 10 local epochs, 2 threads, CPU."""
+
+
+class ConfigKeyDeprecated(FutureWarning):
+    """A config uses an old flat key; it still works, in the table the message names."""
+
+
+def _name(key: str) -> str:
+    return key.replace("_", "-")
+
+
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Nested dicts merged table by table (``over`` wins)."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
+    for k, v in over.items():
+        out[k] = {**out.get(k, {}), **v} if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def nest(d: dict[str, Any], where: str = "config", legacy: str = "warn") -> dict[str, dict[str, Any]]:
+    """Any accepted form -> ``{table: {key: value}}`` (keys with underscores).
+
+    ``legacy``: ``warn`` (old flat keys read with a ConfigKeyDeprecated warning), ``accept`` (flags
+    and study.toml variant keys, whose flat names are their documented form) or ``refuse``.
+    """
+    out: dict[str, dict[str, Any]] = {}
+
+    def put(table: str, key: str, value: Any, shown: str) -> None:
+        known = {f.name for f in fields(TABLES[table])}
+        if key not in known:
+            raise ConfigError(f"{where}: unknown key {shown!r} in [{table}]; keys: "
+                              f"{', '.join(_name(k) for k in sorted(known))}")
+        out.setdefault(table, {})[key] = value
+
+    for raw_key, value in d.items():
+        key = str(raw_key).replace("-", "_")
+        if "." in key:
+            table, _, sub = key.partition(".")
+            if table not in TABLES:
+                raise ConfigError(f"{where}: unknown table {table!r} in key {raw_key!r}; tables: {', '.join(TABLES)}")
+            put(table, sub, value, str(raw_key))
+        elif key in TABLES and isinstance(value, dict):
+            for k, v in value.items():
+                put(key, str(k).replace("-", "_"), v, f"{key}.{k}")
+        elif key in FLAT_KEYS:
+            table, sub = FLAT_KEYS[key]
+            if legacy == "refuse":
+                raise ConfigError(f"{where}: flat key {raw_key!r}: write it as {table}.{_name(sub)}")
+            if legacy == "warn":
+                warnings.warn(f"{where}: the flat key {_name(key)!r} is deprecated; write it in the [{table}] "
+                              f"table as {_name(sub)} (or {table}.{_name(sub)} = ...)", ConfigKeyDeprecated,
+                              stacklevel=3)
+            put(table, sub, value, str(raw_key))
+        else:
+            raise ConfigError(f"{where}: unknown key {raw_key!r}; tables: {', '.join(TABLES)} (e.g. [train] epochs "
+                              f"= 10 or train.epochs = 10)")
+    return out
+
+
+def flatten(nested: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """``{table: {key: v}}`` -> ``{"table.key": v}`` (Flower's run-config form)."""
+    return {f"{t}.{_name(k)}": v for t, sub in nested.items() if sub for k, v in sub.items()}
+
+
+def _build(table: str, d: dict[str, Any], where: str) -> Any:
+    cls = TABLES[table]
+    try:
+        return cls.from_dict(d)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    except TypeError as exc:
+        raise ConfigError(f"{where}: [{table}]: {exc}") from None
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A whole run: the arm, how data become windows, the prior, the network, local training, and
+    (federated runs) the federation. ``train.seed`` is the run seed."""
+
+    robot: RobotSpec = field(default_factory=RobotSpec)
+    data: DataConfig = field(default_factory=DataConfig)
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    federation: FederationConfig | None = None
+
+    def __post_init__(self) -> None:
+        if self.model.kind == "brnn" and self.model.prior_feature:
+            raise ConfigError("model.prior-feature needs the hybrid model")
+
+    @property
+    def fed(self) -> FederationConfig:
+        """The federation table (ConfigError for a centralised config)."""
+        if self.federation is None:
+            raise ConfigError("this run config has no [federation] table")
+        return self.federation
+
+    @property
+    def seed(self) -> int:
+        return int(self.train.seed)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain dict, the form config.json, checkpoints and tasks hold."""
+        out = {t: getattr(self, t).to_dict() for t in TABLES if getattr(self, t) is not None}
+        return out
+
+    def weights_config(self) -> dict[str, Any]:
+        """The settings that decide the weights (the federated state's fingerprint)."""
+        d = self.to_dict()
+        if "federation" in d:
+            d["federation"] = {k: v for k, v in d["federation"].items() if k not in RUN_SETTINGS}
+        return d
+
+    def with_tables(self, **tables: dict[str, Any]) -> RunConfig:
+        """A copy with some keys of some tables replaced (``cfg.with_tables(train={"epochs": 5})``)."""
+        return RunConfig.from_mapping(merge(self.to_dict(), tables), "config", federated=self.federation is not None,
+                                      legacy="refuse")
+
+    @classmethod
+    def from_mapping(cls, d: dict[str, Any], where: str = "config", *, federated: bool = False,
+                     defaults: dict[str, dict[str, Any]] | None = None, legacy: str = "warn") -> RunConfig:
+        """From nested tables, dotted keys or old flat keys (see ``nest``), over ``defaults``
+        (and, for a federated run, ``FEDERATED_DEFAULTS``)."""
+        base = merge(FEDERATED_DEFAULTS if federated else {}, defaults or {})
+        tables = merge(base, nest(d, where, legacy))
+        if not federated and "federation" in tables and tables["federation"]:
+            raise ConfigError(f"{where}: a [federation] table, but this is not a federated run")
+        built = {t: _build(t, tables.get(t, {}), where) for t in TABLES if t != "federation"}
+        fed = _build("federation", tables.get("federation", {}), where) if federated else None
+        return cls(**built, federation=fed)
+
+
+def replace_table(cfg: RunConfig, table: str, **changes: Any) -> RunConfig:
+    """``cfg`` with ``changes`` in one table (dataclasses.replace one level down)."""
+    return replace(cfg, **{table: replace(getattr(cfg, table), **changes)})

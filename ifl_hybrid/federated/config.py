@@ -1,0 +1,123 @@
+"""The ``[federation]`` table: how a federated run is organised (pool, strategy, rounds, sampling,
+robustness, and the run's own settings). Pure data and its checks; no Flower, no torch."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.validation import DEFAULT_MIN_VOLUME
+
+RUN_SETTINGS = ("rounds", "eval_every", "out", "client_cpus", "ray_cpus", "round_timeout", "poll_interval",
+                "save_replies", "verbose")
+"""Federation keys that do not change the weights a round produces: they may differ on ``--resume``."""
+
+
+@dataclass(frozen=True)
+class FederationConfig:
+    """A federated run's organisation. Units: round_timeout and poll_interval in s, cube_min_volume in m^3."""
+
+    data_dir: str = ""                 # dataset folder of the pool ("" in deployment: use test_files)
+    pool: str = "all"
+    strategy: str = "fedavg"           # fedavg | fedprox | fedcube | fedcubenq
+    rounds: int = 10
+    clients_per_round: int = 4
+    mu: float = 0.25                   # FedProx proximal weight (used by fedprox only; paper's best 0.25)
+    out: str = ""                      # run folder RUN
+    eval_every: int = 10               # test-set evaluation every N rounds (and after the last)
+    cube_low: float = 0.1
+    cube_high: float = 1.0             # 0.1 + 1/9 reproduces the published code's range
+    online: bool = False               # online learning: data grow by one of online_segments per selection
+    online_segments: int = 475
+    validate: bool = True              # each client reports its validation-block MAE after training
+    client_cpus: float = 2.0           # Ray CPUs per client (capped at ray-cpus): 2 on 2 cores = one at a time
+    ray_cpus: int = 0                  # CPUs Ray may use (0: all)
+    round_timeout: float = 3600.0
+    poll_interval: float = 0.01        # simulation: how often the server polls for replies (Flower: 0.1)
+    test_files: tuple[str, ...] = ()   # default: the pool's test set
+    expected_clients: int = 0          # deployment: SuperNodes to wait for (default: the pool's size)
+    save_replies: bool = False         # keep every round's client arrays in RUN/replies (tests)
+    verbose: bool = False              # Flower's and Ray's own logs
+    # faults and adversaries (docs/robustness.md)
+    min_replies: int = 0               # valid replies a round needs, else it is skipped (0: ceil(clients/round / 2))
+    max_update_norm: float = 0.0       # reject a reply whose ||w - w_global||_2 exceeds it (0: no bound)
+    cube_checks: bool = True           # cube strategies: reject cubes below cube-min-volume or outside reach
+    cube_min_volume: float = DEFAULT_MIN_VOLUME  # m^3
+    max_weight: float = -1.0           # cap on a client's weight, x the equal share (0: none; -1: 2 for cubes)
+    robust: str = "none"               # none | trimmed-mean | median (coordinate-wise, weighted)
+    trim: float = 0.25                 # trimmed-mean: fraction cut at each end
+    dp_clip: float = 0.0               # DP: clip each update to this L2 norm (0: off)
+    dp_noise: float = 0.0              # DP: noise multiplier z (std z * dp-clip * max weight)
+    faults: str = ""                   # fault injection "CLIENT:ROUND:KIND[=VALUE],..." (faults.py)
+
+    def __post_init__(self) -> None:
+        tf = self.test_files
+        tf = tuple(v for v in (tf.split(",") if isinstance(tf, str) else tf) if v)
+        object.__setattr__(self, "test_files", tf)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["test_files"] = list(self.test_files)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> FederationConfig:
+        from ifl_hybrid.data.windows import checked_keys
+
+        return cls(**checked_keys(cls, d, "federation"))
+
+    def check(self) -> None:
+        """Range checks of every key (the pool and files are checked by ``runner.validate``)."""
+        from ifl_hybrid.federated.faults import parse_faults
+        from ifl_hybrid.federated.pools import POOL_NAMES
+        from ifl_hybrid.federated.strategies import check_robust, check_strategy
+
+        check_strategy(self.strategy)
+        if self.strategy != self.strategy.lower():
+            raise ConfigError(f"federation.strategy must be lower case, got {self.strategy!r}")
+        if self.pool not in POOL_NAMES:
+            raise ConfigError(f"federation.pool: unknown pool {self.pool!r}; pools: {', '.join(POOL_NAMES)}")
+        for name, low in (("rounds", 1), ("clients_per_round", 1), ("eval_every", 1), ("online_segments", 1),
+                          ("ray_cpus", 0), ("expected_clients", 0), ("min_replies", 0)):
+            _int(name, getattr(self, name), low)
+        _number("mu", self.mu)
+        if not 0 < self.cube_low <= self.cube_high:
+            raise ConfigError(f"cube range must satisfy 0 < cube-low <= cube-high, got {self.cube_low}, "
+                              f"{self.cube_high}")
+        if not (self.client_cpus > 0 and self.round_timeout > 0 and self.poll_interval > 0):
+            raise ConfigError("client-cpus, round-timeout and poll-interval must be > 0")
+        if not self.out:
+            raise ConfigError("no run folder: give --out RUN (federation.out)")
+        if self.min_replies > self.clients_per_round:
+            raise ConfigError(f"min-replies ({self.min_replies}) is larger than clients-per-round "
+                              f"({self.clients_per_round})")
+        for name in ("max_update_norm", "cube_min_volume", "dp_clip", "dp_noise"):
+            _number(name, getattr(self, name))
+        m = self.max_weight
+        if isinstance(m, bool) or not isinstance(m, int | float) or not (m in (-1, 0) or 1 <= m < math.inf):
+            raise ConfigError(f"max-weight must be -1 (default), 0 (no cap) or >= 1 (times the equal share), "
+                              f"got {m!r}")
+        check_robust(self.robust)
+        if not (isinstance(self.trim, int | float) and 0 <= self.trim < 0.5):
+            raise ConfigError(f"trim must be in [0, 0.5), got {self.trim!r}")
+        if self.dp_noise > 0 and self.dp_clip <= 0:
+            raise ConfigError("dp-noise needs dp-clip > 0 (the noise is calibrated to the clipping norm)")
+        if self.dp_noise > 0 and self.robust != "none":
+            raise ConfigError(f"dp-noise is calibrated for the weighted average; it cannot be used with robust "
+                              f"{self.robust!r}")
+        parse_faults(self.faults)
+
+
+def _int(name: str, v: Any, low: int) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v or v < low:
+        raise ConfigError(f"{name.replace('_', '-')} must be an integer >= {low}, got {v!r}")
+
+
+def _number(name: str, v: Any) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+        raise ConfigError(f"{name.replace('_', '-')} must be a number >= 0, got {v!r}")
+
+
+FIELDS = tuple(f.name for f in fields(FederationConfig))

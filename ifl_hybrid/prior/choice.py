@@ -1,0 +1,110 @@
+"""The prior is one choice everywhere (the ``[prior]`` table): which analytic model the hybrid adds to.
+
+Kinds:
+
+- ``nominal``: RNEA on the nominal URDF (plus Baxter's s1 spring when ``spring``);
+- ``nominal-no-accel``: the same without its inertial term M(q) ddq (``QuasiStaticPrior``);
+- ``identified``: nominal RNEA plus per-joint viscous, Coulomb and offset terms and the s1
+  spring, fitted by least squares on the training data;
+- ``identified-rbd``: base inertial parameters of the rigid-body regressor plus the same
+  friction, offset and spring terms, fitted likewise.
+
+An identified prior is fitted on the training data only (``fit_prior``; federated: summed
+least-squares statistics, ``prior.identification_statistics``), and its fitted parameters
+(``IdentifiedPrior.to_dict()``) travel with it: in the client's task, in the checkpoint.
+``build_prior(arm, cfg, fit)`` rebuilds exactly the same prior from them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ifl_hybrid.data.trajectory import Trajectory
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel
+from ifl_hybrid.prior.spring import S1Spring
+from ifl_hybrid.robot import Arm
+
+PRIOR_KINDS = ("nominal", "nominal-no-accel", "identified", "identified-rbd")
+IDENTIFIED_KINDS = ("identified", "identified-rbd")
+
+
+class QuasiStaticPrior(RigidBodyPrior):
+    """The rigid-body prior without its inertial term: RNEA(q, dq, 0) (gravity, Coriolis,
+    centrifugal) minus the spring. For recordings whose accelerations (differentiated
+    velocities) are too noisy, or whose elastic joints decouple motor torque from link
+    acceleration, for the inertial term to help."""
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        return super().torque(q, dq, np.zeros_like(np.asarray(ddq, dtype=float)))
+
+
+@dataclass(frozen=True)
+class PriorConfig:
+    """Which prior (``kind``, one of PRIOR_KINDS) and whether it has Baxter's s1 spring (arms with an s1 joint)."""
+
+    kind: str = "nominal"
+    spring: bool = True
+
+    def __post_init__(self) -> None:
+        if self.kind not in PRIOR_KINDS:
+            raise ConfigError(f"prior.kind: unknown prior {self.kind!r}; priors: {', '.join(PRIOR_KINDS)}")
+        if not isinstance(self.spring, bool):
+            raise ConfigError(f"prior.spring must be true or false, got {self.spring!r}")
+
+    @property
+    def identified(self) -> bool:
+        """Whether this prior is fitted on training data."""
+        return self.kind in IDENTIFIED_KINDS
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> PriorConfig:
+        from ifl_hybrid.data.windows import checked_keys
+
+        return cls(**checked_keys(cls, d, "prior"))
+
+
+def _spring(arm: Arm, cfg: PriorConfig) -> S1Spring | None:
+    return S1Spring() if cfg.spring and "s1" in arm.short_joint_names else None
+
+
+def prior_name(arm: Arm, cfg: PriorConfig) -> str:
+    """The name a prior of ``cfg`` carries in reports (``prior+spring``, ``prior+spring (ddq=0)``, ``identified``)."""
+    if cfg.identified:
+        return cfg.kind
+    name = "prior+spring" if _spring(arm, cfg) else "prior"
+    return f"{name} (ddq=0)" if cfg.kind == "nominal-no-accel" else name
+
+
+def build_prior(arm: Arm, cfg: PriorConfig, fit: dict[str, Any] | None = None) -> TorqueModel:
+    """The prior of ``cfg`` on ``arm``; an identified kind needs its fitted parameters ``fit``
+    (``IdentifiedPrior.to_dict()``, from ``fit_prior`` or a checkpoint)."""
+    if cfg.identified:
+        if not fit:
+            raise ConfigError(f"prior {cfg.kind!r} is fitted on the training data: no fitted parameters were given")
+        from ifl_hybrid.prior.identified import IdentifiedPrior
+
+        prior = IdentifiedPrior.from_dict(arm, fit)
+        if prior.name != cfg.kind:
+            raise ConfigError(f"the fitted parameters are of prior {prior.name!r}, the config asks for {cfg.kind!r}")
+        return prior
+    cls = QuasiStaticPrior if cfg.kind == "nominal-no-accel" else RigidBodyPrior
+    return cls(arm, _spring(arm, cfg), prior_name(arm, cfg))
+
+
+def fit_prior(arm: Arm, cfg: PriorConfig, trajectories: Sequence[Trajectory]) -> dict[str, Any] | None:
+    """Fit an identified prior on training trajectories (their ddq already estimated, or the default);
+    returns its parameters (``to_dict()``), or None for the nominal kinds (nothing to fit)."""
+    if not cfg.identified:
+        return None
+    from ifl_hybrid.prior.identified import fit_identified_prior
+
+    use_spring = bool(_spring(arm, cfg))
+    return fit_identified_prior(arm, trajectories, kind=cfg.kind, spring=use_spring).to_dict()
