@@ -97,6 +97,9 @@ def train_on_files(spec: RobotSpec, paths: list[Path], wcfg: WindowConfig, mcfg:
     arm = spec.load()
     model = build_model(mcfg, paper_scaling(arm, residual_fraction), seed=tcfg.seed)
     trajs = prepare_files(paths, arm, wcfg.rate_hz, model.make_prior(arm), file_rate)
+    for path, traj in zip(paths, trajs, strict=True):  # files at other rates than the model's: say so
+        if traj.resampling:
+            print(f"{path}: {traj.resampling}")
     split = split_windows(trajs, wcfg, seed=tcfg.seed)
     if progress:
         print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "

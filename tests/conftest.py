@@ -53,3 +53,64 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(n)
+
+
+class KnownMotion:
+    """An analytic motion of Baxter's left arm: each joint a mean pose plus sines of 0.5, 2 and 7 Hz.
+
+    ``q(t)`` rad, ``dq(t)`` rad/s, ``ddq(t)`` rad/s^2, ``tau(t)`` N m, each (T, 7) for times t (T,) s;
+    ``hf`` adds ``hf * sin(2 pi 70 t)`` N m to every torque (above a 100 Hz model's Nyquist).
+    """
+
+    JOINTS = tuple(f"left_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2"))
+    MEAN = (0.0, -0.5, 0.0, 1.2, 0.0, 0.5, 0.0)
+    SINES = ((0.5, 0.3), (2.0, 0.1), (7.0, 0.02))  # (Hz, rad)
+    HF_HZ = 70.0
+
+    def _sum(self, t, order):
+        import numpy as np
+
+        t = np.asarray(t, float)[:, None]
+        out = 0.0
+        for m, (f, a) in enumerate(self.SINES):
+            w = 2 * np.pi * f
+            phase = w * t + m + np.arange(7)[None, :]
+            out = out + a * w ** order * (np.sin, np.cos, lambda x: -np.sin(x))[order](phase)
+        return out
+
+    def q(self, t):
+        import numpy as np
+
+        return self._sum(t, 0) + np.asarray(self.MEAN)[None, :]
+
+    def dq(self, t):
+        return self._sum(t, 1)
+
+    def ddq(self, t):
+        return self._sum(t, 2)
+
+    def tau(self, t, hf=0.0):
+        import numpy as np
+
+        return 5.0 * self._sum(t, 0) + hf * np.sin(2 * np.pi * self.HF_HZ * np.asarray(t, float))[:, None]
+
+    def stamps(self, rate_hz, seconds, jitter_s=0.0, seed=0):
+        """Time stamps (T,) s: i / rate_hz plus uniform jitter in [-jitter_s, jitter_s]."""
+        import numpy as np
+
+        n = int(seconds * rate_hz)
+        return np.arange(n) / rate_hz + np.random.default_rng(seed).uniform(-jitter_s, jitter_s, n)
+
+    def write_csv(self, path, t, hf=0.0):
+        """A named-column CSV (time, q_, dq_, tau_ columns; no ddq_) of the motion at stamps t."""
+        import numpy as np
+
+        header = ["time"] + [f"{k}_{j}" for k in ("q", "dq", "tau") for j in self.JOINTS]
+        data = np.concatenate([np.asarray(t)[:, None], self.q(t), self.dq(t), self.tau(t, hf)], axis=1)
+        np.savetxt(path, data, fmt="%.10g", delimiter=",", header=",".join(header), comments="")
+        return path
+
+
+@pytest.fixture(scope="session")
+def known_motion() -> KnownMotion:
+    return KnownMotion()

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import re
 
+import numpy as np
 import pytest
 
 from ifl_hybrid.cli import main
@@ -90,3 +92,19 @@ def test_short_file_and_missing_checkpoint_are_clear_errors(small_data, tmp_path
     assert code == 2 and "short: 20 samples at 100 Hz, fewer than one 25-sample window" in err
     assert main(["evaluate", str(tmp_path / "nothing"), str(short)]) == 2
     assert "no such checkpoint folder" in capsys.readouterr().err
+
+
+def test_train_on_a_log_at_200_04_hz_resamples_and_says_so(known_motion, tmp_path, capsys):
+    """A named-column CSV with a jittered time column at 200.04 Hz (20 s: its clock drifts 4 ms against
+    the 100 Hz grid), and a 500 Hz one (every 5th row, the paper's protocol: no line)."""
+    t = known_motion.stamps(200.04, 20.0, 0.2e-3, seed=1)
+    log = known_motion.write_csv(tmp_path / "log.csv", t)
+    exact = known_motion.write_csv(tmp_path / "exact.csv", np.arange(2000) / 500.0)
+    code, out, err = _train(["--data", str(log), str(exact), "--model", "hybrid", "--epochs", "1",
+                             "--batch-size", "512", "--out", str(tmp_path / "run")], capsys)
+    assert code == 0, err
+    lines = [ln for ln in out.splitlines() if "resampled" in ln]
+    assert len(lines) == 1, out
+    assert re.fullmatch(rf"{re.escape(str(log))}: resampled from 200\.0\d* Hz to 100 Hz \(anti-aliased at 40 Hz\)",
+                        lines[0]), lines[0]
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["validation"]["blocks"].keys() == {"log", "exact"}

@@ -109,9 +109,12 @@ def test_prepare_downsamples_with_native_rate_accelerations(left_arm):
     assert len(p) == 100 and p.rate_hz == 100.0
     ddq = traj.with_accelerations().ddq[::5]
     np.testing.assert_allclose(p.prior, prior.torque(q[::5], dq[::5], ddq))
-    assert prepare_trajectory(traj, left_arm, 100.0).prior is None
-    with pytest.raises(DataFormatError, match="not an integer multiple"):
-        prepare_trajectory(traj, left_arm, 150.0)
+    assert prepare_trajectory(traj, left_arm, 100.0).prior is None and p.resampled_from_hz is None
+    # 500 Hz is no integer multiple of 150 Hz: resampled, anti-aliased at 60 Hz, and it says so
+    odd = prepare_trajectory(traj, left_arm, 150.0, prior)
+    assert odd.rate_hz == 150.0 and len(odd) == 150 and (odd.resampled_from_hz, odd.antialias_hz) == (500.0, 60.0)
+    assert odd.resampling == "resampled from 500 Hz to 150 Hz (anti-aliased at 60 Hz)"
+    assert odd.slice(10, 20).resampled_from_hz == 500.0
 
 
 def test_nan_in_training_data_is_a_clear_error(valencia_dir, tmp_path):

@@ -99,6 +99,18 @@ class Trajectory:
             meta=self._meta_rows(slice(None, None, k)),
         )
 
+    def resample(self, rate_hz: float) -> Trajectory:
+        """This trajectory at ``rate_hz`` (Hz), rows (T', n).
+
+        Every k-th row when that is exact (an integer rate ratio: the paper's 500 Hz -> 100 Hz,
+        bit-equal to ``downsample(k)``), otherwise anti-aliased resampling from the time column
+        (``meta["time"]``) or the rate: see :mod:`ifl_hybrid.data.resample`. A resampled result
+        records ``meta["resampled_from_hz"]`` and ``meta["antialias_hz"]``.
+        """
+        from ifl_hybrid.data.resample import resample
+
+        return resample(self, rate_hz)
+
     def slice(self, start: int, stop: int, label: str | None = None) -> Trajectory:
         """Rows [start, stop) as a new trajectory."""
         return replace(

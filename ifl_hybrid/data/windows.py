@@ -1,9 +1,11 @@
 """Temporal windows for the learned models, and the validation block of each trajectory.
 
-Preparation (``prepare_trajectory``): a trajectory recorded above the model rate
-(100 Hz by default; the simulated dataset is 500 Hz) first gets its accelerations
-at its native rate, then keeps every k-th row (k must be an integer). Columns are
-put in the arm's joint order. For the hybrid model the rigid-body prior torque is
+Preparation (``prepare_trajectory``): a trajectory recorded at another rate than the
+model's (100 Hz by default; the simulated dataset is 500 Hz) first gets its
+accelerations at its native rate, then keeps every k-th row when the rate is an
+integer multiple (the paper's protocol), else is resampled, anti-aliased
+(``Trajectory.resample``, :mod:`ifl_hybrid.data.resample`; the prepared trajectory
+records ``resampled_from_hz``). Columns are put in the arm's joint order. For the hybrid model the rigid-body prior torque is
 computed here, once, at every prepared sample: on the client, never in training.
 
 Windows (``WindowSet``): a window is ``length`` consecutive samples (25 at 100 Hz
@@ -64,6 +66,9 @@ class PreparedTrajectory:
         q, dq, tau: shape (T, n); rad, rad/s, N m.
         prior: prior torque at every sample, shape (T, n), N m, or None (pure model).
         rate_hz: the model rate.
+        resampled_from_hz: the file's native rate when it was resampled (not an integer multiple
+            of the model rate; see :mod:`ifl_hybrid.data.resample`), else None.
+        antialias_hz: cutoff of the anti-aliasing low-pass of that resampling, Hz (None: no filter).
     """
 
     name: str
@@ -72,6 +77,8 @@ class PreparedTrajectory:
     tau: np.ndarray
     rate_hz: float
     prior: np.ndarray | None = None
+    resampled_from_hz: float | None = None
+    antialias_hz: float | None = None
 
     def __post_init__(self) -> None:
         arrays = {"q": self.q, "dq": self.dq, "tau": self.tau}
@@ -93,7 +100,16 @@ class PreparedTrajectory:
         """Rows [start, stop) as a new prepared trajectory."""
         p = None if self.prior is None else self.prior[start:stop]
         return PreparedTrajectory(name or f"{self.name}[{start}:{stop}]", self.q[start:stop],
-                                  self.dq[start:stop], self.tau[start:stop], self.rate_hz, p)
+                                  self.dq[start:stop], self.tau[start:stop], self.rate_hz, p,
+                                  self.resampled_from_hz, self.antialias_hz)
+
+    @property
+    def resampling(self) -> str | None:
+        """One line saying how the trajectory was resampled, or None when it was not."""
+        if self.resampled_from_hz is None:
+            return None
+        how = f"anti-aliased at {self.antialias_hz:g} Hz" if self.antialias_hz else "interpolated, no filter needed"
+        return f"resampled from {self.resampled_from_hz:.6g} Hz to {self.rate_hz:g} Hz ({how})"
 
     def cut(self, parts: int) -> list[PreparedTrajectory]:
         """``parts`` contiguous pieces of (nearly) equal length, named ``<name>_<i>`` (i from 1),
@@ -109,23 +125,26 @@ def prepare_trajectory(traj: Trajectory, arm: Arm, rate_hz: float = 100.0,
                        prior: TorqueModel | None = None) -> PreparedTrajectory:
     """Bring a trajectory to the model rate and the arm's joint order; add the prior torque.
 
-    Accelerations (only needed by the prior) come from the native rate; then every
-    k-th row is kept, ``k = traj.rate_hz / rate_hz`` (an integer, else DataFormatError).
+    Accelerations (only needed by the prior) come from the native rate; then
+    ``Trajectory.resample(rate_hz)``: every k-th row when the rate is an integer multiple
+    (exactly today's ``downsample(k)``), else anti-aliased resampling of q, dq, tau and ddq
+    alike (recorded in ``resampled_from_hz`` / ``antialias_hz``).
     """
     cols = trajectory_columns(arm, traj)
-    ratio = traj.rate_hz / rate_hz
-    k = int(round(ratio))
-    if k < 1 or abs(ratio - k) > 1e-6 * ratio:
-        raise DataFormatError(f"{traj.source}: its rate {traj.rate_hz:g} Hz is not an integer multiple of "
-                              f"the model rate {rate_hz:g} Hz")
     t = traj.with_accelerations() if prior is not None else traj
-    t = t.downsample(k)
+    t = t.resample(rate_hz)
     q, dq, tau = t.q[:, cols], t.dq[:, cols], t.tau[:, cols]
     p = None
     if prior is not None:
         assert t.ddq is not None
         p = np.asarray(prior.torque(q, dq, t.ddq[:, cols]), dtype=float)
-    return PreparedTrajectory(traj.name, q, dq, tau, rate_hz, p)
+    return PreparedTrajectory(traj.name, q, dq, tau, rate_hz, p, _hz(t.meta, "resampled_from_hz"),
+                              _hz(t.meta, "antialias_hz"))
+
+
+def _hz(meta: dict[str, object], key: str) -> float | None:
+    v = meta.get(key)
+    return float(v) if isinstance(v, int | float) else None
 
 
 @dataclass(frozen=True, eq=False)
