@@ -1,4 +1,4 @@
-"""The paper's client pools, built from a dataset folder's file names.
+"""Client pools: the paper's, built from a dataset folder's file names, and two for any recordings.
 
 Files are named ``<motion>_p<first>_t<second>.csv`` (the simulated dataset; the
 paper's code names them the same way). "theta = 70" means the two centres whose
@@ -23,6 +23,13 @@ Pools:
 - ``files`` (any recordings, e.g. real robots): the folder holds ``train/`` and
   ``test/``; every trajectory file of ``train/`` is a client (in name order), the
   files of ``test/`` are the replicated test set. File names are free.
+- ``robots`` (your own fleet): the folder holds one subfolder per robot and
+  optionally ``test/``. Each robot subfolder is a client named after it (clients in
+  name order) holding all its trajectory files, whole (any number, any names, either
+  layout ``load_trajectory`` reads; names must differ before their first '.'); the
+  files of ``test/`` are the replicated test set (without ``test/``, give test files
+  to the run). Robot names: letters, digits, '.', '_', '-' (they go into metrics.csv).
+  A robot subfolder is exactly what a deployed robot's SuperNode gets as ``data-dir``.
 
 Test set (``all``, ``o70``, ``n70``, ``scal*``, ``right``): the square and circle
 trajectories at the theta = 70 centres, replicated on every client.
@@ -40,7 +47,13 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 
 THETA70 = 70
 FILE_RE = re.compile(r"^(?P<motion>random|spiral|square|circle)_p(?P<first>-?\d+(?:\.\d+)?)_t(?P<second>-?\d+(?:\.\d+)?)$")
-POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot", "files")
+POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot", "files",
+              "robots")
+ROBOT_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9._-]*$")
+FLEET_TEST = "test"
+"""The subfolder of a fleet folder (pool ``robots``) that holds the replicated test files."""
+FLEET_HINT = ("for your own recordings use --pool robots (one subfolder per robot, see README "
+              "'Federate your own recordings')")
 
 
 @dataclass(frozen=True)
@@ -88,7 +101,8 @@ def index_dataset(folder: str | Path) -> dict[tuple[str, float, float], Path]:
         if m:
             out[(m["motion"], float(m["first"]), float(m["second"]))] = f
     if not out:
-        raise DataFormatError(f"{root}: no files named <motion>_p<first>_t<second>.csv")
+        raise DataFormatError(f"{root}: no files named <motion>_p<first>_t<second>.csv as the paper's pools "
+                              f"need (the simulated dataset); {FLEET_HINT}")
     return out
 
 
@@ -116,12 +130,16 @@ def _single(pieces: list[Piece]) -> tuple[ClientSpec, ...]:
 
 
 def build_pool(name: str, folder: str | Path) -> Pool:
-    """The named pool over a dataset folder; raises before anything starts if files are missing."""
+    """The named pool over a dataset folder (a fleet folder for ``robots``); raises before anything
+    starts if files are missing. A paper pool on a folder without the paper's file names points
+    to pool ``robots``."""
     if name not in POOL_NAMES:
         raise ConfigError(f"unknown pool {name!r}; pools: {', '.join(POOL_NAMES)}")
     root = Path(folder)
     if name == "files":
         return files_pool(root)
+    if name == "robots":
+        return robots_pool(root)
     index = index_dataset(root)
     centres = _centres(index)
     on70 = [c for c in centres if c[1] == THETA70]
@@ -166,6 +184,54 @@ def files_pool(root: Path) -> Pool:
             raise DataFormatError(f"{root}: pool 'files' needs the folders {root / 'train'} and {root / 'test'}")
     train, test = expand_paths([root / "train"]), expand_paths([root / "test"])
     return Pool("files", _single([Piece(f) for f in sorted(train)]), tuple(sorted(test)))
+
+
+def robots_pool(root: Path) -> Pool:
+    """Pool ``robots``: one client per robot subfolder of ROOT (name order), ROOT/test the test set.
+
+    Raises DataFormatError naming the folder: ROOT missing, no robot subfolders, a trajectory
+    file at the top of ROOT, a robot subfolder without trajectory files or with a bad name,
+    two files of one robot with the same trajectory name, an empty ROOT/test.
+    """
+    from ifl_hybrid.data import TRAJECTORY_SUFFIXES, expand_paths
+
+    if not root.is_dir():
+        raise DataFormatError(f"{root}: fleet folder not found (pool 'robots' needs one subfolder per robot)")
+    entries = sorted(p for p in root.iterdir() if not p.name.startswith("."))
+    loose = [p for p in entries if p.is_file() and p.suffix in TRAJECTORY_SUFFIXES]
+    if loose:
+        raise DataFormatError(f"{loose[0]}: a trajectory file at the top of the fleet folder belongs to no robot; "
+                              f"pool 'robots' needs one subfolder per robot (move it into its robot's folder, "
+                              f"or into {root / FLEET_TEST} for the test set)")
+    robots = [p for p in entries if p.is_dir() and p.name != FLEET_TEST]
+    if not robots:
+        raise DataFormatError(f"{root}: no robot subfolders; pool 'robots' needs one subfolder per robot holding "
+                              f"its trajectory files (and optionally {FLEET_TEST}/ with the test files)")
+    clients = []
+    for folder in robots:
+        if not ROBOT_NAME_RE.match(folder.name):
+            raise DataFormatError(f"{folder}: robot name {folder.name!r} may hold only letters, digits, '.', '_' "
+                                  f"and '-' (it is the client's name in metrics.csv)")
+        try:
+            files = expand_paths([folder])
+        except DataFormatError as exc:
+            raise DataFormatError(f"{folder}: robot {folder.name!r} holds no trajectory files "
+                                  f"({', '.join(TRAJECTORY_SUFFIXES)})") from exc
+        pieces = tuple(Piece(f) for f in files)
+        seen: dict[str, Path] = {}
+        for p in pieces:
+            if p.name in seen:
+                raise DataFormatError(f"{folder}: {seen[p.name].name} and {p.path.name} both give the trajectory "
+                                      f"name {p.name!r} (a robot's file names must differ before their first '.')")
+            seen[p.name] = p.path
+        clients.append(ClientSpec(folder.name, pieces))
+    test = root / FLEET_TEST
+    try:
+        tests = tuple(expand_paths([test])) if test.is_dir() else ()
+    except DataFormatError as exc:
+        raise DataFormatError(f"{test}: the fleet's test folder holds no trajectory files "
+                              f"({', '.join(TRAJECTORY_SUFFIXES)}); fill it or remove it and give test files") from exc
+    return Pool("robots", tuple(clients), tests)
 
 
 def _centre_of(path: Path) -> tuple[float, float]:

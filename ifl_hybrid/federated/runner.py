@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
-from ifl_hybrid.federated.pools import POOL_NAMES, build_pool
+from ifl_hybrid.federated.pools import FLEET_TEST, POOL_NAMES, build_pool
 from ifl_hybrid.federated.state import STATE_FILE, load_state
 from ifl_hybrid.federated.strategies import check_robust, check_strategy
 from ifl_hybrid.federated.validation import DEFAULT_MIN_VOLUME
@@ -206,6 +206,9 @@ def validate(cfg: FederatedConfig):  # type: ignore[no-untyped-def]
     else:
         pool = build_pool(cfg.pool, cfg.data_dir)
         n = len(pool)
+        if not pool.test_files and not cfg.test_files:
+            raise ConfigError(f"{cfg.data_dir}: pool {cfg.pool!r} has no test files: add a {FLEET_TEST}/ subfolder "
+                              f"with them or give --test-files FILES")
         if cfg.expected_clients and cfg.expected_clients != n:
             raise ConfigError(f"expected-clients is {cfg.expected_clients} but pool {cfg.pool!r} has {n} clients")
     if cfg.clients_per_round > n:
