@@ -44,6 +44,9 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
                         window=cfg.data.window, prior=cfg.prior, prior_fit=fit)
     prior = model.make_prior(arm)
     prepared = [prepare_trajectory(t, arm, cfg.data.rate_hz, prior, ddq=cfg.data.ddq) for t in trajs]
+    for path, p in zip(paths, prepared, strict=True):  # files at other rates than the model's: say so
+        if p.resampling:
+            print(f"{path}: {p.resampling}")
     split = split_windows(prepared, cfg.data, seed=cfg.seed)
     if progress:
         print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "

@@ -27,7 +27,7 @@ from typing import Any
 from ifl_hybrid.config import RunConfig, nest
 from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
 from ifl_hybrid.federated.config import RUN_SETTINGS
-from ifl_hybrid.federated.pools import build_pool
+from ifl_hybrid.federated.pools import FLEET_TEST, build_pool
 from ifl_hybrid.federated.state import STATE_FILE, load_state
 from ifl_hybrid.provenance import run_metadata, write_json_atomic
 
@@ -79,6 +79,9 @@ def validate(cfg: RunConfig):  # type: ignore[no-untyped-def]
     else:
         pool = build_pool(fed.pool, fed.data_dir)
         n = len(pool)
+        if not pool.test_files and not fed.test_files:
+            raise ConfigError(f"{fed.data_dir}: pool {fed.pool!r} has no test files: add a {FLEET_TEST}/ subfolder "
+                              f"with them or give --test-files FILES")
         if fed.expected_clients and fed.expected_clients != n:
             raise ConfigError(f"expected-clients is {fed.expected_clients} but pool {fed.pool!r} has {n} clients")
     if fed.clients_per_round > n:
