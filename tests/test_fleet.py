@@ -14,7 +14,7 @@ from ifl_hybrid.data import load_trajectory, write_paper_file
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.federated.local import resolve_client
 from ifl_hybrid.federated.pools import POOL_NAMES, build_pool
-from ifl_hybrid.federated.runner import FederatedConfig, validate
+from ifl_hybrid.federated.runner import federated_config, validate
 
 ROBOTS = {"arm-b": 3, "arm-a": 2, "arm_c.lab2": 4}  # robot -> files; name order: arm-a, arm-b, arm_c.lab2
 ROWS = 1500  # 15 s of each recording: enough windows, a short federated run
@@ -124,13 +124,13 @@ def test_a_fleet_without_test_folder_needs_test_files(fleet, tmp_path):
         (bare / robot).symlink_to(fleet / robot, target_is_directory=True)
     pool = build_pool("robots", bare)
     assert len(pool) == 3 and pool.test_files == ()
-    cfg = FederatedConfig(data_dir=str(bare), pool="robots", clients_per_round=3, out=str(tmp_path / "run"))
+    cfg = dict(data_dir=str(bare), pool="robots", clients_per_round=3, out=str(tmp_path / "run"))
     with pytest.raises(ConfigError, match=r"bare: pool 'robots' has no test files: add a test/ subfolder"):
-        validate(cfg)
+        validate(federated_config(**cfg))
     tests = tuple(str(f) for f in build_pool("robots", fleet).test_files)
-    assert len(validate(FederatedConfig(**{**cfg.__dict__, "test_files": tests}))) == 3
+    assert len(validate(federated_config(**{**cfg, "test_files": tests}))) == 3
     with pytest.raises(ConfigError, match=r"clients-per-round \(4\) is larger than pool 'robots' \(3 clients\)"):
-        validate(FederatedConfig(data_dir=str(fleet), pool="robots", out=str(tmp_path / "run")))
+        validate(federated_config(data_dir=str(fleet), pool="robots", out=str(tmp_path / "run")))
 
 
 @pytest.mark.slow
