@@ -66,14 +66,17 @@ def test_named_csv_round_trip_and_savgol(tmp_path):
     back = read_named_csv(path)
     assert back.joint_names == named.joint_names
     assert back.rate_hz == pytest.approx(200.0)
-    # no ddq columns: the accelerations are the Savitzky-Golay derivative of dq ...
+    # no ddq columns: none read; on use the accelerations are the default derivative of dq
+    # at 200 Hz, the cubic Savitzky-Golay one ...
+    assert back.ddq is None
+    ddq = back.with_accelerations().ddq
     w = savgol_window(200.0)
     ref = savgol_filter(named.dq, w, 3, deriv=1, delta=1 / 200.0, axis=0, mode="interp")
-    np.testing.assert_allclose(back.ddq, ref, atol=1e-6)
+    np.testing.assert_allclose(ddq, ref, atol=1e-6)
     # ... which on a sine is the analytic derivative, away from the ends
     t = np.arange(400) / 200.0
     exact = -0.3 * (np.pi) ** 2 * np.sin(np.pi * t[:, None] + np.arange(7))
-    np.testing.assert_allclose(back.ddq[20:-20], exact[20:-20], atol=2e-3)
+    np.testing.assert_allclose(ddq[20:-20], exact[20:-20], atol=2e-3)
 
 
 def test_time_column_follows_downsampling_and_slicing(tmp_path):

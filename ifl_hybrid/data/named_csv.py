@@ -3,9 +3,10 @@
 Comma separated, one header row. Columns: ``time`` (s, optional), and for every
 joint ``q_<joint>`` (rad), ``dq_<joint>`` (rad/s), optional ``ddq_<joint>``
 (rad/s^2) and ``tau_<joint>`` (N m), joint names as in the URDF. Joints are
-taken in the order of their ``q_`` columns. Accelerations, when absent, are the
-Savitzky-Golay derivative of dq (see :mod:`ifl_hybrid.data.derivatives`), using
-the time column when present, otherwise the declared rate.
+taken in the order of their ``q_`` columns. Accelerations, when absent, are left
+None and estimated on use by ``Trajectory.with_accelerations`` (the default of
+:func:`ifl_hybrid.data.derivatives.default_ddq` or a chosen ``--ddq`` estimator),
+from the time column (kept in ``meta["time"]``) when present, otherwise the declared rate.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ifl_hybrid.data.derivatives import acceleration_from_velocity
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
 
@@ -106,10 +106,8 @@ def read_named_csv(path: str | os.PathLike[str], rate_hz: float | None = None) -
         rate = float(rate_hz)
     else:
         raise DataFormatError(f"{p}: no time column: declare the sampling rate (rate_hz / --rate)")
-    dq = block("dq")
-    ddq = block("ddq") if has_ddq else acceleration_from_velocity(dq, rate_hz=rate, time=time, source=str(p))
     return Trajectory(
-        q=block("q"), dq=dq, tau=block("tau"), ddq=ddq, rate_hz=rate,
+        q=block("q"), dq=block("dq"), tau=block("tau"), ddq=block("ddq") if has_ddq else None, rate_hz=rate,
         joint_names=tuple(joints), source=str(p), meta={"time": time},
     )
 

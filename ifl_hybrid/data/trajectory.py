@@ -8,10 +8,14 @@ torque) in N m. ``rate_hz`` is the sampling rate of the rows.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ifl_hybrid.errors import DataFormatError
+
+if TYPE_CHECKING:
+    from ifl_hybrid.data.derivatives import DdqEstimator
 
 
 @dataclass(frozen=True)
@@ -111,14 +115,20 @@ class Trajectory:
             meta=self._meta_rows(slice(start, stop)),
         )
 
-    def with_accelerations(self) -> Trajectory:
-        """This trajectory with ddq filled in (Savitzky-Golay derivative of dq) when it had none."""
+    def with_accelerations(self, estimator: DdqEstimator | str | None = None) -> Trajectory:
+        """This trajectory with ddq (T, n) rad/s^2 estimated from dq when it had none.
+
+        ``estimator``: a :class:`~ifl_hybrid.data.derivatives.DdqEstimator` or its spec
+        (``savgol:2:0.21``, ``spline:4``, ``central:5``); None: ``default_ddq(self.rate_hz)``.
+        The time column (``meta["time"]``), when present, sets the sampling. A trajectory
+        that already holds ddq is returned unchanged, whatever the estimator.
+        """
         if self.ddq is not None:
             return self
-        from ifl_hybrid.data.derivatives import acceleration_from_velocity
+        from ifl_hybrid.data.derivatives import as_ddq
 
         time = self.meta.get("time")
-        ddq = acceleration_from_velocity(
+        ddq = as_ddq(estimator, self.rate_hz).estimate(
             self.dq, rate_hz=self.rate_hz, time=time if isinstance(time, np.ndarray) else None, source=self.source
         )
         return replace(self, ddq=ddq)
