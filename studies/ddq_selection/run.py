@@ -9,8 +9,7 @@ a fit that did not see it) and its mean over the 7 joints.
 
     PYTHONPATH=$PWD python studies/ddq_selection/run.py [--data ../shared/data] [--out DIR]
 
-Writes ``results/cv.json``, ``results/cv.md`` and ``results/cv.png`` (atomically); about
-30 s on 2 cores.
+Writes ``results/cv.json``, ``results/cv.md`` and ``results/cv.png`` (atomically); 30-80 s on 2 shared cores.
 """
 
 from __future__ import annotations
@@ -137,6 +136,8 @@ def markdown_table(res: dict, joints: list[str], top: int | None = None) -> str:
         rank = rows.index(r) + 1
         folds = ", ".join(f"{v:.3f}" for v in r["fold_mean_mae"])
         wins = "" if ref is None else f"{sum(v < ref[f] for f, v in r['file_mean_mae'].items())}/{len(ref)}"
+        if r["spec"] == str(default_ddq(RATE_HZ)):
+            wins = "-"
         lines.append(f"| {rank} | {_label(r['spec'])} | " + " | ".join(f"{r['mae'][j]:.3f}" for j in joints)
                      + f" | **{r['mean_mae']:.4f}** | {folds} | {wins} |")
     return "\n".join(lines)
@@ -166,6 +167,9 @@ def plot(sets: dict, path: Path) -> None:
             ax_c.plot(*zip(*pts, strict=True), "o-", label=method)
         ax_c.set_xlabel("cutoff (Hz, gain 1/2 on dq)")
         ax_c.set_xscale("log")
+        ticks = sorted(set(SPLINE_CUTOFFS_HZ) | set(CENTRAL_CUTOFFS_HZ))
+        ax_c.set_xticks(ticks, [f"{c:g}" for c in ticks])
+        ax_c.minorticks_off()
         for ax in (ax_w, ax_c):
             ax.axhline(by[ZERO], color="grey", ls="--", label="ddq = 0")
             ax.set_ylabel("CV mean MAE (N m)")
