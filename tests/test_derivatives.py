@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +19,7 @@ from ifl_hybrid.data.derivatives import (
 from ifl_hybrid.errors import ConfigError, DataFormatError
 
 JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+STUDY = Path(__file__).resolve().parents[1] / "studies" / "ddq_selection"
 
 # dq: a sum of sines at 0.2, 0.5 and 1 Hz (ddq amplitude about 3.3 rad/s^2), two columns.
 FREQ, AMP, PHASE = np.array([0.2, 0.5, 1.0]), np.array([0.6, 0.4, 0.2]), np.array([0.3, 1.1, 2.0])
@@ -241,3 +244,39 @@ def test_acceleration_from_velocity_arguments():
     t = np.arange(400) / 500.0  # the rate of the time stamps picks the default
     np.testing.assert_allclose(acceleration_from_velocity(dq, time=t),
                                default_ddq(500.0).estimate(dq, rate_hz=500.0), atol=1e-9)
+
+
+def _study():
+    spec = importlib.util.spec_from_file_location("ddq_selection_run", STUDY / "run.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_selection_never_touches_the_test_files(valencia_dir, polydoros_dir):
+    study = _study()
+    test_files = {
+        "valencia": {"sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv", "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
+                     "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv"},
+        "polydoros": {"pickplace_09.csv", "pickplace_10.csv"},
+    }
+    sizes = {"valencia": (9, 3), "polydoros": (8, 4)}
+    root = valencia_dir.parent
+    assert polydoros_dir.parent == root
+    committed = json.loads((STUDY / "results" / "cv.json").read_text())
+    for name, test in test_files.items():
+        assert set(study.SETS[name][2]) == test
+        files = study.training_files(name, root)
+        names = {p.name for p in files}
+        assert len(files) == sizes[name][0] and not names & test
+        folds = study.make_folds(files, study.SETS[name][1])
+        assert len(folds) == sizes[name][1]
+        assert sorted(p.name for f in folds for p in f) == sorted(names)  # a partition
+        done = committed["sets"][name]
+        used = set(done["files"]) | {f for fold in done["folds"] for f in fold}
+        used |= {f for r in done["results"] for f in r["file_mean_mae"]}
+        assert used == names
+    assert all(s != "zero" for s in study.candidates()[:-1]) and study.candidates()[-1] == "zero"
+    assert committed["default_at_100hz"] == str(default_ddq(100.0))
+    assert committed["combined"][0]["spec"] == str(default_ddq(100.0))  # the default is the CV winner
