@@ -71,7 +71,11 @@ class DataConfig:
         if self.file_rate_hz is not None and not (self.file_rate_hz > 0 and np.isfinite(self.file_rate_hz)):
             raise ConfigError(f"data.file-rate-hz must be > 0 Hz (or absent), got {self.file_rate_hz}")
         if not isinstance(self.ddq, str) or not self.ddq:
-            raise ConfigError(f"data.ddq must be an estimator spec such as 'auto' or 'savgol:2:0.09', got {self.ddq!r}")
+            raise ConfigError(f"data.ddq must be an estimator spec such as 'auto' or 'savgol:2:0.21', got {self.ddq!r}")
+        if self.ddq != "auto":
+            from ifl_hybrid.data.derivatives import parse_ddq
+
+            object.__setattr__(self, "ddq", str(parse_ddq(self.ddq)))
 
     @property
     def length(self) -> int:
@@ -164,7 +168,7 @@ class PreparedTrajectory:
 
 def with_ddq(traj: Trajectory, ddq: str = "auto") -> Trajectory:
     """``traj`` with its accelerations estimated by the ``ddq`` spec (``auto``: the default for its rate)."""
-    return traj.with_accelerations() if ddq == "auto" else traj.with_accelerations(ddq)  # type: ignore[call-arg]
+    return traj.with_accelerations(None if ddq == "auto" else ddq)
 
 
 def prepare_trajectory(traj: Trajectory, arm: Arm, rate_hz: float = 100.0,
