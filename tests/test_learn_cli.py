@@ -89,6 +89,9 @@ def test_bad_settings_exit_2_with_one_line(small_data, tmp_path, capsys, extra, 
 def test_short_file_and_missing_checkpoint_are_clear_errors(small_data, tmp_path, capsys):
     _, short = small_data
     code, _, err = _train(["--data", str(short), "--epochs", "1", "--out", str(tmp_path / "r")], capsys)
+    assert code == 2 and "short.csv: 20 rows is fewer than the 21-sample derivative window at 100 Hz" in err
+    code, _, err = _train(["--data", str(short), "--epochs", "1", "--model", "brnn", "--out", str(tmp_path / "r")],
+                          capsys)  # the pure BRNN needs no accelerations: the window is what is too long
     assert code == 2 and "short: 20 samples at 100 Hz, fewer than one 25-sample window" in err
     assert main(["evaluate", str(tmp_path / "nothing"), str(short)]) == 2
     assert "no such checkpoint folder" in capsys.readouterr().err
