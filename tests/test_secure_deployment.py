@@ -41,8 +41,9 @@ INTRUDERS = {  # case -> (what its log shows, what the SuperLink's log shows or 
     "insecure with a registered key": (["SuperNode authentication requires a secure TLS connection"], None),
     "other CA": (["SSL/TLS handshake error detected", "CERTIFICATE_VERIFY_FAILED"], None),
 }
-RUN_CONFIG = ("expected-clients=2 clients-per-round=2 rounds=1 eval-every=1 hidden=4 local-epochs=1 threads=1 "
-              "batch-size=256 validate=false round-timeout=120")
+RUN_CONFIG = ("federation.expected-clients=2 federation.clients-per-round=2 federation.rounds=1 "
+              "federation.eval-every=1 model.hidden=4 train.epochs=1 train.threads=1 train.batch-size=256 "
+              "federation.validate=false federation.round-timeout=120")
 
 
 def _free_port() -> int:

@@ -1,0 +1,130 @@
+"""The nested run config: every setting given by flags, by a TOML file and by study.toml reaches the
+client's task and the checkpoint unchanged; old flat keys still read, with a deprecation warning."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+
+import pytest
+
+from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
+from ifl_hybrid.cli import build_parser
+from ifl_hybrid.config import ConfigKeyDeprecated, RunConfig, flatten, nest
+from ifl_hybrid.config_flags import config_from_flags
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.federated.commands import _federation_flags
+from ifl_hybrid.federated.coordinator import Coordinator
+from ifl_hybrid.federated.local import LocalTask
+from ifl_hybrid.models.hybrid import build_model
+from ifl_hybrid.models.scaling import paper_scaling
+from ifl_hybrid.studies import load_study
+from ifl_hybrid.studies.execute import run_settings, study_config
+
+# one non-default value for every table's keys that a user sets (robot: the right arm)
+TABLES = {
+    "robot": {"robot": "baxter", "side": "right"},
+    "data": {"window": 21, "stride": 3, "rate_hz": 50.0, "val_fraction": 0.3, "file_rate_hz": 100.0,
+             "ddq": "central:6"},
+    "prior": {"kind": "nominal-no-accel", "spring": False},
+    "model": {"kind": "hybrid", "hidden": 8, "prior_feature": True, "residual_fraction": 0.4},
+    "train": {"epochs": 3, "lr": 0.002, "batch_size": 128, "seed": 11, "threads": 1, "device": "cpu"},
+    "federation": {"pool": "o70", "strategy": "fedprox", "rounds": 2, "clients_per_round": 3, "mu": 0.1,
+                   "eval_every": 2},
+}
+FLAGS = ["federate", "--side", "right", "--window", "21", "--stride", "3", "--rate", "50", "--val-fraction", "0.3",
+         "--file-rate", "100", "--ddq", "central:6", "--prior", "nominal-no-accel", "--no-spring", "--model", "hybrid",
+         "--hidden", "8", "--prior-feature", "--residual-fraction", "0.4", "--local-epochs", "3", "--lr", "0.002",
+         "--batch-size", "128", "--seed", "11", "--threads", "1", "--device", "cpu", "--pool", "o70",
+         "--strategy", "fedprox", "--rounds", "2", "--clients-per-round", "3", "--mu", "0.1", "--eval-every", "2"]
+
+
+def _toml_value(v: object) -> str:
+    return json.dumps(v) if not isinstance(v, bool) else str(v).lower()
+
+
+def _write_tables(path, tables) -> None:  # noqa: ANN001
+    lines = []
+    for t, sub in tables.items():
+        lines.append(f"[{t}]")
+        lines += [f"{k.replace('_', '-')} = {_toml_value(v)}" for k, v in sub.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _expected(out: str) -> RunConfig:
+    fed = {**TABLES["federation"], "out": out}
+    return RunConfig.from_mapping({**TABLES, "federation": fed}, "expected", federated=True)
+
+
+def test_flags_toml_and_study_give_the_same_config(tmp_path):
+    out = str(tmp_path / "run")
+    want = _expected(out)
+    assert want.data.window == 21 and want.prior.kind == "nominal-no-accel" and want.train.epochs == 3
+    # flags
+    args = build_parser().parse_args([*FLAGS, "--out", out])
+    by_flags = config_from_flags(args, federated=True, extra=_federation_flags(args))
+    assert by_flags == want
+    # a TOML file of tables (flags still override it)
+    _write_tables(tmp_path / "run.toml", {**TABLES, "federation": {**TABLES["federation"], "out": out}})
+    args = build_parser().parse_args(["federate", "--config", str(tmp_path / "run.toml")])
+    assert config_from_flags(args, federated=True, extra=_federation_flags(args)) == want
+    args = build_parser().parse_args(["federate", "--config", str(tmp_path / "run.toml"), "--hidden", "16"])
+    assert config_from_flags(args, federated=True, extra=_federation_flags(args)).model.hidden == 16
+    # dotted keys (Flower's run config) and nested dicts are the same thing
+    assert RunConfig.from_mapping(flatten(want.to_dict()), "run config", federated=True) == want
+    # study.toml: short names in [defaults] and tables beside them
+    study = tmp_path / "s"
+    study.mkdir()
+    (study / "study.toml").write_text(
+        '[dataset]\nkind = "sim"\n[defaults]\nside = "right"\nwindow = 21\nstride = 3\nrate = 50.0\n'
+        'val-fraction = 0.3\nfile-rate = 100.0\nddq = "central:6"\nprior = "nominal-no-accel"\nspring = false\n'
+        'hidden = 8\nprior-feature = true\nresidual-fraction = 0.4\nlocal-epochs = 3\nlr = 0.002\n'
+        'batch-size = 128\nthreads = 1\nmu = 0.1\neval-every = 2\n'
+        '[profiles.quick]\nseeds = 1\nrounds = 2\nclients-per-round = 3\n'
+        '[[variants]]\nname = "v"\nmethod = "fedprox"\npool = "o70"\nmodel = "hybrid"\n')
+    st = load_study(study, "quick")
+    v = st.variant("v")
+    settings = run_settings(st, v, 11, tmp_path, "cpu") | {"data_dir": ""}
+    by_study = study_config(settings, "study")
+    assert by_study == RunConfig.from_mapping({**want.to_dict(), "federation": {
+        **want.to_dict()["federation"], "out": str(st.run_dir(v, 11))}}, "x", federated=True)
+
+
+def test_every_table_reaches_the_client_and_the_checkpoint(tmp_path):
+    cfg = _expected(str(tmp_path / "run"))
+    coord = Coordinator(cfg)
+    # the task crosses the network as JSON; the client rebuilds and validates every table
+    task = LocalTask.from_dict(json.loads(json.dumps(asdict(coord.base_task()))))
+    robot, data, prior, model, train = task.configs()
+    assert (robot, data, prior, model, train) == (cfg.robot, cfg.data, cfg.prior, cfg.model, cfg.train)
+    assert task.local_train_config().seed == task.seed and task.local_train_config().lr == 0.002
+    assert coord.model.window == 21 and coord.model.prior_config == cfg.prior
+    # the checkpoint records them and rebuilds the model exactly
+    m = build_model(cfg.model, paper_scaling(coord.arm, 0.4), window=cfg.data.window, prior=cfg.prior)
+    out = save_checkpoint(tmp_path / "ckpt", m, config=cfg)
+    ck = load_checkpoint(out)
+    assert ck.robot == cfg.robot and ck.data == cfg.data and ck.model.config == cfg.model
+    assert ck.model.prior_config == cfg.prior and ck.model.window == 21
+    assert ck.config["train"] == cfg.train.to_dict() and ck.config["federation"]["strategy"] == "fedprox"
+    # a bad table on arrival is refused, naming it
+    bad = {**asdict(coord.base_task()), "data": {**cfg.data.to_dict(), "window": 24}}
+    with pytest.raises(ConfigError, match=r"data.window \(window length\) must be an odd integer"):
+        LocalTask.from_dict(bad).configs()
+    with pytest.raises(ConfigError, match="unknown key"):
+        LocalTask.from_dict({**asdict(coord.base_task()), "epochs": 3})
+
+
+def test_flat_keys_still_read_with_a_deprecation_naming_the_table():
+    with pytest.warns(ConfigKeyDeprecated, match=r"'local-epochs' is deprecated; write it in the \[train\] table"):
+        cfg = RunConfig.from_mapping({"local-epochs": 4, "rate": 50.0, "data-dir": "x", "out": "r"}, "old.toml",
+                                     federated=True)
+    assert cfg.train.epochs == 4 and cfg.data.rate_hz == 50.0 and cfg.fed.data_dir == "x"
+    assert nest({"train": {"epochs": 2}, "data.window": 5}) == {"train": {"epochs": 2}, "data": {"window": 5}}
+    with pytest.raises(ConfigError, match=r"old.toml: unknown key 'train.epoch' in \[train\]"):
+        RunConfig.from_mapping({"train": {"epoch": 2}}, "old.toml")
+    with pytest.raises(ConfigError, match="unknown table 'trian'"):
+        RunConfig.from_mapping({"trian.epochs": 2}, "run config")
+    with pytest.raises(ConfigError, match="a \\[federation\\] table, but this is not a federated run"):
+        RunConfig.from_mapping({"federation": {"rounds": 2}}, "train.toml")
+    with pytest.raises(ConfigError, match="--ddq"):
+        RunConfig.from_mapping({"data": {"ddq": "savgol:2"}}, "x")
