@@ -135,14 +135,33 @@ def test_a_fleet_without_test_folder_needs_test_files(fleet, tmp_path):
 
 @pytest.mark.slow
 def test_federate_a_fleet_end_to_end(fleet, tmp_path, capsys):
-    """The README's command on the fleet: 2 rounds of FedCubeNQ, every robot every round."""
+    """The README's command on the fleet: round 0 identifies the rigid-body prior from the robots'
+    summed statistics (equal to the centralised fit on all their files), then 2 rounds of FedCubeNQ."""
     run = tmp_path / "run"
     rc = main(["federate", "--data", str(fleet), "--pool", "robots", "--strategy", "fedcubenq", "--model", "hybrid",
-               "--rounds", "2", "--clients-per-round", "3", "--eval-every", "2", "--out", str(run),
-               "--hidden", "4", "--local-epochs", "1", "--batch-size", "512", "--client-cpus", "1", "--threads", "1"])
+               "--prior", "identified-rbd", "--rounds", "2", "--clients-per-round", "3", "--eval-every", "2",
+               "--out", str(run), "--hidden", "4", "--local-epochs", "1", "--batch-size", "512", "--client-cpus", "1",
+               "--threads", "1"])
     out = capsys.readouterr().out
     assert rc == 0, out
-    assert "done: 2 rounds" in out
+    assert "done: 2 rounds" in out and "round 0: identified-rbd prior identified from 3 clients' statistics" in out
+    from ifl_hybrid.checkpoint import load_checkpoint
+    from ifl_hybrid.prior.choice import PriorConfig, fit_prior
+    from ifl_hybrid.robot import load_arm
+
+    arm = load_arm("baxter", side="left")
+    files = [p.path for c in build_pool("robots", fleet).clients for p in c.pieces]
+    central = fit_prior(arm, PriorConfig("identified-rbd"), [load_trajectory(f).with_accelerations() for f in files])
+    federated = json.loads((run / "prior_fit.json").read_text())
+    rng = np.random.default_rng(0)
+    q, dq, ddq = rng.uniform(-1, 1, (50, 7)), rng.uniform(-1, 1, (50, 7)), rng.uniform(-3, 3, (50, 7))
+    from ifl_hybrid.prior.choice import build_prior
+
+    a = build_prior(arm, PriorConfig("identified-rbd"), central).torque(q, dq, ddq)
+    b = build_prior(arm, PriorConfig("identified-rbd"), federated).torque(q, dq, ddq)
+    np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
+    ck = load_checkpoint(run)  # the run folder reads as its model, with the identified prior inside
+    assert ck.model.prior_config.kind == "identified-rbd" and ck.model.prior_fit == federated
     summary = json.loads((run / "summary.json").read_text())
     assert summary["rounds"] == 2 and summary["pool"] == "robots" and summary["skipped_rounds"] == []
     assert summary["rejected"] == {} and summary["test"]["mean_mae"] > 0

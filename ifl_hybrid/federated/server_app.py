@@ -175,7 +175,7 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
         stats.append(IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records["stats"]), meta))
     prior = solve_identification(stats, coord.arm, coord.cfg.prior.kind)
     coord.set_prior_fit(prior.to_dict())
-    samples = sum(int(s.n_samples) for s in stats)
+    samples = sum(int(s.samples) for s in stats)
     print(f"round 0: {coord.cfg.prior.kind} prior identified from {len(stats)} clients' statistics "
           f"({samples} samples) in {time.perf_counter() - t0:.2f} s", flush=True)
 
