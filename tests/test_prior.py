@@ -58,7 +58,7 @@ def test_identification_recovers_known_friction_and_spring(left_arm):
     true_spring = S1Spring(k=8.5, offset=0.05)
     tau = RigidBodyPrior(left_arm, true_spring).torque(q, dq, ddq) + fv * dq + fc * np.tanh(dq / COULOMB_SMOOTHING) + bias
     traj = Trajectory(q, dq, tau, 100.0, left_arm.short_joint_names, ddq=ddq, source="synthetic")
-    ident = fit_identified_prior(left_arm, [traj])
+    ident = fit_identified_prior(left_arm, [traj], ridge=0.0)  # no pull toward the nominal values
     np.testing.assert_allclose(ident.viscous, fv, atol=1e-6)
     np.testing.assert_allclose(ident.coulomb, fc, atol=1e-6)
     np.testing.assert_allclose(np.delete(ident.bias, 1), np.delete(bias, 1), atol=1e-6)
@@ -81,5 +81,6 @@ def test_real_baseline_shows_what_a_rigid_body_prior_should(valencia_dir, polydo
         # identification only improves on the nominal prior, everywhere
         assert m["identified"]["mean_mae"] < m["prior+spring"]["mean_mae"] < m["prior"]["mean_mae"]
         assert m["identified"]["r2_pooled"] > 0.85
+        assert m["identified-rbd"]["mean_mae"] < m["identified"]["mean_mae"]  # in-sample, more parameters
         spring = res["identified_parameters"]["s1_spring"]
         assert 5.0 < spring["k_N_per_mm"] < 15.0  # the Rethink value is 9.6 N/mm

@@ -1,0 +1,150 @@
+"""Solving the identification from its statistics: ridge toward nominal, the spring offset, diagnostics.
+
+With the parameters scaled by their column scales ``s`` (design.py), the solver minimises
+
+    |A c(theta) - b|^2 + ridge * sum_i (s_i (theta_i - theta_nominal_i))^2
+
+from ``G = A^T A``, ``h = A^T b`` and ``b^T b`` alone. ``c(theta)`` is linear in every
+parameter but the s1 spring's offset delta (its columns enter with weights
+``k L_m(delta)``, design.py), so for each delta the problem is one linear ridge solve
+(variable projection). The offset is found on a grid over the fitted range and refined
+to full precision by a root of the profile's derivative (Brent), a deterministic
+function of the statistics: summed statistics of disjoint data give the pooled fit.
+
+The ridge is a number of reference samples: each parameter's penalty weighs what
+``ridge`` samples of its column's RMS over random states would (``ridge = 10`` on 60,000
+samples is a weight of 1.7e-4). It pulls only what the data leave undetermined: the
+*data resolution* ``diag((I + ridge)^-1 I)`` of the scaled information ``I`` is 1 for a
+parameter the data fix and 0 for one they do not touch (held at its nominal value).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.prior.design import SPRING_OFFSET_RANGE, IdentificationDesign
+
+SINGULAR_TOLERANCE = 1e-12
+"""ridge = 0: the scaled information is singular when its smallest eigenvalue is below this x its largest."""
+UNEXCITED_RESOLUTION = 0.5
+"""A parameter whose data resolution is below this is reported (and warned about) as unexcited."""
+OFFSET_GRID = 49
+"""Grid points of the spring offset over +-SPRING_OFFSET_RANGE before the root refinement."""
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The solved parameters (the design's ``parameter_names`` order) and the diagnostics."""
+
+    theta: np.ndarray
+    coefficients: np.ndarray
+    """c: the weight of each statistics column, shape (p,)."""
+    condition: float
+    condition_regularised: float
+    resolution: np.ndarray
+    offset_at_bound: bool
+
+
+class _Problem:
+    def __init__(self, design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb: float, ridge: float):
+        self.d, self.G, self.h, self.bb, self.ridge = design, G, h, bb, ridge
+        self.L = len(design.linear_names)
+        self.phi0 = np.concatenate([design.nominal, [design.spring_nominal[0]] if design.spring else []])
+        self.scale = np.concatenate([design.scales, [design.spring_scales[0]] if design.spring else []])
+
+    def transform(self, delta: float) -> np.ndarray:
+        """T(delta), shape (p, L + 1) (p, L without spring): c = T phi."""
+        if not self.d.spring:
+            return np.eye(self.L)
+        T = np.zeros((self.L + len(self.d.nodes), self.L + 1))
+        T[: self.L, : self.L] = np.eye(self.L)
+        T[self.L :, self.L] = self.d.interpolation(delta)[0]
+        return T
+
+    def solve_at(self, delta: float) -> tuple[np.ndarray, float]:
+        """The ridge solution phi at a fixed offset and the objective there."""
+        T = self.transform(delta)
+        Gr, hr = T.T @ self.G @ T, T.T @ self.h
+        s = self.scale
+        Gs = Gr / np.outer(s, s) + self.ridge * np.eye(len(s))
+        rhs = (hr - Gr @ self.phi0) / s
+        try:
+            x = np.linalg.solve(Gs, rhs)
+        except np.linalg.LinAlgError as exc:
+            raise ConfigError(f"{self.d.kind}: the least-squares problem is singular at spring offset "
+                              f"{delta:+.3f} rad; use a ridge > 0") from exc
+        phi = self.phi0 + x / s
+        f = phi @ Gr @ phi - 2 * phi @ hr + self.bb + self.ridge * (x @ x + (self.d.spring_scales[1] * delta) ** 2)
+        return phi, float(f)
+
+    def slope(self, delta: float) -> float:
+        """d objective / d delta at the optimal phi(delta) (envelope theorem)."""
+        phi, _ = self.solve_at(delta)
+        c = self.transform(delta) @ phi
+        dc = np.zeros_like(c)
+        dc[self.L :] = phi[-1] * self.d.interpolation(delta)[1]
+        return float(2 * dc @ (self.G @ c - self.h) + 2 * self.ridge * self.d.spring_scales[1] ** 2 * delta)
+
+    def information(self, phi: np.ndarray, delta: float) -> np.ndarray:
+        """Scaled Gauss-Newton information J^T G J / (s s^T) over the parameter_names, square."""
+        T = self.transform(delta)
+        J = T
+        s = self.scale
+        if self.d.spring:
+            dc = np.zeros(T.shape[0])
+            dc[self.L :] = phi[-1] * self.d.interpolation(delta)[1]
+            J = np.column_stack([T, dc])
+            s = np.concatenate([s, [self.d.spring_scales[1]]])
+        return (J.T @ self.G @ J) / np.outer(s, s)
+
+
+def null_parameters(info: np.ndarray, names: tuple[str, ...]) -> list[str] | None:
+    """Parameters in the near-null space of a scaled information matrix, or None if it is regular."""
+    w, V = np.linalg.eigh(info)
+    top = max(float(w[-1]), 0.0)
+    null = w <= SINGULAR_TOLERANCE * top if top > 0 else np.ones_like(w, dtype=bool)
+    if not null.any():
+        return None
+    weight = np.sum(V[:, null] ** 2, axis=1)
+    return [names[i] for i in np.argsort(-weight) if weight[i] > 0.01]
+
+
+def _find_offset(problem: _Problem) -> tuple[float, bool]:
+    """The optimal spring offset in +-SPRING_OFFSET_RANGE and whether it lies on the bound."""
+    grid = np.linspace(-SPRING_OFFSET_RANGE, SPRING_OFFSET_RANGE, OFFSET_GRID)
+    f = [problem.solve_at(float(d))[1] for d in grid]
+    i = int(np.argmin(f))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    s_lo, s_hi = problem.slope(float(lo)), problem.slope(float(hi))
+    if s_lo < 0 < s_hi:
+        return float(scipy.optimize.brentq(problem.slope, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200)), False
+    if i == 0 and s_lo >= 0:
+        return float(grid[0]), True
+    if i == len(grid) - 1 and s_hi <= 0:
+        return float(grid[-1]), True
+    return float(grid[i]), False  # a flat profile (spring unexcited): the grid's best point
+
+
+def solve_design(design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb: float, ridge: float) -> Solution:
+    """Minimise the ridge objective from the summed statistics (G (p, p), h (p,), bb)."""
+    problem = _Problem(design, G, h, bb, ridge)
+    names = design.parameter_names
+    if ridge == 0:
+        nominal_phi = problem.phi0
+        null = null_parameters(problem.information(nominal_phi, design.spring_nominal[1]), names)
+        if null is not None:
+            raise ConfigError(f"{design.kind}: the least-squares problem is singular with ridge 0: the data do not "
+                              f"determine {', '.join(null)}; give more exciting data or a ridge > 0")
+    delta, at_bound = _find_offset(problem) if design.spring else (0.0, False)
+    phi, _ = problem.solve_at(delta)
+    theta = np.concatenate([phi, [delta]]) if design.spring else phi
+    info = problem.information(phi, delta)
+    w = np.linalg.eigvalsh(info)
+    condition = float(w[-1] / w[0]) if w[0] > 0 else float("inf")
+    regularised = float((w[-1] + ridge) / (w[0] + ridge)) if w[0] + ridge > 0 else float("inf")
+    resolution = np.diag(np.linalg.solve(info + ridge * np.eye(len(info)), info)) if ridge > 0 else np.ones(len(info))
+    return Solution(theta, problem.transform(delta) @ phi, condition, regularised, resolution, at_bound)
