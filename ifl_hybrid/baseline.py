@@ -3,11 +3,15 @@
 ``ifl-hybrid baseline --robot baxter --side left FILES... [--fit-on FILES...]``
 evaluates, on every file together, the models ``prior`` (RNEA on the nominal
 URDF), ``prior+spring`` (Baxter: plus the s1 gravity spring) and, with
-``--fit-on``, ``identified`` (friction, bias and spring fitted on those files).
+``--fit-on``, the two identified priors fitted on those files by least squares:
+``identified`` (per-joint friction and bias, the s1 spring's stiffness and offset,
+on the nominal RNEA) and ``identified-rbd`` (the same plus the arm's base inertial
+parameters, with a small ridge toward the nominal URDF's; docs/prior.md).
 It prints a per-joint table of MAE, RMSE and r^2 (per joint, and the paper's
 pooled r^2, eq. 6) and, with ``--out FILE.json``, writes the figures as
 ``{"models": {name: {"mae": {joint: v}, "rmse": ..., "r2": ..., "mean_mae": v,
-"r2_pooled": v}}, ...}`` with a bar chart ``FILE.png`` beside it.
+"r2_pooled": v}}, "identified_parameters": {...}, "identified_rbd_parameters": {...},
+...}`` (the fitted values and fit reports) with a bar chart ``FILE.png`` beside it.
 """
 
 from __future__ import annotations
@@ -24,7 +28,8 @@ from ifl_hybrid.data import expand_paths, load_trajectory
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.metrics import error_report
-from ifl_hybrid.prior.identified import fit_identified_prior
+from ifl_hybrid.prior.design import KINDS as IDENTIFICATION_KINDS
+from ifl_hybrid.prior.identified import IdentifiedPrior, fit_identified_prior
 from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel, trajectory_columns
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.provenance import run_metadata, save_figure_atomic, write_json_atomic
@@ -52,12 +57,12 @@ class RobotSpec:
 
 
 def analytic_models(arm: Arm, fit_on: Sequence[Trajectory] = ()) -> list[TorqueModel]:
-    """prior, prior+spring (arms with an s1 joint on the Baxter registry), identified (with fit data)."""
+    """prior, prior+spring (Baxter registry arms), and with fit data identified and identified-rbd."""
     models: list[TorqueModel] = [RigidBodyPrior(arm, None, "prior")]
     if arm.has_s1_spring:
         models.append(RigidBodyPrior(arm, S1Spring(), "prior+spring"))
-    if fit_on:
-        models.append(fit_identified_prior(arm, fit_on, spring=arm.has_s1_spring))
+    for kind in IDENTIFICATION_KINDS if fit_on else ():
+        models.append(fit_identified_prior(arm, fit_on, kind=kind, spring=arm.has_s1_spring))
     return models
 
 
@@ -148,8 +153,8 @@ def run_baseline(
         "provenance": run_metadata(),
     }
     for m in models:
-        if hasattr(m, "parameters"):
-            result["identified_parameters"] = m.parameters()
+        if isinstance(m, IdentifiedPrior):
+            result[f"{m.name.replace('-', '_')}_parameters"] = m.parameters()
     return result
 
 
@@ -163,7 +168,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--joints", help="comma-separated chain joint names, base to tip (with --urdf)")
     p.add_argument("--tip", help="end-effector frame (with --urdf)")
     p.add_argument("--fit-on", nargs="+", default=[], metavar="FILE_OR_DIR",
-                   help="training files for the identified prior (friction, bias, s1 spring)")
+                   help="training files for the identified priors (friction, bias, s1 spring; and base inertial parameters)")
     p.add_argument("--rate", type=float, default=None, help="sampling rate of the files in Hz, when not recorded")
     p.add_argument("--downsample", type=int, default=1, help="keep every k-th row (5: 500 Hz -> 100 Hz)")
     p.add_argument("--out", type=Path, help="write the figures as JSON (and a PNG bar chart beside it)")

@@ -30,8 +30,11 @@ def test_baseline_cli_real_data_json(valencia_dir, tmp_path, capsys):
                  "--fit-on", str(valencia_dir / "Random_ang_vel_torq.csv"), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "prior+spring MAE" in printed and "identified r2" in printed and "mean/pooled" in printed
+    assert "identified-rbd MAE" in printed
     res = json.loads(out.read_text())
-    assert set(res["models"]) == {"prior", "prior+spring", "identified"}
+    assert set(res["models"]) == {"prior", "prior+spring", "identified", "identified-rbd"}
+    assert res["identified_rbd_parameters"]["kind"] == "identified-rbd"
+    assert len(res["identified_rbd_parameters"]["base_parameters"]) == 43
     for rep in res["models"].values():
         assert set(rep["mae"]) == {"s0", "s1", "e0", "e1", "w0", "w1", "w2"}
         assert set(rep) >= {"mae", "rmse", "r2", "mean_mae", "r2_pooled"}
