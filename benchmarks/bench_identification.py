@@ -7,7 +7,7 @@ Per kind: ``identification_statistics`` over every file (A^T A, A^T b, b^T b) pl
 reference measured in the same run: one batched nominal RNEA pass (``Arm.rnea``) over the
 same samples. Accelerations are computed before the clock starts. ``identified`` costs
 about one RNEA pass plus its design rows; ``identified-rbd`` builds Pinocchio's joint
-torque regressor sample by sample (``computeJointTorqueRegressor``, about 20 us a sample),
+torque regressor sample by sample (``computeJointTorqueRegressor``, 10-20 us a sample),
 which dominates.
 """
 

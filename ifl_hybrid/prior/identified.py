@@ -37,7 +37,8 @@ from ifl_hybrid.robot import Arm
 __all__ = ["COULOMB_SMOOTHING", "DEFAULT_RIDGE", "IdentifiedPrior", "fit_identified_prior", "solve_identification"]
 
 DEFAULT_RIDGE = 0.1
-"""Weight of the nominal values, in reference samples (solve.py)."""
+"""Weight of the nominal values, in reference samples (solve.py); chosen by leave-one-file-out
+on the real training files (docs/prior.md)."""
 FORMAT = "ifl_hybrid.identified-prior/1"
 
 

@@ -67,7 +67,7 @@ def arm_fingerprint(arm: Arm) -> str:
 def torque_regressor(arm: Arm, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """Joint torque regressor ``Y``, shape (T, n, 10 n), for q, dq, ddq of shape (T, n).
 
-    ``Y[t] @ standard_parameters(arm.model)`` is RNEA at sample t (N m). About 20 us a sample.
+    ``Y[t] @ standard_parameters(arm.model)`` is RNEA at sample t (N m). About 10-20 us a sample.
     """
     qs, vs, As = (np.ascontiguousarray(x, dtype=float) for x in (q, dq, ddq))
     model, data = arm.model, arm.model.createData()

@@ -12,10 +12,13 @@ to full precision by a root of the profile's derivative (Brent), a deterministic
 function of the statistics: summed statistics of disjoint data give the pooled fit.
 
 The ridge is a number of reference samples: each parameter's penalty weighs what
-``ridge`` samples of its column's RMS over random states would (``ridge = 10`` on 60,000
-samples is a weight of 1.7e-4). It pulls only what the data leave undetermined: the
-*data resolution* ``diag((I + ridge)^-1 I)`` of the scaled information ``I`` is 1 for a
-parameter the data fix and 0 for one they do not touch (held at its nominal value).
+``ridge`` samples of its column's RMS over random states would (the default 0.1 on
+60,000 samples is a weight of 2e-6), so it fades as data grow. It pulls only what the data
+leave undetermined: the *data resolution* ``diag((I + ridge)^-1 I)`` of the scaled
+information ``I`` is 1 for a parameter the data fix and 0 for one they do not touch (held
+at its nominal value). Near-collinear parameters the data fix only in sum (identified-rbd:
+the s1 spring and the s1 body's first moments) are *not* flagged; the condition number is
+the sign of them (docs/prior.md).
 """
 
 from __future__ import annotations
