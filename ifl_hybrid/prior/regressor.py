@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 
 from ifl_hybrid.robot import Arm
 
@@ -124,6 +123,8 @@ class BaseParameters:
 
 def base_parameters(arm: Arm, count: int = REFERENCE_STATES, seed: int = REFERENCE_SEED) -> BaseParameters:
     """The arm's base parameters, from the regressor stacked over ``count`` seeded random states."""
+    import scipy.linalg  # here: scipy.linalg costs 0.2 s at CLI start
+
     q, dq, ddq = reference_states(arm, count, seed)
     W = torque_regressor(arm, q, dq, ddq).reshape(count * arm.n, 10 * arm.n)
     _, R, perm = scipy.linalg.qr(W, mode="economic", pivoting=True)

@@ -26,7 +26,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.prior.design import SPRING_OFFSET_RANGE, IdentificationDesign
@@ -118,6 +117,8 @@ def null_parameters(info: np.ndarray, names: tuple[str, ...]) -> list[str] | Non
 
 def _find_offset(problem: _Problem) -> tuple[float, bool]:
     """The optimal spring offset in +-SPRING_OFFSET_RANGE and whether it lies on the bound."""
+    import scipy.optimize  # here: scipy.optimize costs 0.2 s at CLI start
+
     grid = np.linspace(-SPRING_OFFSET_RANGE, SPRING_OFFSET_RANGE, OFFSET_GRID)
     f = [problem.solve_at(float(d))[1] for d in grid]
     i = int(np.argmin(f))

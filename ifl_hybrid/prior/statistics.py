@@ -33,7 +33,7 @@ CHUNK_SAMPLES = 2048
 FORMAT = "ifl_hybrid.identification-statistics/1"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IdentificationStatistics:
     """A^T A, A^T b and b^T b of one kind on one arm, per joint.
 
