@@ -111,11 +111,14 @@ def test_a_component_above_the_new_nyquist_is_attenuated(known_motion):
 
 
 def test_named_csv_at_200_04_hz_resampled(known_motion, tmp_path):
-    """The same motion as a named-column CSV with a jittered time column (no ddq columns: the reader
-    computes them at the native rate); measured q 4.0e-5 rad, dq 1.3e-3 rad/s, tau 2.0e-4 N m."""
+    """The same motion as a named-column CSV with a jittered time column (no ddq columns: they are
+    estimated on use, at the native rate, from the time column); measured q 4.0e-5 rad, dq 1.3e-3 rad/s,
+    tau 2.0e-4 N m."""
     m = known_motion
     t = m.stamps(200.04, 30.0, 0.2e-3, seed=0)
     traj = read_named_csv(m.write_csv(tmp_path / "arm.csv", t))
+    assert traj.ddq is None
+    traj = traj.with_accelerations()
     r = traj.resample(100.0)
     g = r.meta["time"]
     assert np.abs(r.q - m.q(g)).max() < 8e-5
