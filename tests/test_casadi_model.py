@@ -140,3 +140,28 @@ def test_hybrid_function_jacobian_matches_finite_differences(left_arm):
     eye = np.eye(len(x0))
     fd = np.stack([(f(x0 + 1e-6 * eye[c]) - f(x0 - 1e-6 * eye[c])) / 2e-6 for c in cols], axis=1)
     np.testing.assert_allclose(J[:, cols], fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
+
+
+@pytest.mark.parametrize("kind", ["nominal-no-accel", "identified", "identified-rbd"])
+def test_casadi_model_on_every_prior_kind_equals_torch(left_arm, valencia_dir, kind):
+    """The hybrid on each prior choice: the CasADi form (quasi-static RNEA, or the identified prior's own
+    torque through a callback) equals the torch model in float64, prior and total."""
+    from ifl_hybrid.data import load_trajectory
+    from ifl_hybrid.prior.choice import PriorConfig, fit_prior
+
+    pcfg = PriorConfig(kind)
+    trajs = [load_trajectory(f).slice(0, 2000).with_accelerations() for f in sorted(valencia_dir.glob("*.csv"))[:3]]
+    fit = fit_prior(left_arm, pcfg, trajs)
+    model = build_model(ModelConfig("hybrid", hidden=H), paper_scaling(left_arm), seed=3, prior=pcfg, prior_fit=fit)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.mul_(4.0)
+    prior = model.make_prior(left_arm)
+    q, dq, ddq = _windows(left_arm, N=8)
+    out = model_function(model, prior).evaluate(q, dq, ddq)
+    c = prior.torque(q[:, L // 2], dq[:, L // 2], ddq[:, L // 2])
+    assert np.abs(out["prior"] - c).max() < 1e-9
+    assert np.abs(out["tau"] - _torch_float64(model, q, dq, ddq, prior)).max() < 1e-6
+    if kind == "nominal-no-accel":  # ddq does not enter
+        again = model_function(model, prior).evaluate(q, dq, 10 * ddq)
+        assert np.abs(again["prior"] - out["prior"]).max() < 1e-12
