@@ -268,3 +268,29 @@ def test_client_round_online_growth_and_fedprox(data):
         return sum(float(np.sum((a[k] - g[k]) ** 2)) for k in g)
 
     assert dist(prox.arrays) < dist(full.arrays)
+
+
+def test_fault_instructions_only_in_simulation_or_with_an_opt_in(data, caplog):
+    """A deployed robot (data-dir) ignores the server's fault instruction and logs it; a simulated node,
+    or a robot whose operator opted in, obeys it (here: NaN in its first array)."""
+    from ifl_hybrid.federated.local import faults_allowed
+    from ifl_hybrid.models.hybrid import ModelConfig, build_model
+    from ifl_hybrid.models.scaling import paper_scaling
+    from ifl_hybrid.robot import load_arm
+    from ifl_hybrid.training import TrainConfig
+
+    assert faults_allowed({"partition-id": 0, "num-partitions": 18})
+    assert not faults_allowed({"data-dir": "/data/robot1"})
+    assert not faults_allowed({"data-dir": "/data/robot1", "partition-id": 0})
+    assert faults_allowed({"data-dir": "/data/robot1", "allow-fault-injection": "true"})
+    spec, _ = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(data))
+    task = LocalTask(model=ModelConfig("brnn", hidden=4).to_dict(), fault="nan",
+                     train=TrainConfig(epochs=1, batch_size=512, threads=1).to_dict(), validate=False)
+    g = {k: v.numpy() for k, v in build_model(ModelConfig("brnn", hidden=4), paper_scaling(load_arm("baxter")), 0)
+         .state_dict().items()}
+    with caplog.at_level("WARNING", logger="ifl_hybrid.client"):
+        fenced = train_round(task, spec, g)
+    assert all(np.isfinite(v).all() for v in fenced.arrays.values())
+    assert "ignored the server's fault instruction 'nan'" in caplog.text
+    obeyed = train_round(task, spec, g, allow_faults=True)
+    assert not np.isfinite(next(iter(obeyed.arrays.values()))).all()

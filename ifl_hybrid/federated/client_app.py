@@ -22,7 +22,7 @@ from typing import Any
 from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MetricRecord, RecordDict
 from flwr.clientapp import ClientApp
 
-from ifl_hybrid.federated.local import LocalTask, client_statistics, resolve_client, train_round
+from ifl_hybrid.federated.local import LocalTask, client_statistics, faults_allowed, resolve_client, train_round
 
 app = ClientApp()
 
@@ -58,7 +58,7 @@ def train(msg: Message, context: Context) -> Message:
     task = _task(msg)
     spec, index = _who(context, task)
     arrays = {k: a.numpy() for k, a in msg.content.array_records["arrays"].items()}
-    res = train_round(task, spec, arrays)
+    res = train_round(task, spec, arrays, allow_faults=faults_allowed(dict(context.node_config)))
     content = RecordDict({
         "arrays": ArrayRecord(array_dict={k: Array(v) for k, v in res.arrays.items()}),
         "metrics": MetricRecord({"num-examples": int(res.windows), **res.metrics}),

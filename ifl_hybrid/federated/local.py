@@ -17,13 +17,16 @@ Per round (``train_round``):
 3. Its cube: forward kinematics of every sample it holds this round (model rate),
    min and max corner, m, in the arm's base frame.
 4. ``train_local`` from the global weights with the round's seed (and FedProx mu).
-5. Tests and measurements only: the fault the server injected (``faults.apply_fault``).
+5. Tests and measurements only: the fault the server injected (``faults.apply_fault``), obeyed
+   only by a simulated node or one whose node config opts in (``faults_allowed``); a deployed
+   robot ignores and logs it.
 """
 
 from __future__ import annotations
 
 import functools
 import json
+import logging
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -219,12 +222,27 @@ def client_cube(arm: Arm, q: np.ndarray, label: str) -> np.ndarray:
     return BoundingCube.from_positions(arm.fk(np.asarray(q, float)), label).validate().as_array()
 
 
+_log = logging.getLogger("ifl_hybrid.client")
+
 _CUBES: dict[tuple[Any, ...], np.ndarray] = {}
 """Cubes already computed in this process: (pieces, robot, rows held) -> (2, 3)."""
 
 
-def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray]) -> LocalResult:
-    """One round on this client: from the global arrays to its trained arrays, windows and cube."""
+def faults_allowed(node_config: dict[str, Any]) -> bool:
+    """Whether this node obeys the server's fault instructions: a simulated node (a pool member by
+    ``partition-id``, no data folder of its own) or a node whose operator opted in with
+    ``allow-fault-injection = true``. A deployed robot (``data-dir``) never does by default: a server
+    must not be able to make a robot's client exit, sleep or send poisoned weights."""
+    simulated = "partition-id" in node_config and not node_config.get("data-dir")
+    return simulated or str(node_config.get("allow-fault-injection", "")).lower() in ("true", "1", "yes")
+
+
+def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray],
+                allow_faults: bool = False) -> LocalResult:
+    """One round on this client: from the global arrays to its trained arrays, windows and cube.
+
+    ``allow_faults``: apply the task's injected fault (``faults_allowed``); otherwise a fault
+    instruction is ignored and logged."""
     t_start = time.time()
     robot, data, prior, mcfg, _ = task.configs()
     arm = load_arm_cached(robot)
@@ -251,5 +269,10 @@ def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.n
         metrics["val-mean-mae"] = float(evaluate(model, split.val)["mean_mae"])
     metrics["seconds"] = time.time() - t_start
     arrays = {k: v.detach().cpu().numpy() for k, v in model.state_dict().items()}
-    arrays, windows, cube = apply_fault(task.fault, arrays, len(split.train), cube, global_arrays, task.seed)
+    fault = task.fault
+    if fault and not allow_faults:
+        _log.warning("%s: ignored the server's fault instruction %r (fault injection runs only in simulation or "
+                     "with node config allow-fault-injection=true)", spec.name, fault)
+        fault = ""
+    arrays, windows, cube = apply_fault(fault, arrays, len(split.train), cube, global_arrays, task.seed)
     return LocalResult(arrays, windows, cube, metrics)
