@@ -254,7 +254,7 @@ def test_registered_supernodes_complete_a_tls_run(deployment):
     t0 = time.time()
     try:
         run = dep.flwr("run", str(REPO), CONNECTION, "--stream", "--run-config",
-                       f"{RUN_CONFIG} test-files='{test_files}' out='{out}'", timeout=240)
+                       f"{RUN_CONFIG} federation.test-files='{test_files}' federation.out='{out}'", timeout=240)
     except subprocess.TimeoutExpired as exc:
         pytest.fail(f"flwr run did not finish within 240 s\n{exc.stdout!r}\n{dep.report()}")
     (dep.logs / "flwr-run.log").write_text(run.stdout + run.stderr)
