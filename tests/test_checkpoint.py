@@ -90,3 +90,23 @@ def test_mismatched_arm_or_files_are_clear_errors(left_arm, tmp_path):
         load_checkpoint(out)
     with pytest.raises(DataFormatError, match="no such checkpoint"):
         load_checkpoint(tmp_path / "missing")
+
+
+def test_identified_prior_is_rebuilt_exactly_and_refused_on_another_arm(left_arm, right_arm, valencia_dir, tmp_path):
+    from ifl_hybrid.data import load_trajectory
+    from ifl_hybrid.prior.choice import PriorConfig, fit_prior
+
+    pcfg = PriorConfig("identified-rbd")
+    trajs = [load_trajectory(f).slice(0, 3000).with_accelerations() for f in sorted(valencia_dir.glob("*.csv"))[:2]]
+    fit = fit_prior(left_arm, pcfg, trajs)
+    model = build_model(ModelConfig("hybrid", hidden=4), paper_scaling(left_arm), seed=0, prior=pcfg, prior_fit=fit)
+    out = save_checkpoint(tmp_path / "run", model, robot=RobotSpec("baxter", "left"), data=DataConfig())
+    ck = load_checkpoint(out)
+    rng = np.random.default_rng(2)
+    q, dq, ddq = rng.uniform(-1, 1, (20, 7)), rng.uniform(-1, 1, (20, 7)), rng.uniform(-3, 3, (20, 7))
+    a = model.make_prior(left_arm).torque(q, dq, ddq)
+    b = ck.model.make_prior(ck.load_arm()).torque(q, dq, ddq)
+    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
+    assert ck.model.prior_config == pcfg
+    with pytest.raises(ConfigError, match=f"{out}: .*baxter-left.*baxter-right|{out}: .*baxter-right.*baxter-left"):
+        ck.check_arm(right_arm)
