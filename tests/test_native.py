@@ -144,3 +144,13 @@ def test_avx2_build_equals_torch_operations(tmp_path):
     proc = subprocess.run([sys.executable, "-c", AVX2_CHECK], env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0 and "ok" in proc.stdout, proc.stderr[-3000:]
     assert len(list(tmp_path.glob("bigru-*.so"))) == 1
+
+
+def test_packaged_source_is_the_cpp_file():
+    """bigru.cpp is the kernel's source; the string the FAB carries (bigru_source.BIGRU_CPP) is the same text."""
+    from pathlib import Path
+
+    from ifl_hybrid.native import bigru_source
+
+    cpp = Path(bigru_source.__file__).with_name("bigru.cpp")
+    assert cpp.is_file() and bigru_source.BIGRU_CPP == cpp.read_text()

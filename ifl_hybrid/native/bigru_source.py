@@ -1,6 +1,13 @@
-"""C++ source of the native GRU kernels (a Python string, so that it travels inside a Flower
-FAB, which carries only .py/.toml/.md/... files). ``ifl_hybrid.native`` writes it to a build
-folder as bigru.cpp and compiles it."""
+"""C++ source of the native GRU kernels, ``ifl_hybrid/native/bigru.cpp``, as a Python string.
+
+``bigru.cpp`` beside this file is the source to read, format, lint and diff; this module holds
+the same text because a Flower FAB carries only .py/.toml/.md files, and ``ifl_hybrid.native``
+writes it to a build folder and compiles it. After editing bigru.cpp regenerate this module
+with ``python -m ifl_hybrid.native.bigru_source``; ``tests/test_native.py`` checks that the two
+are the same text.
+"""
+
+from pathlib import Path
 
 BIGRU_CPP = r"""// Fused CPU kernels of the BRNN's two GRU directions (ifl_hybrid.models.brnn.BiGRUFunction).
 //
@@ -385,3 +392,19 @@ TORCH_LIBRARY(ifl_hybrid_native, m) {
         &bigru_backward);
 }
 """
+
+
+def _regenerate() -> None:
+    """Write this module anew from bigru.cpp beside it."""
+    here = Path(__file__)
+    text = here.with_name("bigru.cpp").read_text()
+    if '"""' in text:
+        raise SystemExit("bigru.cpp must not contain triple double quotes")
+    module = here.read_text()
+    start = module.index("BIGRU_CPP = r") + len("BIGRU_CPP = r")
+    end = module.index("\n\n\ndef _regenerate")
+    here.write_text(module[:start] + '"""' + text + '"""' + module[end:])
+
+
+if __name__ == "__main__":
+    _regenerate()
