@@ -174,3 +174,25 @@ def test_file_of_the_other_arm_is_refused(tmp_path, left_arm, right_arm):
     assert RigidBodyPrior(right_arm).torque_trajectory(traj).shape == (60, 7)
     with pytest.raises(UnknownJointError, match="recorded on the right arm.*use --side right"):
         RigidBodyPrior(left_arm).torque_trajectory(traj)
+
+
+def test_binary_headerless_and_comma_separated_paper_files(valencia_dir, tmp_path):
+    """Rough edges a new user hits: a binary file is one clear error naming it; a paper-layout file
+    without header is read whole (its first row kept); the paper layout exported with commas is read."""
+    from ifl_hybrid.data import load_trajectory
+
+    binary = tmp_path / "log.csv"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe" * 10)
+    with pytest.raises(DataFormatError, match=r"log.csv: not a text file \(byte \d+ is not UTF-8 text\)"):
+        load_trajectory(binary)
+    src = sorted(valencia_dir.glob("*.csv"))[0]
+    ref = load_trajectory(src)
+    lines = src.read_text().splitlines()
+    headerless = tmp_path / "headerless.csv"
+    headerless.write_text("\n".join(lines[1:201]) + "\n")
+    t = load_trajectory(headerless)
+    assert len(t) == 200 and np.array_equal(t.q, ref.q[:200]) and np.array_equal(t.tau, ref.tau[:200])
+    commas = tmp_path / "commas.csv"
+    commas.write_text("\n".join(",".join(ln.split()) for ln in lines[:201]) + "\n")
+    c = load_trajectory(commas)
+    assert len(c) == 200 and np.array_equal(c.dq, ref.dq[:200])

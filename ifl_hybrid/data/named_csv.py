@@ -39,7 +39,9 @@ def read_named_csv(path: str | os.PathLike[str], rate_hz: float | None = None) -
     p = Path(path)
     if not p.is_file():
         raise DataFormatError(f"{p}: no such file")
-    lines = [ln for ln in p.read_text().splitlines() if ln.strip()]
+    from ifl_hybrid.data.paper_format import read_text_file
+
+    lines = [ln for ln in read_text_file(p).splitlines() if ln.strip()]
     if not lines:
         raise DataFormatError(f"{p}: empty file (expected a header row of named columns)")
     header = [h.strip() for h in lines[0].split(",")]

@@ -53,12 +53,30 @@ def manifest_rate(path: Path) -> float | None:
     return None if rate is None else float(rate)  # type: ignore[arg-type]
 
 
-def _parse_numeric(path: Path, lines: list[str], expected_cols: int) -> np.ndarray:
+def read_text_file(path: Path) -> str:
+    """The text of a trajectory file; a binary (non UTF-8) file is a DataFormatError naming it."""
+    try:
+        return path.read_text()
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(f"{path}: not a text file (byte {exc.start} is not UTF-8 text); trajectory files are "
+                              f"text: the paper layout or a named-column CSV (docs/data-formats.md)") from None
+
+
+def _is_number(field: str) -> bool:
+    try:
+        float(field)
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_numeric(path: Path, lines: list[str], expected_cols: int, first_line: int = 2,
+                   delimiter: str | None = None) -> np.ndarray:
     rows = []
-    for i, line in enumerate(lines, start=2):  # line 1 is the header
+    for i, line in enumerate(lines, start=first_line):  # line 1 is the header, when there is one
         if not line.strip():
             continue
-        fields = line.split()
+        fields = line.split(delimiter)
         if len(fields) != expected_cols:
             raise DataFormatError(f"{path}: row {i} has {len(fields)} columns, expected {expected_cols}")
         rows.append(fields)
@@ -75,13 +93,18 @@ def read_paper_file(
     path: str | os.PathLike[str],
     rate_hz: float | None = None,
     downsample: int = 1,
+    delimiter: str | None = None,
 ) -> Trajectory:
     """Read one trajectory in the paper's 21-column layout.
+
+    A first row of 21 numbers is data (a file without header, read whole), any other
+    first row the header.
 
     Args:
         path: the text file.
         rate_hz: sampling rate of the file's rows (see the module docstring for the default).
         downsample: keep every ``downsample``-th row (5 turns the paper's 500 Hz into 100 Hz).
+        delimiter: the column separator (None: white space; "," for a comma-separated export).
 
     Raises:
         DataFormatError: missing or empty file, wrong column count, non-numeric or non-finite value.
@@ -89,18 +112,22 @@ def read_paper_file(
     p = Path(path)
     if not p.is_file():
         raise DataFormatError(f"{p}: no such file")
-    text = p.read_text()
+    text = read_text_file(p)
     lines = text.splitlines()
     if not lines or not any(line.strip() for line in lines):
         raise DataFormatError(f"{p}: empty file (expected a header row and {N_COLUMNS} columns)")
-    header = lines[0].split()
+    header = [h.strip() for h in lines[0].split(delimiter)]
     if len(header) != N_COLUMNS:
         raise DataFormatError(f"{p}: header has {len(header)} columns, expected {N_COLUMNS} (q, dq, tau x 7)")
-    data = _parse_numeric(p, lines[1:], N_COLUMNS)
+    headerless = all(_is_number(h) for h in header)
+    if headerless:
+        header = [f"{kind}_{j}" for kind in ("q", "dq", "tau") for j in PAPER_JOINTS]
+    data = _parse_numeric(p, lines if headerless else lines[1:], N_COLUMNS, 1 if headerless else 2, delimiter)
     bad = ~np.isfinite(data)
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise DataFormatError(f"{p}: non-finite value in column {col + 1} ({header[col]}) at row {row + 2}")
+        raise DataFormatError(f"{p}: non-finite value in column {col + 1} ({header[col]}) at row "
+                              f"{row + (1 if headerless else 2)}")
     rate = rate_hz if rate_hz is not None else (manifest_rate(p) or DEFAULT_RATE_HZ)
     n = len(PAPER_JOINTS)
     traj = Trajectory(
