@@ -139,16 +139,24 @@ def test_cli_compare_end_to_end(tmp_path, left_arm, capsys):
     run = _run(tmp_path, "hyb", ModelConfig("hybrid", hidden=4), paper_scaling(left_arm))
     out = tmp_path / "out"
     rc = main(["track", "--model", str(run), "--compare", "--motion", "circle", "--workspace", "15,70",
-               "--arm", "left", "--duration", "2", "--settle", "0.2", "--out", str(out)])
+               "--arm", "left", "--duration", "2", "--settle", "0.2", "--out", str(out), "--name", "mine"])
     assert rc == 0
     res = json.loads((out / "results.json").read_text())["models"]
-    assert list(res) == ["pd", "prior", "hybrid", "plant"]
+    assert list(res) == ["pd", "prior", "mine", "plant"]  # --name (default: the run folder's name, hyb)
     for r in res.values():
         assert set(r["joint_rms_rad"]) == set(PAPER_JOINTS) and r["ee_max_mm"] >= r["ee_rms_mm"] >= 0
     assert res["plant"]["ee_rms_mm"] < res["prior"]["ee_rms_mm"] < res["pd"]["ee_rms_mm"]
     assert (out / "tracking.png").stat().st_size > 10_000
     assert json.loads((out / "config.json").read_text())["provenance"]["package"] == "ifl_hybrid"
     assert "EE RMS mm" in capsys.readouterr().out
+
+
+def test_run_names_come_from_the_run_folders():
+    from ifl_hybrid.control.commands import run_names
+
+    assert run_names(["pd", "runs/a/model", "runs/b", "plant"]) == ["pd", "a", "b", "plant"]
+    assert run_names(["s/x/seed0/model", "s/y/seed0/model"]) == ["x/seed0", "y/seed0"]
+    assert run_names(["/abs/hybrid-rbd"]) == ["hybrid-rbd"]
 
 
 def test_cli_file_motion(tmp_path, circle):

@@ -105,10 +105,32 @@ def load_model(run: str | Path, nominal: Arm) -> CasadiModel:
     return model_function(m, m.reference_prior(nominal) if m.kind == "hybrid" else None, rate_hz=ckpt.data.rate_hz)
 
 
+def run_names(specs: list[str]) -> list[str]:
+    """Table names of the models: the built-ins as they are, a checkpoint folder by the shortest tail of
+    its path (a trailing ``model`` folder left out) that tells it apart from the others given."""
+    parts = {s: [p for p in Path(s).parts if p not in ("", "/")] for s in specs if s not in BUILTIN}
+    for s, p in parts.items():
+        if len(p) > 1 and p[-1] == "model":
+            parts[s] = p[:-1]
+    out = []
+    for s in specs:
+        if s in BUILTIN:
+            out.append(s)
+            continue
+        p = parts[s]
+        for k in range(1, len(p) + 1):
+            tail = "/".join(p[-k:])
+            if all(o == s or "/".join(q[-k:]) != tail for o, q in parts.items()):
+                break
+        out.append(tail)
+    return out
+
+
 def track(side: str, motion: Motion, models: list[str], gains: PDGains | None = None, dt: float = 1e-3,
-          settle_s: float = 1.0) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+          settle_s: float = 1.0, names: list[str] | None = None) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     """Run every model (``pd``, ``prior``, ``plant`` or a checkpoint folder) on ``motion``; returns the
-    per-model metrics and the rollouts (for plots)."""
+    per-model metrics and the rollouts (for plots), keyed by ``names`` (default ``run_names(models)``:
+    the run folders' names), in the order given."""
     check_side(side)
     nominal = load_arm("baxter", side=side)
     gains = gains or PDGains.default()
@@ -116,14 +138,12 @@ def track(side: str, motion: Motion, models: list[str], gains: PDGains | None = 
     cplant = CasadiPlant(SEAPlant(nominal.with_urdf(asbuilt_urdf_path(side)), asbuilt_params(side)))
     loop = TrackingLoop(cplant, nominal.effort_max, dt)
     ticks = tick_times(motion.duration, dt, settle_s)
+    labels = list(names) if names is not None else run_names(models)
+    if len(labels) != len(models) or len(set(labels)) != len(labels):
+        raise ConfigError(f"tracking needs one distinct name per model, got {labels} for {models}")
     resolved: dict[str, Any] = {}
-    for spec in models:
-        if spec in BUILTIN:
-            resolved[spec] = spec
-        else:
-            cm = load_model(spec, nominal)
-            name = cm.name if cm.name not in resolved else Path(spec).name
-            resolved[name] = cm
+    for spec, name in zip(models, labels, strict=True):
+        resolved[name] = spec if spec in BUILTIN else load_model(spec, nominal)
     results, runs = {}, {}
     for name, m in resolved.items():
         if m == "pd":
@@ -176,7 +196,14 @@ def _track(args: argparse.Namespace) -> int:
     models = list(args.model)
     if args.compare:
         models = ["pd", "prior"] + [m for m in models if m not in BUILTIN] + ["plant"]
-    results, runs = track(args.arm, motion, models, gains, args.dt * 1e-3, args.settle)
+    names = None
+    if args.name:
+        runs_given = [m for m in models if m not in BUILTIN]
+        if len(args.name) != len(runs_given):
+            raise ConfigError(f"--name gives {len(args.name)} name(s) for {len(runs_given)} run folder(s)")
+        given = iter(args.name)
+        names = [m if m in BUILTIN else next(given) for m in models]
+    results, runs = track(args.arm, motion, models, gains, args.dt * 1e-3, args.settle, names)
     print(f"{label}, {args.arm} arm, {motion.duration:.2f} s at {1 / (args.dt * 1e-3):g} Hz "
           f"(+{args.settle:g} s settle):")
     print(format_table(results))
@@ -200,6 +227,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", nargs="+", default=["prior"], metavar="RUN|prior|pd|plant",
                    help="feedforward model(s): checkpoint folders or prior, pd, plant (default prior)")
+    p.add_argument("--name", nargs="+", help="table names of the RUN folders, in order (default: their folder names)")
     p.add_argument("--motion", required=True, help="square, circle or a trajectory FILE")
     p.add_argument("--workspace", default="15,70", help="workspace FIRST,SECOND in degrees (default 15,70)")
     p.add_argument("--arm", default="left", help="left or right (default left)")
@@ -217,4 +245,4 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=_track)
 
 
-__all__ = ["file_motion", "load_model", "plan_motion", "register", "track"]
+__all__ = ["file_motion", "load_model", "plan_motion", "register", "run_names", "track"]

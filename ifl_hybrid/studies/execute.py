@@ -159,17 +159,16 @@ def track_models(study: Study, variant: Variant, seed: int) -> dict[str, Any]:
             raise ConfigError(f"tracking {variant.name}: {d} holds no model (run variant {ref!r} first)")
         runs.append(str(d))
     t0 = time.perf_counter()
-    results, rollouts = track(side, motion, ["pd", "prior", *runs, "plant"])
+    labels = ["pd", "prior", *s.get("models", []), "plant"]
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"tracking {variant.name}: two of the models {labels} share a name")
+    results, rollouts = track(side, motion, ["pd", "prior", *runs, "plant"], names=labels)
     if seed == 0:
         from ifl_hybrid.control.tracking import plot_tracking
 
         plot_tracking(study.run_dir(variant, seed) / "tracking.png", nominal, motion, rollouts,
                       f"{s.get('motion', 'square')} p{first:g}_t{second:g}, {side} arm, seed {seed}")
-    labels = ["pd", "prior", *s.get("models", []), "plant"]
-    if len(results) != len(labels):
-        raise ConfigError(f"tracking {variant.name}: two of the models {labels} share a name")
-    by_variant = dict(zip(labels, results.values(), strict=True))  # track() keeps the order it was given
-    return {"tracking": by_variant, "seconds": time.perf_counter() - t0}
+    return {"tracking": results, "seconds": time.perf_counter() - t0}
 
 
 def plan_runs(study: Study, only: list[str] | None = None) -> list[tuple[Variant, int]]:
