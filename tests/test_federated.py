@@ -213,7 +213,9 @@ def test_bad_input_is_a_clear_error_before_anything_starts(data, tmp_path, capsy
     assert main(["federate", "--data", str(data), "--out", str(run), *flags]) == 2
     import re
 
-    assert re.search(message, capsys.readouterr().err)
+    got = capsys.readouterr()
+    assert re.search(message, got.err)
+    assert "federate:" not in got.out  # refused before the banner
     assert not run.exists()
 
 
@@ -294,3 +296,32 @@ def test_fault_instructions_only_in_simulation_or_with_an_opt_in(data, caplog):
     assert "ignored the server's fault instruction 'nan'" in caplog.text
     obeyed = train_round(task, spec, g, allow_faults=True)
     assert not np.isfinite(next(iter(obeyed.arrays.values()))).all()
+
+
+def test_a_simulation_with_fewer_supernodes_than_clients_fails_fast(data, tmp_path, monkeypatch):
+    """``flwr run .`` with Flower's default federation (2 simulated SuperNodes) and pool all (18 clients):
+    refused naming --federation-config, instead of waiting round-timeout for nodes that never come."""
+    from ifl_hybrid.federated import server_app
+    from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
+
+    class TwoNodes:
+        def get_node_ids(self):
+            return [11, 12]
+
+    monkeypatch.setattr(server_app, "SIMULATED_NODES_WAIT_S", 0.2)
+    coord = Coordinator(federated_config(data_dir=str(data), out=str(tmp_path / "r")))
+    with pytest.raises(FederatedRunError, match=r'has 18 clients but the simulation runs 2 SuperNodes: give flwr run '
+                                                r'--federation-config "num-supernodes=18"'):
+        server_app.identify_clients(TwoNodes(), coord)
+
+
+def test_round_lines_stay_short_with_long_client_names(data, tmp_path, capsys):
+    from ifl_hybrid.federated.coordinator import Coordinator, short_name
+
+    assert short_name("sin_XYZ_12_5s_T2_5_Tz_5T_r15_ang_vel_torq") == "sin_XYZ_12_5s_T2_5_Tz_5~"
+    coord = Coordinator(federated_config(data_dir=str(data), out=str(tmp_path / "r")))
+    names = [f"sin_XYZ_1{i}_5s_T2_5_Tz_5T_r15_ang_vel_torq" for i in range(4)]
+    coord._progress({"round": 3, "clients": names, "weights": [0.25] * 4, "train_loss": 0.0123, "round_s": 1.5,
+                     "client_busy_s": 1.2, "client_train_busy_s": 1.0, "test_mean_mae": 0.5})
+    line = capsys.readouterr().out.strip()
+    assert line.startswith("round 3/10") and len(line) < 250

@@ -84,7 +84,7 @@ def _federation_flags(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _federate(args: argparse.Namespace) -> int:
-    from ifl_hybrid.federated.runner import load_config_file, resume_config, run_federated
+    from ifl_hybrid.federated.runner import load_config_file, resume_config, run_federated, validate
 
     fed_flags = _federation_flags(args)
     if args.resume:
@@ -94,6 +94,7 @@ def _federate(args: argparse.Namespace) -> int:
         cfg = resume_config(args.resume, flags)
     else:
         cfg = config_from_flags(args, federated=True, extra=fed_flags)
+    validate(cfg)  # bad input is refused before the banner, before anything starts
     fed = cfg.fed
     print(f"federate: pool {fed.pool}, strategy {fed.strategy}, model {cfg.model.kind} on prior {cfg.prior.kind}, "
           f"rounds {fed.rounds}, {fed.clients_per_round} clients/round, {cfg.train.epochs} local epochs, "

@@ -66,6 +66,12 @@ class FederatedRunError(IflHybridError):
     """A federated run failed (no round could be aggregated, or the run did not complete)."""
 
 
+def short_name(name: str, width: int = 24) -> str:
+    """A client name for the one-line round report: long names (a recording's file stem) cut to
+    ``width`` characters with ``~`` (metrics.csv keeps the whole names)."""
+    return name if len(name) <= width else name[: width - 1] + "~"
+
+
 def union_seconds(intervals: list[tuple[float, float]]) -> float:
     """Total length of the union of [start, end] intervals, s."""
     total, cur_a, cur_b = 0.0, None, None
@@ -296,7 +302,8 @@ class Coordinator:
         return row
 
     def _progress(self, row: dict[str, Any]) -> None:
-        parts = [f"round {row['round']}/{self.fed.rounds}", f"clients {','.join(row.get('clients', []))}",
+        parts = [f"round {row['round']}/{self.fed.rounds}",
+                 f"clients {','.join(short_name(c) for c in row.get('clients', []))}",
                  "weights " + ",".join(f"{x:.3f}" for x in row.get("weights", []))]
         if row.get("train_loss") is not None:
             parts.append(f"loss {row['train_loss']:.4g}")

@@ -41,6 +41,9 @@ from ifl_hybrid.federated.strategies import ClientUpdate
 from ifl_hybrid.federated.validation import Rejection
 
 TASK_KEY = "task"
+SIMULATED_NODES_WAIT_S = 10.0
+"""A simulation whose SuperNode count stays below the pool's clients this long is refused (flwr run's default
+federation has fewer SuperNodes than most pools)."""
 
 
 def to_arrayrecord(arrays: dict[str, np.ndarray]) -> ArrayRecord:
@@ -137,7 +140,15 @@ def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
     """Wait for the expected nodes, ask each which client it is; node ids in client order."""
     want = coord.expected_clients()
     deadline = time.time() + coord.fed.round_timeout
+    seen, since = -1, time.time()
     while len(nodes := list(grid.get_node_ids())) < want:
+        if len(nodes) != seen:
+            seen, since = len(nodes), time.time()
+        if coord.pool is not None and time.time() - since > SIMULATED_NODES_WAIT_S:
+            # simulated nodes all exist from the start: fewer than the pool's clients will stay fewer
+            raise FederatedRunError(
+                f"pool {coord.fed.pool!r} has {want} clients but the simulation runs {len(nodes)} SuperNodes: "
+                f"give flwr run --federation-config \"num-supernodes={want}\" (one SuperNode per client)")
         if time.time() > deadline:
             raise FederatedRunError(f"only {len(nodes)} of {want} nodes connected within "
                                     f"{coord.fed.round_timeout:g} s")

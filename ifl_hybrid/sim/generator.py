@@ -215,7 +215,8 @@ def simulate(cfg: SimConfig, planned: list[Planned], progress: bool = False) -> 
         from tqdm import tqdm
 
         bar = tqdm(total=round(work_s), unit="sim-s", desc=f"simulating {len(planned)} trajectories in "
-                   f"{len(lanes)} lanes", leave=False)
+                   f"{len(lanes)} lanes", leave=False,
+                   bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} sim-s [{elapsed}<{remaining}]")
     res = simulate_lanes(plant, ff, lanes, cfg.gains, cfg.noise, cfg.record_hz,
                          progress=(lambda s: bar.update(s * work_s / lane_s)) if bar else None)
     if bar:
