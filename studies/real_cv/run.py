@@ -1,0 +1,365 @@
+"""Leave-files-out cross-validation of the priors, the BRNN and the hybrids on the real Baxter sets.
+
+The held-out test files of the real-data studies are excluded and never read. The other
+(training) files of a set are split into folds, file i of the sorted names in fold i mod k
+(Valencia: 9 files, 3 folds of 3; Polydoros: 8 files, 4 folds of 2). For each fold, every model
+is fitted / trained on the other folds' files only and scored on the fold's files: MAE (N m)
+per joint at every window centre of the held-out files, and its mean over the 7 joints.
+
+Models: ``zero`` (0 torque); each analytic prior of ``--priors`` (an identified one fitted on
+the training folds with the default ddq estimator); the BRNN; the hybrid on each prior of
+``--priors``. A prior kind whose fit raises on this branch is skipped with a note (and picked
+up automatically once it fits). Training runs a fixed number of epochs per set (``--epochs``),
+the held-out fold is scored with the final model; the per-epoch MAE on the validation blocks
+inside the training files (never the held-out fold) is recorded as the learning curve.
+
+    PYTHONPATH=$PWD python studies/real_cv/run.py [--sets valencia,polydoros] [--epochs valencia=40,polydoros=60]
+        [--priors nominal,nominal-no-accel,identified,identified-rbd] [--folds N] [--data DIR] [--out DIR]
+
+Writes ``results/cv.json``, ``results/cv.md`` and ``results/curves_<set>.png`` (atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ifl_hybrid import centralised
+from ifl_hybrid.config import RunConfig
+from ifl_hybrid.data import expand_paths, load_trajectory
+from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
+from ifl_hybrid.metrics import error_report
+from ifl_hybrid.prior.choice import PRIOR_KINDS, PriorConfig, build_prior, fit_prior
+from ifl_hybrid.provenance import run_metadata, save_figure_atomic, write_json_atomic, write_text_atomic
+from ifl_hybrid.robot import load_arm
+from ifl_hybrid.training import evaluate, prior_report
+
+HERE = Path(__file__).resolve().parent
+DATA_ROOT = HERE.parents[2] / "shared" / "data"
+RATE_HZ = 100.0
+SETS = {  # name: (folder under the data root, number of folds, held-out test files: never read)
+    "valencia": ("baxter-real-valencia2023", 3, (
+        "sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv",
+        "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
+        "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv",
+    )),
+    "polydoros": ("baxter-real-polydoros2016", 4, ("pickplace_09.csv", "pickplace_10.csv")),
+}
+DEFAULT_EPOCHS = {"valencia": 40, "polydoros": 60}
+ZERO = "zero"
+
+
+def training_files(name: str, data_root: Path = DATA_ROOT) -> list[Path]:
+    """The set's files less its held-out test files, sorted by name."""
+    folder, _, test = SETS[name]
+    files = sorted((p for p in expand_paths([data_root / folder]) if p.name not in test), key=lambda p: p.name)
+    assert not {p.name for p in files} & set(test)
+    return files
+
+
+def make_folds(files: list[Path], k: int) -> list[list[Path]]:
+    """``k`` folds of the sorted files, file i in fold i mod k."""
+    files = sorted(files, key=lambda p: p.name)
+    return [files[i::k] for i in range(k)]
+
+
+def set_folds(name: str, data_root: Path = DATA_ROOT) -> list[list[Path]]:
+    """The folds of set ``name`` (its training files only)."""
+    return make_folds(training_files(name, data_root), SETS[name][1])
+
+
+# --- identified priors on this branch --------------------------------------------------------
+
+COMPAT_NOTE: list[str] = []
+
+
+def install_identified_compat() -> None:
+    """Before the identification branch is merged, ``choice.fit_prior`` passes ``kind=`` to a
+    ``fit_identified_prior`` that takes none, and ``IdentifiedPrior`` has no ``to_dict`` /
+    ``from_dict`` for ``build_prior``: give this process both, for the ``identified`` kind only
+    (the same friction/offset/spring fit; nothing in the library is changed). A no-op once the
+    library has them."""
+    import dataclasses
+    import inspect
+
+    from ifl_hybrid.prior import identified as ident
+    from ifl_hybrid.prior.spring import S1Spring
+
+    if "kind" in inspect.signature(ident.fit_identified_prior).parameters:
+        return
+    if not hasattr(ident.IdentifiedPrior, "to_dict"):
+        def to_dict(self):
+            d = {"kind": self.name, "viscous": self.viscous.tolist(), "coulomb": self.coulomb.tolist(),
+                 "bias": self.bias.tolist()}
+            d["spring"] = None if self.spring is None else dataclasses.asdict(self.spring)
+            return d
+
+        def from_dict(cls, arm, d):
+            spring = None if d.get("spring") is None else S1Spring(**d["spring"])
+            return cls(arm, np.array(d["viscous"], float), np.array(d["coulomb"], float),
+                       np.array(d["bias"], float), spring, str(d["kind"]))
+
+        ident.IdentifiedPrior.to_dict = to_dict  # type: ignore[attr-defined]
+        ident.IdentifiedPrior.from_dict = classmethod(from_dict)  # type: ignore[attr-defined]
+    original = ident.fit_identified_prior
+
+    def fit_identified_prior(arm, trajectories, kind="identified", spring=None):
+        if kind != "identified":
+            raise NotImplementedError(f"prior kind {kind!r} is not identifiable on this branch "
+                                      "(fit_identified_prior takes no kind)")
+        return original(arm, trajectories, spring=spring)
+
+    ident.fit_identified_prior = fit_identified_prior
+    COMPAT_NOTE.append("this branch's fit_identified_prior takes no kind and IdentifiedPrior has no "
+                       "to_dict/from_dict: the script supplied them in-process for 'identified' (same fit); "
+                       "'identified-rbd' raises NotImplementedError")
+
+
+def probe_priors(arm, kinds: list[str], traj) -> tuple[list[str], dict[str, str]]:
+    """The kinds that fit (and rebuild) on this branch, and a note for each that does not."""
+    ok, skipped = [], {}
+    for kind in kinds:
+        cfg = PriorConfig(kind)
+        try:
+            build_prior(arm, cfg, fit_prior(arm, cfg, [traj]))
+        except Exception as exc:  # noqa: BLE001 - any failure: this kind is not available here
+            skipped[kind] = f"fit_prior raised {type(exc).__name__}: {exc}"
+            continue
+        ok.append(kind)
+    return ok, skipped
+
+
+# --- one fold --------------------------------------------------------------------------------
+
+def _report(rep: dict, joints: list[str]) -> dict[str, Any]:
+    return {"mae": {j: float(rep["mae"][j]) for j in joints}, "mean_mae": float(rep["mean_mae"]),
+            "r2_pooled": float(rep["r2_pooled"]), "samples": int(rep.get("samples", 0))}
+
+
+def run_fold(arm, name: str, train: list[Path], held: list[Path], kinds: list[str], epochs: int,
+             seed: int) -> dict[str, Any]:
+    joints = list(arm.short_joint_names)
+    data = DataConfig(file_rate_hz=RATE_HZ)
+    rows: dict[str, Any] = {}
+    # zero and the analytic priors, scored at the window centres of the held-out files
+    trajs = [with_ddq(load_trajectory(p, rate_hz=RATE_HZ), data.ddq) for p in train]
+    for kind in kinds:
+        t0 = time.time()
+        cfg = PriorConfig(kind)
+        prior = build_prior(arm, cfg, fit_prior(arm, cfg, trajs))
+        ws = make_windows(prepare_files(held, arm, data, prior), data.window, 1)
+        if ZERO not in rows:
+            tgt = np.asarray(ws.target(), float)
+            rows[ZERO] = {"kind": "zero", **_report(error_report(tgt, np.zeros_like(tgt), joints), joints)}
+        rows[f"prior {kind}"] = {"kind": "prior", "prior": kind, "prior_name": prior.name,
+                                 **_report(prior_report(ws, joints), joints), "seconds": round(time.time() - t0, 2)}
+    # the BRNN and the hybrids
+    variants = [("brnn", {"model": {"kind": "brnn"}})] + [
+        (f"hybrid {k}", {"model": {"kind": "hybrid"}, "prior": {"kind": k}}) for k in kinds]
+    for label, tables in variants:
+        cfg = RunConfig.from_mapping({**tables, "train": {"epochs": epochs, "seed": seed, "threads": 2,
+                                                          "device": "cpu"},
+                                      "data": {"file_rate_hz": RATE_HZ}}, "real_cv")
+        t0 = time.time()
+        arm_m, model, split, result = centralised.train_on_files(cfg, train, progress=False, validate=True)
+        train_s = time.time() - t0
+        prior = model.make_prior(arm_m) if cfg.model.kind == "hybrid" else model.reference_prior(arm_m)
+        ws = make_windows(prepare_files(held, arm_m, cfg.data, prior), cfg.data.window, 1)
+        rep = evaluate(model, ws, joints)
+        n_train, bs = len(split.train), cfg.train.batch_size
+        steps_per_epoch = math.ceil(n_train / bs)
+        curve = [{"epoch": h["epoch"], "steps": h["epoch"] * steps_per_epoch,
+                  "window_passes": h["window_passes"], "val_mean_mae": h.get("val_mean_mae"),
+                  "train_loss": h["train_loss"]} for h in result.history]
+        best = min(curve, key=lambda c: c["val_mean_mae"])
+        rows[label] = {"kind": cfg.model.kind, "prior": cfg.prior.kind if cfg.model.kind == "hybrid" else None,
+                       **_report(rep, joints), "epochs": result.epochs, "steps": result.epochs * steps_per_epoch,
+                       "batch_size": bs, "train_windows": n_train, "val_windows": len(split.val),
+                       "window_passes": result.window_passes, "seconds": round(train_s, 1),
+                       "train_seconds": round(result.seconds, 1), "windows_per_s": round(result.windows_per_s),
+                       "val_final": curve[-1]["val_mean_mae"], "val_best": best["val_mean_mae"],
+                       "val_best_epoch": best["epoch"], "curve": curve}
+        print(f"  {name} {label:24s} held-out {rep['mean_mae']:.4f} N m; val final {curve[-1]['val_mean_mae']:.4f} "
+              f"best {best['val_mean_mae']:.4f} @ epoch {best['epoch']}; {n_train} windows x {result.epochs} "
+              f"epochs = {result.epochs * steps_per_epoch} steps, {train_s:.0f} s", flush=True)
+    return rows
+
+
+def run_set(arm, name: str, data_root: Path, kinds: list[str], epochs: int, seed: int,
+            max_folds: int | None) -> dict[str, Any]:
+    folds = set_folds(name, data_root)
+    files = [p for f in folds for p in f]
+    use = range(len(folds)) if max_folds is None else range(min(max_folds, len(folds)))
+    out = {"files": sorted(p.name for p in files), "folds": [[p.name for p in f] for f in folds],
+           "test_files_excluded": list(SETS[name][2]), "epochs": epochs, "fold_results": []}
+    for i in use:
+        held = folds[i]
+        train = [p for p in files if p not in held]
+        print(f"{name} fold {i}: held out {[p.name for p in held]}", flush=True)
+        t0 = time.time()
+        rows = run_fold(arm, name, sorted(train, key=lambda p: p.name), held, kinds, epochs, seed)
+        out["fold_results"].append({"fold": i, "train_files": sorted(p.name for p in train),
+                                    "held_out_files": [p.name for p in held], "seconds": round(time.time() - t0, 1),
+                                    "models": rows})
+    out["summary"] = summarise(out["fold_results"], list(arm.short_joint_names))
+    return out
+
+
+def summarise(fold_results: list[dict], joints: list[str]) -> dict[str, Any]:
+    """Per model: per-joint and mean MAE averaged over folds, with the std and range across folds."""
+    labels = list(fold_results[0]["models"])
+    out = {}
+    for lab in labels:
+        rs = [f["models"][lab] for f in fold_results]
+        means = np.array([r["mean_mae"] for r in rs])
+        s = {"mae": {j: float(np.mean([r["mae"][j] for r in rs])) for j in joints},
+             "mean_mae": float(means.mean()), "mean_mae_std": float(means.std(ddof=1)) if len(rs) > 1 else 0.0,
+             "mean_mae_min": float(means.min()), "mean_mae_max": float(means.max()),
+             "fold_mean_mae": means.tolist()}
+        if "epochs" in rs[0]:
+            s.update(epochs=rs[0]["epochs"], steps=[r["steps"] for r in rs], seconds=[r["seconds"] for r in rs],
+                     train_windows=[r["train_windows"] for r in rs], val_best_epoch=[r["val_best_epoch"] for r in rs],
+                     val_final=float(np.mean([r["val_final"] for r in rs])),
+                     val_best=float(np.mean([r["val_best"] for r in rs])))
+        out[lab] = s
+    return out
+
+
+def key_ratio(summary: dict) -> dict[str, Any] | None:
+    """Best hybrid / best identified prior (fold-averaged mean MAE)."""
+    hyb = {k: v["mean_mae"] for k, v in summary.items() if k.startswith("hybrid ")}
+    ident = {k: v["mean_mae"] for k, v in summary.items() if k.startswith("prior identified")}
+    if not hyb or not ident:
+        return None
+    h, p = min(hyb, key=hyb.get), min(ident, key=ident.get)
+    return {"best_hybrid": h, "best_hybrid_mae": hyb[h], "best_identified_prior": p,
+            "best_identified_prior_mae": ident[p], "ratio": hyb[h] / ident[p], "goal": 0.6,
+            "met": hyb[h] / ident[p] <= 0.6}
+
+
+def markdown(sets: dict, joints: list[str], doc: dict) -> str:
+    md = ["# Real-data leave-files-out cross-validation", "",
+          f"Generated by `studies/real_cv/run.py` (commit {doc['provenance'].get('git_commit')}, "
+          f"{doc['seconds']:.0f} s). MAE in N m on the held-out fold's files, per joint averaged over the folds; "
+          "mean: the 7-joint mean MAE averaged over folds, +- its std across folds [min, max]. "
+          "Models trained a fixed number of epochs and scored with the final model; "
+          "val final / best (epoch): mean MAE on the validation blocks inside the training files.", ""]
+    if doc.get("skipped_priors"):
+        md += ["Skipped prior kinds (their fit raises on this branch): "
+               + "; ".join(f"`{k}`: {v}" for k, v in doc["skipped_priors"].items()), ""]
+    for name, res in sets.items():
+        summ = res["summary"]
+        nf = len(res["fold_results"])
+        md += [f"## {name} ({len(res['files'])} training files, {nf} of {len(res['folds'])} folds, "
+               f"{res['epochs']} epochs)", "",
+               "| model | " + " | ".join(joints) + " | mean MAE | folds | val final / best (epoch) | steps | s/run |",
+               "|---|" + "---|" * len(joints) + "---|---|---|---|---|"]
+        for lab, s in summ.items():
+            folds = ", ".join(f"{v:.3f}" for v in s["fold_mean_mae"])
+            extra = " | | |"
+            if "epochs" in s:
+                ep = ",".join(str(e) for e in s["val_best_epoch"])
+                extra = (f" | {s['val_final']:.3f} / {s['val_best']:.3f} ({ep}) | {s['steps'][0]} "
+                         f"| {np.mean(s['seconds']):.0f} |")
+            md.append(f"| {lab} | " + " | ".join(f"{s['mae'][j]:.3f}" for j in joints)
+                      + f" | **{s['mean_mae']:.4f}** +- {s['mean_mae_std']:.4f} [{s['mean_mae_min']:.3f}, "
+                        f"{s['mean_mae_max']:.3f}] | {folds}" + extra)
+        r = res.get("key_ratio")
+        if r:
+            md += ["", f"Best hybrid / best identified prior: {r['best_hybrid']} {r['best_hybrid_mae']:.4f} / "
+                       f"{r['best_identified_prior']} {r['best_identified_prior_mae']:.4f} = **{r['ratio']:.3f}** "
+                       f"(goal <= {r['goal']}: {'met' if r['met'] else 'not met'})"]
+        md.append("")
+    return "\n".join(md) + "\n"
+
+
+def plot_curves(name: str, res: dict, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    labels = [lab for lab in res["fold_results"][0]["models"] if "curve" in res["fold_results"][0]["models"][lab]]
+    for c, lab in zip(colours, labels, strict=False):
+        for k, f in enumerate(res["fold_results"]):
+            cur = f["models"][lab]["curve"]
+            ax.plot([p["steps"] for p in cur], [p["val_mean_mae"] for p in cur], color=c, lw=1, alpha=0.8,
+                    label=lab if k == 0 else None)
+    summ = res["summary"]
+    for lab, ls in (("prior identified", "--"), ("prior nominal", ":")):
+        if lab in summ:
+            ax.axhline(summ[lab]["mean_mae"], color="grey", ls=ls, label=f"{lab} (held-out CV mean)")
+    ax.set_xlabel("optimizer steps")
+    ax.set_ylabel("validation-block mean MAE (N m)")
+    ax.set_yscale("log")
+    ax.set_title(f"{name}: learning curves, one line per fold (validation blocks of the training files)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure_atomic(fig, path, dpi=90, colors=64)
+    plt.close(fig)
+
+
+def _epochs(spec: str) -> dict[str, int]:
+    out = dict(DEFAULT_EPOCHS)
+    for part in filter(None, spec.split(",")):
+        if "=" in part:
+            k, v = part.split("=")
+            out[k.strip()] = int(v)
+        else:
+            out = {k: int(part) for k in out}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=DATA_ROOT, help="folder holding the two real sets")
+    ap.add_argument("--out", type=Path, default=HERE / "results")
+    ap.add_argument("--sets", default=",".join(SETS))
+    ap.add_argument("--priors", default=",".join(PRIOR_KINDS), help="prior kinds (analytic rows and hybrids)")
+    ap.add_argument("--epochs", default=",".join(f"{k}={v}" for k, v in DEFAULT_EPOCHS.items()),
+                    help="N for every set, or set=N,...")
+    ap.add_argument("--folds", type=int, default=None, help="run only the first N folds of each set")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    arm = load_arm("baxter", side="left")
+    joints = list(arm.short_joint_names)
+    names = [s for s in args.sets.split(",") if s]
+    epochs = _epochs(args.epochs)
+    wanted = [k for k in args.priors.split(",") if k]
+    install_identified_compat()
+    probe = load_trajectory(training_files(names[0], args.data)[0], rate_hz=RATE_HZ)
+    kinds, skipped = probe_priors(arm, wanted, with_ddq(probe, DataConfig().ddq))
+    for k, v in skipped.items():
+        print(f"skipping prior {k}: {v}")
+    t0 = time.time()
+    sets = {}
+    for name in names:
+        sets[name] = run_set(arm, name, args.data, kinds, epochs[name], args.seed, args.folds)
+        sets[name]["key_ratio"] = key_ratio(sets[name]["summary"])
+    doc = {"provenance": run_metadata(), "rate_hz": RATE_HZ, "seconds": round(time.time() - t0, 1),
+           "protocol": ("leave-files-out CV on the training files (test files excluded, never read); folds: sorted "
+                        "names, file i in fold i mod k; every model fitted/trained on the other folds, scored on "
+                        "the fold at every window centre; fixed epochs, final model scored"),
+           "priors": kinds, "skipped_priors": skipped, "compat": COMPAT_NOTE, "epochs": epochs,
+           "seed": args.seed, "threads": 2, "device": "cpu", "sets": sets}
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(args.out / "cv.json", doc)
+    write_text_atomic(args.out / "cv.md", markdown(sets, joints, doc))
+    for name, res in sets.items():
+        plot_curves(name, res, args.out / f"curves_{name}.png")
+    for name, res in sets.items():
+        r = res["key_ratio"]
+        if r:
+            print(f"{name}: {r['best_hybrid']} / {r['best_identified_prior']} = {r['ratio']:.3f}")
+    print(f"wrote {args.out} ({doc['seconds']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
