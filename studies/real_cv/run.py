@@ -13,7 +13,7 @@ up automatically once it fits). Training runs a fixed number of epochs per set (
 the held-out fold is scored with the final model; the per-epoch MAE on the validation blocks
 inside the training files (never the held-out fold) is recorded as the learning curve.
 
-    PYTHONPATH=$PWD python studies/real_cv/run.py [--sets valencia,polydoros] [--epochs valencia=40,polydoros=60]
+    PYTHONPATH=$PWD python studies/real_cv/run.py [--sets valencia,polydoros] [--epochs valencia=20,polydoros=40]
         [--priors nominal,nominal-no-accel,identified,identified-rbd] [--folds N] [--data DIR] [--out DIR]
 
 Writes ``results/cv.json``, ``results/cv.md`` and ``results/curves_<set>.png`` (atomically).
@@ -51,7 +51,7 @@ SETS = {  # name: (folder under the data root, number of folds, held-out test fi
     )),
     "polydoros": ("baxter-real-polydoros2016", 4, ("pickplace_09.csv", "pickplace_10.csv")),
 }
-DEFAULT_EPOCHS = {"valencia": 40, "polydoros": 60}
+DEFAULT_EPOCHS = {"valencia": 20, "polydoros": 40}
 ZERO = "zero"
 
 
@@ -316,6 +316,22 @@ def _epochs(spec: str) -> dict[str, int]:
     return out
 
 
+def write_results(out: Path, sets: dict, joints: list[str], kinds: list[str], skipped: dict, epochs: dict,
+                  seed: int, seconds: float) -> None:
+    doc = {"provenance": run_metadata(), "rate_hz": RATE_HZ, "seconds": round(seconds, 1),
+           "protocol": ("leave-files-out CV on the training files (test files excluded, never read); folds: sorted "
+                        "names, file i in fold i mod k; every model fitted/trained on the other folds, scored on "
+                        "the fold at every window centre; fixed epochs, final model scored"),
+           "priors": kinds, "skipped_priors": skipped, "compat": COMPAT_NOTE,
+           "epochs": {k: v for k, v in epochs.items() if k in sets}, "seed": seed, "threads": 2, "device": "cpu",
+           "sets": sets}
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "cv.json", doc)
+    write_text_atomic(out / "cv.md", markdown(sets, joints, doc))
+    for name, res in sets.items():
+        plot_curves(name, res, out / f"curves_{name}.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DATA_ROOT, help="folder holding the two real sets")
@@ -338,26 +354,16 @@ def main(argv: list[str] | None = None) -> int:
     for k, v in skipped.items():
         print(f"skipping prior {k}: {v}")
     t0 = time.time()
-    sets = {}
-    for name in names:
+    sets: dict[str, Any] = {}
+    for name in names:  # results written after each set: a cut-short run keeps the finished sets
         sets[name] = run_set(arm, name, args.data, kinds, epochs[name], args.seed, args.folds)
         sets[name]["key_ratio"] = key_ratio(sets[name]["summary"])
-    doc = {"provenance": run_metadata(), "rate_hz": RATE_HZ, "seconds": round(time.time() - t0, 1),
-           "protocol": ("leave-files-out CV on the training files (test files excluded, never read); folds: sorted "
-                        "names, file i in fold i mod k; every model fitted/trained on the other folds, scored on "
-                        "the fold at every window centre; fixed epochs, final model scored"),
-           "priors": kinds, "skipped_priors": skipped, "compat": COMPAT_NOTE, "epochs": epochs,
-           "seed": args.seed, "threads": 2, "device": "cpu", "sets": sets}
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(args.out / "cv.json", doc)
-    write_text_atomic(args.out / "cv.md", markdown(sets, joints, doc))
-    for name, res in sets.items():
-        plot_curves(name, res, args.out / f"curves_{name}.png")
+        write_results(args.out, sets, joints, kinds, skipped, epochs, args.seed, time.time() - t0)
     for name, res in sets.items():
         r = res["key_ratio"]
         if r:
             print(f"{name}: {r['best_hybrid']} / {r['best_identified_prior']} = {r['ratio']:.3f}")
-    print(f"wrote {args.out} ({doc['seconds']:.0f} s)")
+    print(f"wrote {args.out} ({time.time() - t0:.0f} s)")
     return 0
 
 
