@@ -22,6 +22,7 @@ Writes ``results/cv.json``, ``results/cv.md`` and ``results/curves_<set>.png`` (
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -342,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="N for every set, or set=N,...")
     ap.add_argument("--folds", type=int, default=None, help="run only the first N folds of each set")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--keep", action="store_true",
+                    help="keep the sets of an existing OUT/cv.json that this run does not redo")
     args = ap.parse_args(argv)
     arm = load_arm("baxter", side="left")
     joints = list(arm.short_joint_names)
@@ -355,10 +358,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"skipping prior {k}: {v}")
     t0 = time.time()
     sets: dict[str, Any] = {}
+    kept: dict[str, Any] = {}
+    if args.keep and (args.out / "cv.json").is_file():
+        old = json.loads((args.out / "cv.json").read_text())
+        kept = {k: v for k, v in old["sets"].items() if k not in names}
+        epochs.update({k: old["epochs"][k] for k in kept})
+        COMPAT_NOTE.extend(n for n in old.get("compat", []) if n not in COMPAT_NOTE)
     for name in names:  # results written after each set: a cut-short run keeps the finished sets
         sets[name] = run_set(arm, name, args.data, kinds, epochs[name], args.seed, args.folds)
         sets[name]["key_ratio"] = key_ratio(sets[name]["summary"])
-        write_results(args.out, sets, joints, kinds, skipped, epochs, args.seed, time.time() - t0)
+        both = {k: (sets | kept)[k] for k in SETS if k in sets or k in kept}
+        write_results(args.out, both, joints, kinds, skipped, epochs, args.seed, time.time() - t0)
     for name, res in sets.items():
         r = res["key_ratio"]
         if r:
