@@ -77,51 +77,6 @@ def set_folds(name: str, data_root: Path = DATA_ROOT) -> list[list[Path]]:
 
 # --- identified priors on this branch --------------------------------------------------------
 
-COMPAT_NOTE: list[str] = []
-
-
-def install_identified_compat() -> None:
-    """Before the identification branch is merged, ``choice.fit_prior`` passes ``kind=`` to a
-    ``fit_identified_prior`` that takes none, and ``IdentifiedPrior`` has no ``to_dict`` /
-    ``from_dict`` for ``build_prior``: give this process both, for the ``identified`` kind only
-    (the same friction/offset/spring fit; nothing in the library is changed). A no-op once the
-    library has them."""
-    import dataclasses
-    import inspect
-
-    from ifl_hybrid.prior import identified as ident
-    from ifl_hybrid.prior.spring import S1Spring
-
-    if "kind" in inspect.signature(ident.fit_identified_prior).parameters:
-        return
-    if not hasattr(ident.IdentifiedPrior, "to_dict"):
-        def to_dict(self):
-            d = {"kind": self.name, "viscous": self.viscous.tolist(), "coulomb": self.coulomb.tolist(),
-                 "bias": self.bias.tolist()}
-            d["spring"] = None if self.spring is None else dataclasses.asdict(self.spring)
-            return d
-
-        def from_dict(cls, arm, d):
-            spring = None if d.get("spring") is None else S1Spring(**d["spring"])
-            return cls(arm, np.array(d["viscous"], float), np.array(d["coulomb"], float),
-                       np.array(d["bias"], float), spring, str(d["kind"]))
-
-        ident.IdentifiedPrior.to_dict = to_dict  # type: ignore[attr-defined]
-        ident.IdentifiedPrior.from_dict = classmethod(from_dict)  # type: ignore[attr-defined]
-    original = ident.fit_identified_prior
-
-    def fit_identified_prior(arm, trajectories, kind="identified", spring=None):
-        if kind != "identified":
-            raise NotImplementedError(f"prior kind {kind!r} is not identifiable on this branch "
-                                      "(fit_identified_prior takes no kind)")
-        return original(arm, trajectories, spring=spring)
-
-    ident.fit_identified_prior = fit_identified_prior
-    COMPAT_NOTE.append("this branch's fit_identified_prior takes no kind and IdentifiedPrior has no "
-                       "to_dict/from_dict: the script supplied them in-process for 'identified' (same fit); "
-                       "'identified-rbd' raises NotImplementedError")
-
-
 def probe_priors(arm, kinds: list[str], traj) -> tuple[list[str], dict[str, str]]:
     """The kinds that fit (and rebuild) on this branch, and a note for each that does not."""
     ok, skipped = [], {}
@@ -192,6 +147,59 @@ def run_fold(arm, name: str, train: list[Path], held: list[Path], kinds: list[st
     return rows
 
 
+FEDERATED: dict[str, Any] = {"strategies": [], "models": [], "rounds": {}, "local_epochs": 2, "clients_per_round": 4}
+"""The federated rows' regime (filled by main): each training file of the fold a client, 4 of them per
+round, 2 local epochs; rounds per set chosen so that passes per sample equal the centralised epochs."""
+
+
+def run_federated_fold(name: str, train: list[Path], held: list[Path], variants: list[tuple[str, dict]],
+                       rounds: int, seed: int, work: Path) -> dict[str, Any]:
+    """FedAvg / FedCubeNQ rows of one fold on Flower's simulation: the fold's training files are the
+    clients (pool ``files``), the held-out fold's files the test set the server scores the final global
+    model on. An identified prior is identified in round 0 from the clients' summed statistics."""
+    import shutil
+
+    from ifl_hybrid.federated.runner import federated_config, run_federated_batch
+
+    folder = work / f"{name}-fold"
+    shutil.rmtree(folder, ignore_errors=True)
+    for sub, files in (("train", train), ("test", held)):
+        (folder / sub).mkdir(parents=True)
+        for f in files:
+            (folder / sub / f.name).symlink_to(f)
+    fed = FEDERATED
+    cfgs = []
+    for label, tables in variants:
+        cfgs.append((label, federated_config(
+            **tables, data_dir=str(folder), pool="files", rounds=rounds, local_epochs=fed["local_epochs"],
+            clients_per_round=min(fed["clients_per_round"], len(train)), seed=seed, eval_every=rounds,
+            out=str(work / "runs" / label.replace(" ", "-")), threads=2, client_cpus=2.0, validate=True,
+            max_weight=0, file_rate=RATE_HZ)))
+    t0 = time.time()
+    outcomes = run_federated_batch([(c, False) for _, c in cfgs], force=True)
+    rows: dict[str, Any] = {}
+    for (label, cfg), res in zip(cfgs, outcomes, strict=True):
+        if isinstance(res, Exception):
+            raise res
+        from ifl_hybrid.federated.state import load_state
+
+        st = load_state(cfg.fed.out)
+        windows = [sum(r["windows"]) for r in st.rows if r.get("windows")]
+        steps = sum(math.ceil(w / cfg.train.batch_size) for r in st.rows for w in (r.get("windows") or [])
+                    ) * cfg.train.epochs
+        curve = [{"round": r["round"], "val_mean_mae": r.get("val_mean_mae")} for r in st.rows]
+        rows[label] = {"kind": cfg.model.kind, "prior": cfg.prior.kind if cfg.model.kind == "hybrid" else None,
+                       "strategy": cfg.fed.strategy, **_report(res["test"], list(res["test"]["mae"])),
+                       "rounds": res["rounds"], "local_epochs": cfg.train.epochs, "clients": len(train),
+                       "clients_per_round": cfg.fed.clients_per_round, "client_steps_total": steps,
+                       "window_passes": int(sum(windows)) * cfg.train.epochs, "round_curve": curve,
+                       "seconds": round(res.get("total_s") or 0.0, 1)}
+        print(f"  {name} {label:24s} held-out {res['test']['mean_mae']:.4f} N m; {res['rounds']} rounds x "
+              f"{cfg.train.epochs} local epochs, {steps} client steps", flush=True)
+    print(f"  {name} federated rows: {time.time() - t0:.0f} s", flush=True)
+    return rows
+
+
 def run_set(arm, name: str, data_root: Path, kinds: list[str], epochs: int, seed: int,
             max_folds: int | None) -> dict[str, Any]:
     folds = set_folds(name, data_root)
@@ -204,12 +212,26 @@ def run_set(arm, name: str, data_root: Path, kinds: list[str], epochs: int, seed
         train = [p for p in files if p not in held]
         print(f"{name} fold {i}: held out {[p.name for p in held]}", flush=True)
         t0 = time.time()
-        rows = run_fold(arm, name, sorted(train, key=lambda p: p.name), held, kinds, epochs, seed)
+        train = sorted(train, key=lambda p: p.name)
+        rows = run_fold(arm, name, train, held, kinds, epochs, seed)
+        if FEDERATED["strategies"]:
+            import tempfile
+
+            variants = [(f"{s} {m}", {"strategy": s, **_model_tables(m)})
+                        for s in FEDERATED["strategies"] for m in FEDERATED["models"]]
+            with tempfile.TemporaryDirectory(prefix="real-cv-") as work:
+                rows |= run_federated_fold(name, train, held, variants, FEDERATED["rounds"][name], seed, Path(work))
         out["fold_results"].append({"fold": i, "train_files": sorted(p.name for p in train),
                                     "held_out_files": [p.name for p in held], "seconds": round(time.time() - t0, 1),
                                     "models": rows})
     out["summary"] = summarise(out["fold_results"], list(arm.short_joint_names))
     return out
+
+
+def _model_tables(label: str) -> dict[str, Any]:
+    """``brnn`` or ``hybrid KIND`` -> the flat keys of that model (and prior)."""
+    kind, _, prior = label.partition(" ")
+    return {"model": kind} | ({"prior": prior} if prior else {})
 
 
 def summarise(fold_results: list[dict], joints: list[str]) -> dict[str, Any]:
@@ -223,6 +245,9 @@ def summarise(fold_results: list[dict], joints: list[str]) -> dict[str, Any]:
              "mean_mae": float(means.mean()), "mean_mae_std": float(means.std(ddof=1)) if len(rs) > 1 else 0.0,
              "mean_mae_min": float(means.min()), "mean_mae_max": float(means.max()),
              "fold_mean_mae": means.tolist()}
+        if "strategy" in rs[0]:
+            s.update(rounds=rs[0]["rounds"], local_epochs=rs[0]["local_epochs"],
+                     client_steps=[r["client_steps_total"] for r in rs], seconds=[r["seconds"] for r in rs])
         if "epochs" in rs[0]:
             s.update(epochs=rs[0]["epochs"], steps=[r["steps"] for r in rs], seconds=[r["seconds"] for r in rs],
                      train_windows=[r["train_windows"] for r in rs], val_best_epoch=[r["val_best_epoch"] for r in rs],
@@ -242,6 +267,18 @@ def key_ratio(summary: dict) -> dict[str, Any] | None:
     return {"best_hybrid": h, "best_hybrid_mae": hyb[h], "best_identified_prior": p,
             "best_identified_prior_mae": ident[p], "ratio": hyb[h] / ident[p], "goal": 0.6,
             "met": hyb[h] / ident[p] <= 0.6}
+
+
+def federated_vs_central(summary: dict) -> dict[str, Any]:
+    """Each federated model's fold-averaged MAE over the same model trained centrally (goal <= 1.15)."""
+    out = {}
+    for lab, v in summary.items():
+        strategy, _, model = lab.partition(" ")
+        if strategy in ("fedavg", "fedcubenq", "fedprox", "fedcube") and model in summary:
+            r = v["mean_mae"] / summary[model]["mean_mae"]
+            out[lab] = {"central": model, "federated_mae": v["mean_mae"], "central_mae": summary[model]["mean_mae"],
+                        "ratio": r, "met": r <= 1.15}
+    return out
 
 
 def markdown(sets: dict, joints: list[str], doc: dict) -> str:
@@ -264,6 +301,9 @@ def markdown(sets: dict, joints: list[str], doc: dict) -> str:
         for lab, s in summ.items():
             folds = ", ".join(f"{v:.3f}" for v in s["fold_mean_mae"])
             extra = " | | |"
+            if "rounds" in s:
+                extra = (f" | {s['rounds']} rounds x {s['local_epochs']} local epochs | "
+                         f"{int(np.mean(s['client_steps']))} (clients) | {np.mean(s['seconds']):.0f} |")
             if "epochs" in s:
                 ep = ",".join(str(e) for e in s["val_best_epoch"])
                 extra = (f" | {s['val_final']:.3f} / {s['val_best']:.3f} ({ep}) | {s['steps'][0]} "
@@ -271,6 +311,9 @@ def markdown(sets: dict, joints: list[str], doc: dict) -> str:
             md.append(f"| {lab} | " + " | ".join(f"{s['mae'][j]:.3f}" for j in joints)
                       + f" | **{s['mean_mae']:.4f}** +- {s['mean_mae_std']:.4f} [{s['mean_mae_min']:.3f}, "
                         f"{s['mean_mae_max']:.3f}] | {folds}" + extra)
+        for lab, f in (res.get("federated_vs_central") or {}).items():
+            md.append(f"\n{lab} / {f['central']}: {f['federated_mae']:.4f} / {f['central_mae']:.4f} = "
+                      f"**{f['ratio']:.3f}** (goal <= 1.15: {'met' if f['met'] else 'not met'})")
         r = res.get("key_ratio")
         if r:
             md += ["", f"Best hybrid / best identified prior: {r['best_hybrid']} {r['best_hybrid_mae']:.4f} / "
@@ -323,7 +366,7 @@ def write_results(out: Path, sets: dict, joints: list[str], kinds: list[str], sk
            "protocol": ("leave-files-out CV on the training files (test files excluded, never read); folds: sorted "
                         "names, file i in fold i mod k; every model fitted/trained on the other folds, scored on "
                         "the fold at every window centre; fixed epochs, final model scored"),
-           "priors": kinds, "skipped_priors": skipped, "compat": COMPAT_NOTE,
+           "priors": kinds, "skipped_priors": skipped, "federated": FEDERATED,
            "epochs": {k: v for k, v in epochs.items() if k in sets}, "seed": seed, "threads": 2, "device": "cpu",
            "sets": sets}
     out.mkdir(parents=True, exist_ok=True)
@@ -343,6 +386,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="N for every set, or set=N,...")
     ap.add_argument("--folds", type=int, default=None, help="run only the first N folds of each set")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--federated", default="fedavg,fedcubenq", help="strategies of the federated rows ('' for none)")
+    ap.add_argument("--federated-models", default="brnn,hybrid identified-rbd",
+                    help="models of the federated rows: brnn, hybrid KIND")
     ap.add_argument("--keep", action="store_true",
                     help="keep the sets of an existing OUT/cv.json that this run does not redo")
     args = ap.parse_args(argv)
@@ -350,8 +396,15 @@ def main(argv: list[str] | None = None) -> int:
     joints = list(arm.short_joint_names)
     names = [s for s in args.sets.split(",") if s]
     epochs = _epochs(args.epochs)
+    FEDERATED["strategies"] = [x for x in args.federated.split(",") if x]
+    FEDERATED["models"] = [x for x in args.federated_models.split(",") if x]
+    # passes per sample equal to the centralised epochs: each round trains 4 of the fold's clients
+    # (their share of the data) for 2 local epochs
+    for name in names:
+        n_clients = len(training_files(name, args.data)) - len(set_folds(name, args.data)[0])
+        share = min(FEDERATED["clients_per_round"], n_clients) / n_clients
+        FEDERATED["rounds"][name] = max(1, round(epochs[name] / (FEDERATED["local_epochs"] * share)))
     wanted = [k for k in args.priors.split(",") if k]
-    install_identified_compat()
     probe = load_trajectory(training_files(names[0], args.data)[0], rate_hz=RATE_HZ)
     kinds, skipped = probe_priors(arm, wanted, with_ddq(probe, DataConfig().ddq))
     for k, v in skipped.items():
@@ -363,10 +416,10 @@ def main(argv: list[str] | None = None) -> int:
         old = json.loads((args.out / "cv.json").read_text())
         kept = {k: v for k, v in old["sets"].items() if k not in names}
         epochs.update({k: old["epochs"][k] for k in kept})
-        COMPAT_NOTE.extend(n for n in old.get("compat", []) if n not in COMPAT_NOTE)
     for name in names:  # results written after each set: a cut-short run keeps the finished sets
         sets[name] = run_set(arm, name, args.data, kinds, epochs[name], args.seed, args.folds)
         sets[name]["key_ratio"] = key_ratio(sets[name]["summary"])
+        sets[name]["federated_vs_central"] = federated_vs_central(sets[name]["summary"])
         both = {k: (sets | kept)[k] for k in SETS if k in sets or k in kept}
         write_results(args.out, both, joints, kinds, skipped, epochs, args.seed, time.time() - t0)
     for name, res in sets.items():
