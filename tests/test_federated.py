@@ -325,3 +325,15 @@ def test_round_lines_stay_short_with_long_client_names(data, tmp_path, capsys):
                      "client_busy_s": 1.2, "client_train_busy_s": 1.0, "test_mean_mae": 0.5})
     line = capsys.readouterr().out.strip()
     assert line.startswith("round 3/10") and len(line) < 250
+
+
+def test_ray_noise_is_filtered_and_colours_stripped_off_a_terminal():
+    from ifl_hybrid.federated.quiet import clean_line
+
+    noise = ("\x1b[33m(raylet)\x1b[0m Task ClientAppActor.terminate failed. There are 1 retries remaining, so the "
+             "task will be retried.\n")
+    assert clean_line(noise, True) is None
+    assert clean_line("[2026-12-15 E 1 2] task_manager.cc:1224: Failed to push error to driver for task 16\n",
+                      False) is None
+    assert clean_line("\x1b[91mERROR\x1b[0m: round 3: rejected c1\n", True) == "ERROR: round 3: rejected c1\n"
+    assert clean_line("\x1b[91mERROR\x1b[0m: x\n", False) == "\x1b[91mERROR\x1b[0m: x\n"

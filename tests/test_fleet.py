@@ -134,7 +134,7 @@ def test_a_fleet_without_test_folder_needs_test_files(fleet, tmp_path):
 
 
 @pytest.mark.slow
-def test_federate_a_fleet_end_to_end(fleet, tmp_path, capsys):
+def test_federate_a_fleet_end_to_end(fleet, tmp_path, capfd):
     """The README's command on the fleet: round 0 identifies the rigid-body prior from the robots'
     summed statistics (equal to the centralised fit on all their files), then 2 rounds of FedCubeNQ."""
     run = tmp_path / "run"
@@ -142,8 +142,9 @@ def test_federate_a_fleet_end_to_end(fleet, tmp_path, capsys):
                "--prior", "identified-rbd", "--rounds", "2", "--clients-per-round", "3", "--eval-every", "2",
                "--out", str(run), "--hidden", "4", "--local-epochs", "1", "--batch-size", "512", "--client-cpus", "1",
                "--threads", "1"])
-    out = capsys.readouterr().out
+    out, err = capfd.readouterr()
     assert rc == 0, out
+    assert "\x1b[" not in out + err and "task_manager" not in err and "terminate failed" not in err, err
     assert "done: 2 rounds" in out and "round 0: identified-rbd prior identified from 3 clients' statistics" in out
     from ifl_hybrid.checkpoint import load_checkpoint
     from ifl_hybrid.prior.choice import PriorConfig, fit_prior

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import sys
 import time
 import tomllib
 import warnings
@@ -192,11 +193,17 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False
     from ifl_hybrid.federated.server_app import make_server_app
 
     logging.getLogger("flwr").setLevel(logging.INFO if first.fed.verbose else logging.ERROR)
+    from flwr.common.logger import update_console_handler
+
+    from ifl_hybrid.federated.quiet import filtered_stderr
+
+    update_console_handler(colored=sys.stderr.isatty())  # no raw colour codes in a log file
     warnings.filterwarnings("ignore", message="Tip: In future versions of Ray", category=FutureWarning)
     failures: dict[int, IflHybridError] = {}
-    run_simulation(server_app=make_server_app(runs, started=started, failures=failures), client_app=client_app,
-                   num_supernodes=len(pool), backend_config=backend_config(first),  # type: ignore[arg-type]
-                   verbose_logging=first.fed.verbose)
+    with filtered_stderr(enabled=not first.fed.verbose):
+        run_simulation(server_app=make_server_app(runs, started=started, failures=failures), client_app=client_app,
+                       num_supernodes=len(pool), backend_config=backend_config(first),  # type: ignore[arg-type]
+                       verbose_logging=first.fed.verbose)
     out: list[dict[str, Any] | IflHybridError] = []
     for i, (cfg, _) in enumerate(runs):
         try:
