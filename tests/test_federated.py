@@ -337,3 +337,38 @@ def test_ray_noise_is_filtered_and_colours_stripped_off_a_terminal():
                       False) is None
     assert clean_line("\x1b[91mERROR\x1b[0m: round 3: rejected c1\n", True) == "ERROR: round 3: rejected c1\n"
     assert clean_line("\x1b[91mERROR\x1b[0m: x\n", False) == "\x1b[91mERROR\x1b[0m: x\n"
+
+
+@pytest.mark.slow
+def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(data, tmp_path):
+    """`ifl-hybrid federate ... 2>&1 | tee log` and Ctrl-C: the signal ends tee too, so the interrupt
+    hint meets a broken pipe; the command must still leave with 130 at once (it used to hang ~90 s)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "ifl_hybrid", "federate", "--data", str(data), "--pool", "o70", "--rounds", "50",
+           "--clients-per-round", "2", "--out", str(tmp_path / "run"), *TINY]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    assert proc.stdout is not None
+    deadline = time.time() + 120
+    while time.time() < deadline:  # wait until a round has run: Ray and the clients are up
+        line = proc.stdout.readline().decode()
+        if line.startswith("round 1/50"):
+            break
+    else:
+        proc.kill()
+        pytest.fail("no round within 120 s")
+    proc.stdout.close()  # the pipe's reader is gone, as tee after Ctrl-C
+    t0 = time.time()
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        rc = proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail("federate did not exit within 30 s of Ctrl-C with a broken pipe")
+    assert rc == 130 and time.time() - t0 < 30
+    assert load_state(tmp_path / "run").round >= 1  # the finished rounds are kept for --resume

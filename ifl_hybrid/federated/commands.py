@@ -103,9 +103,15 @@ def _federate(args: argparse.Namespace) -> int:
         summary = run_federated(cfg, resume=bool(args.resume), force=args.force)
     except KeyboardInterrupt:
         # Flower's ServerApp thread is not a daemon and would wait for its round's replies:
-        # leave at once; RUN/state.npz holds the last finished round.
-        print(f"interrupted: --resume {fed.out} continues from the last finished round", file=sys.stderr, flush=True)
-        os._exit(130)
+        # leave at once; RUN/state.npz holds the last finished round. Under `| tee` the same
+        # Ctrl-C has ended the pipe's reader: the hint may not be writable, the exit must not wait.
+        try:
+            print(f"interrupted: --resume {fed.out} continues from the last finished round", file=sys.stderr,
+                  flush=True)
+        except OSError:
+            pass
+        finally:
+            os._exit(130)
     test, prior = summary["test"], summary.get("prior_test") or {}
     print(f"done: {summary['rounds']} rounds; test mean MAE {test['mean_mae']:.4f} N m "
           f"({prior.get('name', 'prior')}: {prior.get('mean_mae', float('nan')):.4f} N m); "
