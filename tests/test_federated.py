@@ -167,15 +167,18 @@ def test_faults_injected_are_survived(data, tmp_path, capsys):
 
     table = list(csv.DictReader((run / "metrics.csv").open()))
     assert [t["round"] for t in table] == ["1", "2", "3"] and table[2]["test_mean_mae"] != ""
-    assert table[2]["rejected"] == "spiral_p15_t140:error;spiral_p60_t140:cube-outside" or "cube-outside" in table[2][
-        "rejected"]
+    assert table[2]["rejected"] == "random_p60_t140:error;spiral_p60_t140:cube-outside"  # clients 14, 15
     summary = json.loads((run / "summary.json").read_text())
     assert summary["rejected"] == {"error": 1, "crash": 1, "shape": 1, "non-finite": 1, "cube-outside": 1}
     assert summary["rounds"] == 3 and summary["skipped_rounds"] == []
     from ifl_hybrid.checkpoint import load_checkpoint
 
-    model = load_checkpoint(run / "model")
-    assert model is not None
+    ck = load_checkpoint(run)  # the run folder reads as its final global model
+    final = load_state(run).arrays
+    state = ck.model.state_dict()
+    assert set(state) == set(final)
+    for k, v in final.items():
+        np.testing.assert_array_equal(state[k].numpy(), v)  # the checkpoint holds the last round's weights
 
 
 @pytest.mark.slow
