@@ -147,7 +147,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--joints", help="comma-separated chain joint names, base to tip (with --urdf)")
     p.add_argument("--tip", help="end-effector frame (with --urdf)")
     p.add_argument("--fit-on", nargs="+", default=[], metavar="FILE_OR_DIR",
-                   help="training files for the identified priors (friction, bias, s1 spring; and base inertial parameters)")
+                   help="training files for the identified priors (friction, bias, s1 spring; "
+                        "and base inertial parameters)")
     p.add_argument("--rate", type=float, default=None, help="sampling rate of the files in Hz, when not recorded")
     p.add_argument("--downsample", type=int, default=1, help="keep every k-th row (5: 500 Hz -> 100 Hz)")
     p.add_argument("--out", type=Path, help="write the figures as JSON (and a PNG bar chart beside it)")

@@ -25,7 +25,7 @@ def package_version() -> str:
         from importlib.metadata import version
 
         return version("ifl_hybrid")
-    except Exception:  # noqa: BLE001 - not installed: running from a source tree
+    except Exception:  # not installed: running from a source tree
         from ifl_hybrid import __version__
 
         return __version__

@@ -43,7 +43,7 @@ def _toml_value(v: object) -> str:
     return json.dumps(v) if not isinstance(v, bool) else str(v).lower()
 
 
-def _write_tables(path, tables) -> None:  # noqa: ANN001
+def _write_tables(path, tables) -> None:
     lines = []
     for t, sub in tables.items():
         lines.append(f"[{t}]")

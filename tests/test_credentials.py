@@ -46,7 +46,8 @@ def test_files_flower_accepts_and_a_verifying_certificate(tmp_path):
         assert isinstance(private, ec.EllipticCurvePrivateKey) and isinstance(public, ec.EllipticCurvePublicKey)
         assert uses_nist_ec_curve(public) and private.curve.name == "secp384r1"
         assert try_load_public_key(keys.public) == public_key_to_bytes(private.public_key())
-        assert keys.public.read_text().startswith("ecdsa-sha2-nistp384 ") and keys.public.read_text().strip().endswith(name)
+        assert keys.public.read_text().startswith("ecdsa-sha2-nistp384 ")
+        assert keys.public.read_text().strip().endswith(name)
         seen.add(keys.public.read_text())
     assert len(seen) == 2
 

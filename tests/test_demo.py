@@ -31,6 +31,6 @@ def test_readme_snippet_runs(valencia_dir, monkeypatch):
     assert code is not None
     monkeypatch.chdir(Path(__file__).resolve().parents[1])
     scope: dict[str, object] = {}
-    exec(compile(code.group(1), "README.md", "exec"), scope)  # noqa: S102 - the README's own snippet
+    exec(compile(code.group(1), "README.md", "exec"), scope)  # the README's own snippet
     tau = scope["tau_prior"]
     assert tau.shape[1] == 7 and tau.shape[0] > 1000  # type: ignore[attr-defined]

@@ -100,7 +100,8 @@ def test_time_and_row_errors_keep_their_messages():
             parse_ddq(spec).estimate(dq, time=t, source="arm.csv")
         with pytest.raises(DataFormatError, match="no time column and no sampling rate"):
             parse_ddq(spec).estimate(dq)
-    with pytest.raises(DataFormatError, match=r"short: 15 rows is fewer than the 21-sample derivative window at 100 Hz"):
+    with pytest.raises(DataFormatError,
+                       match=r"short: 15 rows is fewer than the 21-sample derivative window at 100 Hz"):
         parse_ddq("savgol:2:0.21").estimate(np.zeros((15, 2)), rate_hz=100.0, source="short")
     with pytest.raises(DataFormatError, match="short: 4 rows is fewer than the 5-sample"):
         parse_ddq("spline:4").estimate(np.zeros((4, 2)), rate_hz=100.0, source="short")

@@ -110,4 +110,5 @@ def test_train_on_a_log_at_200_04_hz_resamples_and_says_so(known_motion, tmp_pat
     assert len(lines) == 1, out
     assert re.fullmatch(rf"{re.escape(str(log))}: resampled from 200\.0\d* Hz to 100 Hz \(anti-aliased at 40 Hz\)",
                         lines[0]), lines[0]
-    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["validation"]["blocks"].keys() == {"log", "exact"}
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["validation"]["blocks"].keys() == {"log", "exact"}

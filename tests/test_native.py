@@ -153,4 +153,4 @@ def test_packaged_source_is_the_cpp_file():
     from ifl_hybrid.native import bigru_source
 
     cpp = Path(bigru_source.__file__).with_name("bigru.cpp")
-    assert cpp.is_file() and bigru_source.BIGRU_CPP == cpp.read_text()
+    assert cpp.is_file() and cpp.read_text() == bigru_source.BIGRU_CPP

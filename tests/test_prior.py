@@ -57,7 +57,8 @@ def test_identification_recovers_known_friction_and_spring(left_arm):
     fc = np.array([0.6, 1.0, 0.4, 0.5, 0.15, 0.1, 0.08])
     bias = np.array([0.2, 0.0, -0.3, 0.1, 0.05, -0.02, 0.01])
     true_spring = S1Spring(k=8.5, offset=0.05)
-    tau = RigidBodyPrior(left_arm, true_spring).torque(q, dq, ddq) + fv * dq + fc * np.tanh(dq / COULOMB_SMOOTHING) + bias
+    tau = (RigidBodyPrior(left_arm, true_spring).torque(q, dq, ddq) + fv * dq + fc * np.tanh(dq / COULOMB_SMOOTHING)
+           + bias)
     traj = Trajectory(q, dq, tau, 100.0, left_arm.short_joint_names, ddq=ddq, source="synthetic")
     ident = fit_identified_prior(left_arm, [traj], ridge=0.0)  # no pull toward the nominal values
     np.testing.assert_allclose(ident.viscous, fv, atol=1e-6)

@@ -52,7 +52,7 @@ def s1_spring_expr(spring: S1Spring, q_s1: Any) -> Any:
     return -spring.lever * force * ca.sin(ca.atan(a / b) + q) / 1000.0
 
 
-def _dm(t) -> ca.DM:  # noqa: ANN001 - a torch tensor
+def _dm(t) -> ca.DM:  # a torch tensor
     return ca.DM(t.detach().double().cpu().numpy())
 
 
@@ -136,7 +136,7 @@ class CasadiModel:
         One ``Function.map`` (serial: the Pinocchio callbacks are not thread-safe) per chunk of windows.
         """
         N, L, n = np.shape(q)
-        if L != self.window or n != self.n:
+        if L != self.window or n != self.n:  # noqa: SIM300 - L is the window length, not a constant
             raise ConfigError(f"{self.name}: windows must be (N, {self.window}, {self.n}), got {np.shape(q)}")
         out = {k: np.empty((N, n)) for k in OUT_NAMES}
         maps: dict[int, ca.Function] = {}

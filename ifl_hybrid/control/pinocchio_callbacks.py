@@ -32,7 +32,7 @@ _IN = {"rnea": ("q", "v", "a"), "aba": ("q", "v", "tau")}
 _OUT = {"rnea": "tau", "aba": "a"}
 
 
-def _columns(buffers, n: int) -> list[np.ndarray]:  # noqa: ANN001 - tuple of memoryviews
+def _columns(buffers, n: int) -> list[np.ndarray]:  # tuple of memoryviews
     """Input buffers as (n,) arrays (a null buffer, an input CasADi left out, reads as zeros)."""
     return [np.zeros(n) if b is None else np.frombuffer(b, dtype=np.float64, count=n) for b in buffers]
 
@@ -76,7 +76,7 @@ class _Jacobian(ca.Callback):
         d_q, d_v, d_x = (np.array(b) for b in blocks)
         return [d_q, d_v, np.triu(d_x) + np.triu(d_x, 1).T]     # M (RNEA) or M^-1 (ABA): symmetric
 
-    def eval_buffer(self, arg, res) -> int:  # noqa: ANN001
+    def eval_buffer(self, arg, res) -> int:
         for out, block in zip(res, self._compute(*_columns(arg[:3], self.n)), strict=True):
             if out is not None:                                 # None: a block nobody asked for
                 np.frombuffer(out, dtype=np.float64, count=self.n * self.n)[:] = block.ravel(order="F")
@@ -127,7 +127,7 @@ class _Dynamics(ca.Callback):
         self._jac = _Jacobian(self.model, self.kind, name, inames, onames, opts)
         return self._jac
 
-    def eval_buffer(self, arg, res) -> int:  # noqa: ANN001
+    def eval_buffer(self, arg, res) -> int:
         np.frombuffer(res[0], dtype=np.float64, count=self.n)[:] = self._dyn(*_columns(arg, self.n))
         return 0
 

@@ -177,7 +177,7 @@ class DdqEstimator:
         time: np.ndarray | None = None,
         source: str = "<array>",
     ) -> np.ndarray:
-        """ddq (T, n) rad/s^2 from dq (T, n) rad/s.
+        """Estimate ddq (T, n) rad/s^2 from dq (T, n) rad/s.
 
         The sampling interval comes from ``time`` (s, shape (T,)) when given, otherwise
         from ``rate_hz`` (Hz). Irregular time stamps are resampled onto a uniform grid at
@@ -192,7 +192,7 @@ class DdqEstimator:
         rate, t = sampling(rate_hz, time, source)
         self.check(rate)
         need = self.min_rows(rate)
-        if T < need:
+        if T < need:  # noqa: SIM300 - T is the row count, not a constant
             raise DataFormatError(
                 f"{source}: {T} rows is fewer than the {need}-sample derivative window at {rate:g} Hz (--ddq {self})"
             )
@@ -305,7 +305,7 @@ def acceleration_from_velocity(
     source: str = "<array>",
     estimator: DdqEstimator | str | None = None,
 ) -> np.ndarray:
-    """ddq (T, n) rad/s^2 from dq (T, n) rad/s (see :meth:`DdqEstimator.estimate`).
+    """Estimate ddq (T, n) rad/s^2 from dq (T, n) rad/s (see :meth:`DdqEstimator.estimate`).
 
     The estimator is ``estimator`` when given; otherwise a Savitzky-Golay one when
     ``window_s`` (s) or ``order`` is given (the other from the high-rate default);
@@ -321,7 +321,8 @@ def acceleration_from_velocity(
     return estimator.estimate(dq, rate_hz, time, source)
 
 
-def sampling(rate_hz: float | None, time: np.ndarray | None, source: str = "<array>") -> tuple[float, np.ndarray | None]:
+def sampling(rate_hz: float | None, time: np.ndarray | None,
+             source: str = "<array>") -> tuple[float, np.ndarray | None]:
     """(rate in Hz, time stamps or None): the median rate of ``time`` (s, (T,)) when given, else ``rate_hz``.
 
     Raises:

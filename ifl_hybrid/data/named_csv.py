@@ -54,7 +54,8 @@ def read_named_csv(path: str | os.PathLike[str], rate_hz: float | None = None) -
             continue
         parsed = _split_column(h)
         if parsed is None:
-            raise DataFormatError(f"{p}: unknown column {h!r} (expected time, q_<joint>, dq_<joint>, ddq_<joint>, tau_<joint>)")
+            raise DataFormatError(
+                f"{p}: unknown column {h!r} (expected time, q_<joint>, dq_<joint>, ddq_<joint>, tau_<joint>)")
         kind, joint = parsed
         if joint in cols[kind]:
             raise DataFormatError(f"{p}: column {h!r} appears twice")

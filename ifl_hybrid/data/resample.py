@@ -76,7 +76,10 @@ def _time(traj: Trajectory) -> np.ndarray | None:
 
 
 def every_kth(traj: Trajectory, rate_hz: float) -> int | None:
-    """k when keeping every k-th row brings ``traj`` to ``rate_hz`` exactly (see the module docstring), else None."""
+    """The k for which keeping every k-th row brings ``traj`` to ``rate_hz`` exactly, else None.
+
+    See the module docstring.
+    """
     ratio = traj.rate_hz / rate_hz
     k = int(round(ratio))
     if k < 1:

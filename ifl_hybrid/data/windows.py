@@ -5,8 +5,9 @@ model's (100 Hz by default; the simulated dataset is 500 Hz) first gets its
 accelerations at its native rate, then keeps every k-th row when the rate is an
 integer multiple (the paper's protocol), else is resampled, anti-aliased
 (``Trajectory.resample``, :mod:`ifl_hybrid.data.resample`; the prepared trajectory
-records ``resampled_from_hz``). Columns are put in the arm's joint order. For the hybrid model the rigid-body prior torque is
-computed here, once, at every prepared sample: on the client, never in training.
+records ``resampled_from_hz``). Columns are put in the arm's joint order. For the hybrid model
+the rigid-body prior torque is computed here, once, at every prepared sample: on the client,
+never in training.
 
 Windows (``WindowSet``): a window is ``length`` consecutive samples (25 at 100 Hz
 = 250 ms) of [q, dq]; its target is the torque at the centre sample

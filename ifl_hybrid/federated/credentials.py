@@ -19,7 +19,7 @@ Running the command again keeps what exists: it adds keys for new node names, an
 re-issues the server certificate from the same CA when a ``--host`` is new (its old names
 are kept; SuperNodes keep their ``ca.crt``). ``--force`` replaces the CA, the certificate
 and the named nodes' keys.
-"""
+"""  # noqa: E501 - rows of a markdown table cannot be wrapped
 
 from __future__ import annotations
 

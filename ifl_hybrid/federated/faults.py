@@ -19,7 +19,7 @@ puts the client's fault into its round task (``LocalTask.fault``); the client ap
 | ``windows=Q`` | lies about its training windows (default 10^9) |
 | ``forged-cube`` | sends a 2 cm cube 3 m in front of the arm (outside its reach) |
 | ``forged-cube=X,Y,Z,E`` | sends the cube of side E m at corner (X, Y, Z) m (written with ``;``: ``forged-cube=0.5;0.5;0.5;0.01``) |
-"""
+"""  # noqa: E501 - rows of a markdown table cannot be wrapped
 
 from __future__ import annotations
 

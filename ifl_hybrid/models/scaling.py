@@ -88,7 +88,7 @@ class MinMaxScaling:
         return np.concatenate([self.q_low, -np.asarray(self.dq_max)])
 
     def input_range(self) -> np.ndarray:
-        """high - low of the 2n inputs [q, dq], shape (2n,)."""
+        """The span high - low of the 2n inputs [q, dq], shape (2n,)."""
         return np.concatenate([np.subtract(self.q_high, self.q_low), 2 * np.asarray(self.dq_max)])
 
     def residual_max(self) -> np.ndarray:

@@ -84,7 +84,7 @@ class _Problem:
         return phi, float(f)
 
     def slope(self, delta: float) -> float:
-        """d objective / d delta at the optimal phi(delta) (envelope theorem)."""
+        """The derivative d objective / d delta at the optimal phi(delta) (envelope theorem)."""
         phi, _ = self.solve_at(delta)
         c = self.transform(delta) @ phi
         dc = np.zeros_like(c)

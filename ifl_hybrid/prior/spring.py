@@ -52,12 +52,12 @@ class S1Spring:
         return -self.lever * force * np.sin(np.arctan(a / b) + q) / 1000.0
 
     def torque_per_stiffness(self, q_s1: np.ndarray) -> np.ndarray:
-        """d tau / d k: the spring torque is linear in k (used by the identification)."""
+        """The derivative d tau / d k: the spring torque is linear in k (used by the identification)."""
         unit = S1Spring(1.0, self.l0, self.lever, self.anchor_z, self.anchor_x, self.offset)
         return unit.torque(q_s1)
 
     def torque_offset_derivative(self, q_s1: np.ndarray, eps: float = 1e-6) -> np.ndarray:
-        """d tau / d offset, by central differences (rad^-1 N m)."""
+        """The derivative d tau / d offset, by central differences (rad^-1 N m)."""
         plus = S1Spring(self.k, self.l0, self.lever, self.anchor_z, self.anchor_x, self.offset + eps)
         minus = S1Spring(self.k, self.l0, self.lever, self.anchor_z, self.anchor_x, self.offset - eps)
         return (plus.torque(q_s1) - minus.torque(q_s1)) / (2 * eps)

@@ -43,7 +43,7 @@ MIN_MASS_KG = 0.05
 REPO_URDF_DIR = Path(__file__).resolve().parents[2] / "urdf"
 
 
-def arm_links(urdf, side: str) -> list[str]:  # noqa: ANN001 - a yourdfpy.URDF
+def arm_links(urdf, side: str) -> list[str]:  # a yourdfpy.URDF
     """Links downstream of ``<side>_s0`` (the arm's chain and everything fixed to it), in tree order."""
     children: dict[str, list[str]] = {}
     for j in urdf.robot.joints:

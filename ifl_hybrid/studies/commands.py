@@ -26,7 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        ("list", "the variants and which runs are done")):
         v = verbs.add_parser(verb, help=text)
         v.add_argument("study", type=Path, help="study folder (holds study.toml)")
-        v.add_argument("--profile", default="quick", help="quick (this machine), paper (the paper's protocol) or another profile of the study")
+        v.add_argument("--profile", default="quick",
+                       help="quick (this machine), paper (the paper's protocol) or another profile of the study")
         v.add_argument("--seeds", type=int, help="seeds per variant (default: the profile's)")
         if verb == "run":
             v.add_argument("--only", nargs="+", metavar="PATTERN", help="only variants matching these patterns")

@@ -259,7 +259,7 @@ def run_study(study: Study, only: list[str] | None = None, device: str = "auto",
 
 
 def load_results(study: Study) -> dict[str, list[dict[str, Any]]]:
-    """variant name -> its finished runs' result.json, by seed (only seeds < study.seeds)."""
+    """By variant name: its finished runs' result.json, by seed (only seeds < study.seeds)."""
     out: dict[str, list[dict[str, Any]]] = {}
     for v in study.variants:
         rows = []

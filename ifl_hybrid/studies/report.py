@@ -47,7 +47,7 @@ def _stats(values: list[float]) -> dict[str, float | int | None]:
 
 
 def summarise(study: Study, results: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, Any]]:
-    """variant -> per-seed values and their mean/std (learning variants) or tracking figures."""
+    """By variant: per-seed values and their mean/std (learning variants) or tracking figures."""
     out: dict[str, dict[str, Any]] = {}
     for v in study.variants:
         rows = results.get(v.name, [])
@@ -236,8 +236,9 @@ def _markdown(study: Study, summary: dict[str, dict[str, Any]], tests: list[dict
              f"report built at {meta['git_commit']} ({meta['created']}). Device(s): {', '.join(devices) or '-'} "
              f"on {meta['platform']}.", ""]
     ds = study.dataset
-    lines += [f"Dataset: {ds.get('kind', 'sim')}" + (f", {ds.get('path')}" if ds.get("path") else
-                                                    f" (simulated, {study.data_profile} profile, seed {ds.get('seed', 0)})"),
+    lines += [f"Dataset: {ds.get('kind', 'sim')}"
+              + (f", {ds.get('path')}" if ds.get("path") else
+                 f" (simulated, {study.data_profile} profile, seed {ds.get('seed', 0)})"),
               ""]
     learn = [v for v in study.variants if v.method != "tracking"]
     if learn:
@@ -285,10 +286,13 @@ def _claim_numbers(c: dict[str, Any]) -> str:
     if c["kind"] == "less":
         exp = c.get("expected_reduction")
         p = c.get("p")
-        return (f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, reduction {_num(100 * (c.get('reduction') or 0), 1)} %"
-                + (f" (paper {100 * exp:.0f} %)" if exp is not None else "") + (f", p = {p:.3g}" if p is not None else ""))
+        return (f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, "
+                f"reduction {_num(100 * (c.get('reduction') or 0), 1)} %"
+                + (f" (paper {100 * exp:.0f} %)" if exp is not None else "")
+                + (f", p = {p:.3g}" if p is not None else ""))
     if c["kind"] == "close":
-        return f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, gap {_num(100 * (c.get('relative_gap') or 0), 1)} % (within {100 * c['within']:.0f} %)"
+        return (f"{_num(c.get('mae_a'))} vs {_num(c.get('mae_b'))} N m, "
+                f"gap {_num(100 * (c.get('relative_gap') or 0), 1)} % (within {100 * c['within']:.0f} %)")
     means = ", ".join(f"{n} {_num(m)}" for n, m in zip(c["variants"], c["mae"], strict=True))
     if c["kind"] == "stable":
         return f"{means}; spread {_num(100 * (c.get('spread') or 0), 1)} % (within {100 * c['within']:.0f} %)"

@@ -165,8 +165,9 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
     if dataset.get("kind", "sim") not in ("sim", "files"):
         raise ConfigError(f"{path}: [dataset] kind must be sim or files, got {dataset.get('kind')!r}")
     paper = {str(k): dict(v) for k, v in raw.get("paper", {}).items()}
-    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, data_profile, dataset, tuple(variants), paper,
-                 tuple(dict(a) for a in raw.get("anova", [])), tuple(dict(c) for c in raw.get("claims", [])), raw)
+    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, data_profile, dataset, tuple(variants),
+                 paper, tuple(dict(a) for a in raw.get("anova", [])), tuple(dict(c) for c in raw.get("claims", [])),
+                 raw)
 
 
 def _variant(path: Path, name: str, settings: dict[str, Any]) -> Variant:

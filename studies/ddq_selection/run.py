@@ -95,7 +95,8 @@ def cross_validate(arm, trajs: dict[Path, Trajectory], folds: list[list[Path]], 
             file_mae[p.name] = float(np.mean(np.abs(data[p].tau - prd)))
             targets.append(data[p].tau)
             preds.append(prd)
-        fold_mae.append(float(np.mean(np.abs(np.concatenate(targets[-len(held):]) - np.concatenate(preds[-len(held):])))))
+        fold_err = np.concatenate(targets[-len(held):]) - np.concatenate(preds[-len(held):])
+        fold_mae.append(float(np.mean(np.abs(fold_err))))
     rep = error_report(np.concatenate(targets), np.concatenate(preds), arm.short_joint_names)
     return {"spec": spec, "mae": rep["mae"], "mean_mae": rep["mean_mae"], "r2_pooled": rep["r2_pooled"],
             "fold_mean_mae": fold_mae, "file_mean_mae": file_mae}
