@@ -84,7 +84,7 @@ def main() -> None:
     rtf = [r.rtf for r in runs]
     sim_s = len(ticks) * dt
 
-    k = int(round(args.ref_seconds / dt))
+    k = round(args.ref_seconds / dt)
     qd, dqd, _ = motion.sample(ticks[:k])
     t0 = time.perf_counter()
     X = reference(cplant.plant, runs[0].x[0], qd, dqd, ff.motor_velocity[:k], ff.tau[:k], gains, arm.effort_max, dt)

@@ -73,9 +73,9 @@ def format_joint_table(reports: dict[str, Any]) -> str:
                                     f"{np.mean(list(reports[m]['rmse'].values())):.3f}",
                                     f"{reports[m]['r2_pooled']:.3f}")
     ])
-    widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     fmt = ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-           for r in [head] + rows]
+           for r in [head, *rows]]
     fmt.insert(1, "-" * len(fmt[0]))
     return "\n".join(fmt) + "\n(torques in N m; r2 per joint, and the paper's pooled r2 (eq. 6) on the last row)"
 

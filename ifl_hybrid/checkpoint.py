@@ -141,9 +141,9 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
     root = Path(path)
     if not root.is_dir():
         raise DataFormatError(f"{root}: no such checkpoint folder")
-    if not (root / "config.json").is_file() or not (root / "model.pt").is_file():
-        if (root / "model" / "model.pt").is_file():
-            root = root / "model"
+    if ((not (root / "config.json").is_file() or not (root / "model.pt").is_file())
+            and (root / "model" / "model.pt").is_file()):
+        root = root / "model"
     for name in ("model.pt", "config.json"):
         if not (root / name).is_file():
             raise DataFormatError(f"{root}: not a checkpoint (no {name})")

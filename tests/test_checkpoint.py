@@ -74,7 +74,7 @@ def test_mismatched_arm_or_files_are_clear_errors(left_arm, tmp_path):
     # another joint count: the first six joints of the arm only
     urdf = describe_robot("baxter", "left").urdf_path()
     six = load_arm(urdf, joints=list(left_arm.joint_names[:6]), tip_frame="left_w1")
-    with pytest.raises(ConfigError, match="7 joints, arm .* has 6"):
+    with pytest.raises(ConfigError, match=r"7 joints, arm .* has 6"):
         ck.check_arm(six)
     # another scaling
     cfg = json.loads((out / "config.json").read_text())

@@ -77,10 +77,10 @@ def bad_files(tmp_path, left_arm) -> dict[str, Path]:
     row = lines[3].split()
     row[16] = "nan"
     files["nan"] = tmp_path / "nan.csv"
-    files["nan"].write_text("\n".join(lines[:3] + [" ".join(row)] + lines[4:]) + "\n")
+    files["nan"].write_text("\n".join([*lines[:3], " ".join(row), *lines[4:]]) + "\n")
     files["empty"] = tmp_path / "empty.csv"
     files["empty"].write_text("")
-    names = list(left_arm.joint_names[:6]) + ["left_w9"]
+    names = [*left_arm.joint_names[:6], "left_w9"]
     files["joint"] = write_named_csv(tmp_path / "joint.csv", _traj(names), include_ddq=False)
     back = write_named_csv(tmp_path / "back.csv", _traj(list(left_arm.joint_names)), include_ddq=False)
     blines = back.read_text().splitlines()

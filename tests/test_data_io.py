@@ -110,21 +110,21 @@ def test_bad_paper_files(tmp_path):
     twenty = _write(tmp_path, "twenty.csv", "\n".join(" ".join(ln.split()[:20]) for ln in lines) + "\n")
     with pytest.raises(DataFormatError, match=r"twenty.csv: header has 20 columns, expected 21"):
         load_trajectory(twenty)
-    short_row = _write(tmp_path, "short.csv", "\n".join(lines[:5] + [" ".join(lines[5].split()[:20])]) + "\n")
+    short_row = _write(tmp_path, "short.csv", "\n".join([*lines[:5], " ".join(lines[5].split()[:20])]) + "\n")
     with pytest.raises(DataFormatError, match=r"short.csv: row 6 has 20 columns, expected 21"):
         load_trajectory(short_row)
     fields = lines[4].split()
     fields[9] = "nan"
-    nan = _write(tmp_path, "nan.csv", "\n".join(lines[:4] + [" ".join(fields)] + lines[5:]) + "\n")
+    nan = _write(tmp_path, "nan.csv", "\n".join([*lines[:4], " ".join(fields), *lines[5:]]) + "\n")
     with pytest.raises(DataFormatError, match=r"nan.csv: non-finite value in column 10 \(dq_e0\) at row 5"):
         load_trajectory(nan)
     empty = _write(tmp_path, "empty.csv", "")
-    with pytest.raises(DataFormatError, match="empty.csv: empty file"):
+    with pytest.raises(DataFormatError, match=r"empty\.csv: empty file"):
         load_trajectory(empty)
     header_only = _write(tmp_path, "header.csv", lines[0] + "\n")
-    with pytest.raises(DataFormatError, match="header.csv: no data rows"):
+    with pytest.raises(DataFormatError, match=r"header\.csv: no data rows"):
         load_trajectory(header_only)
-    with pytest.raises(DataFormatError, match="missing.csv: no such file"):
+    with pytest.raises(DataFormatError, match=r"missing\.csv: no such file"):
         load_trajectory(tmp_path / "missing.csv")
 
 
@@ -172,7 +172,7 @@ def test_file_of_the_other_arm_is_refused(tmp_path, left_arm, right_arm):
     traj = load_trajectory(path)
     assert traj.meta["arm"] == "right"
     assert RigidBodyPrior(right_arm).torque_trajectory(traj).shape == (60, 7)
-    with pytest.raises(UnknownJointError, match="recorded on the right arm.*use --side right"):
+    with pytest.raises(UnknownJointError, match=r"recorded on the right arm.*use --side right"):
         RigidBodyPrior(left_arm).torque_trajectory(traj)
 
 

@@ -109,7 +109,7 @@ def test_bad_fleet_folders_are_clear_errors(fleet, tmp_path):
     twice = tmp_path / "twice"
     _link(a[0], twice / "r1" / "run.csv")
     _link(a[1], twice / "r1" / "run.txt")
-    with pytest.raises(DataFormatError, match="run.csv and run.txt both give the trajectory name 'run'"):
+    with pytest.raises(DataFormatError, match=r"run\.csv and run\.txt both give the trajectory name 'run'"):
         build_pool("robots", twice)
     (twice / "r1" / "run.txt").unlink()
     (twice / "test").mkdir()

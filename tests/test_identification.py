@@ -141,7 +141,7 @@ def test_to_dict_round_trip_and_other_arm_refused(left_arm, right_arm, plant):
         back = IdentifiedPrior.from_dict(left_arm, json.loads(json.dumps(fit.to_dict())))
         assert back.name == kind and back.fit_info == fit.fit_info
         np.testing.assert_allclose(back.torque(qh, dqh, ddqh), fit.torque(qh, dqh, ddqh), rtol=0, atol=1e-12)
-        with pytest.raises(ConfigError, match="baxter-left.*baxter-right"):
+        with pytest.raises(ConfigError, match=r"baxter-left.*baxter-right"):
             IdentifiedPrior.from_dict(right_arm, fit.to_dict())
         with pytest.raises(ConfigError, match="dynamics"):  # same name, other URDF
             IdentifiedPrior.from_dict(plant, fit.to_dict())
@@ -191,7 +191,7 @@ def test_statistics_of_different_kinds_or_arms_refuse_to_add(left_arm, right_arm
     c = identification_statistics(right_arm, [traj_of(right_arm, q, dq, ddq, left.tau)], "identified")
     with pytest.raises(ConfigError, match="kinds 'identified' and 'identified-rbd'"):
         a + b
-    with pytest.raises(ConfigError, match="arm baxter-left.*arm baxter-right"):
+    with pytest.raises(ConfigError, match=r"arm baxter-left.*arm baxter-right"):
         sum([a, c])
     with pytest.raises(ConfigError, match="from identified statistics"):
         solve_identification([a], left_arm, "identified-rbd")

@@ -99,7 +99,7 @@ def test_hybrid_is_prior_plus_residual(left_arm):
 def test_model_config_errors(left_arm):
     with pytest.raises(ConfigError, match="unknown model kind"):
         ModelConfig("lstm")
-    with pytest.raises(ConfigError, match="model.prior-feature needs the hybrid"):
+    with pytest.raises(ConfigError, match=r"model\.prior-feature needs the hybrid"):
         ModelConfig("brnn", prior_feature=True)
     model = build_model(ModelConfig("brnn"), paper_scaling(left_arm))
     six = PreparedTrajectory("six", np.zeros((30, 6)), np.zeros((30, 6)), np.zeros((30, 6)), 100.0)
@@ -127,7 +127,7 @@ def test_quasi_static_prior_leaves_out_the_inertial_term(left_arm):
     q, dq, ddq = (rng.uniform(-0.5, 0.5, (4, 7)) for _ in range(3))
     np.testing.assert_allclose(prior.torque(q, dq, ddq), full.torque(q, dq, np.zeros_like(ddq)))
     assert prior.name == "prior+spring (ddq=0)"
-    with pytest.raises(ConfigError, match="prior.kind: unknown prior 'nominal-no-acc'"):
+    with pytest.raises(ConfigError, match=r"prior\.kind: unknown prior 'nominal-no-acc'"):
         PriorConfig("nominal-no-acc")
     with pytest.raises(ConfigError, match="needs the prior's fitted parameters"):
         build_model(ModelConfig("hybrid"), s, prior=PriorConfig("identified"))

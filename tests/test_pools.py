@@ -49,7 +49,7 @@ def test_bad_pools(folder, tmp_path):
     with pytest.raises(ConfigError, match="unknown pool 'everything'"):
         build_pool("everything", folder)
     (folder / "spiral_p60_t70.csv").unlink()
-    with pytest.raises(DataFormatError, match="missing spiral_p60_t70.csv"):
+    with pytest.raises(DataFormatError, match=r"missing spiral_p60_t70\.csv"):
         build_pool("all", folder)
     with pytest.raises(DataFormatError, match="dataset folder not found"):
         build_pool("all", tmp_path / "nope")

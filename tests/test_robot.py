@@ -102,12 +102,12 @@ def test_bad_robot_inputs(left_arm, tmp_path):
         load_arm(left_arm.urdf_path, joints=["left_s0", "left_s9"], tip_frame="left_gripper")
     with pytest.raises(UnknownJointError, match="tip frame 'nowhere'"):
         load_arm(left_arm.urdf_path, joints=["left_s0"], tip_frame="nowhere")
-    with pytest.raises(UnknownJointError, match="joints=\\[...\\]"):
+    with pytest.raises(UnknownJointError, match=r"joints=\[\.\.\.\]"):
         load_arm(left_arm.urdf_path)
 
 
 def test_missing_example_robot_data_is_a_clear_error():
     desc = ArmDescription("baxter-left", "example-robot-data-not-installed", "baxter.urdf",
                           ("left_s0",), "left_gripper", "left_arm_mount")
-    with pytest.raises(MissingDependencyError, match="example-robot-data-not-installed.*not installed"):
+    with pytest.raises(MissingDependencyError, match=r"example-robot-data-not-installed.*not installed"):
         desc.urdf_path()

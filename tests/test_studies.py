@@ -82,7 +82,7 @@ def test_variants_resolve_with_precedence_and_bad_keys_are_named(tmp_path):
         load_study(_write(tmp_path / "m", STUDY.replace('"fedcubenq"]', '"fedsgd"]')))
     with pytest.raises(ConfigError, match="tracks model 'nope'"):
         load_study(_write(tmp_path / "t", STUDY.replace('"o70/fedcubenq/hybrid"]', '"nope"]')))
-    with pytest.raises(ConfigError, match="unknown profile 'huge'; .* has: quick, paper"):
+    with pytest.raises(ConfigError, match=r"unknown profile 'huge'; .* has: quick, paper"):
         load_study(tmp_path / "s", "huge")
     with pytest.raises(ConfigError, match="not a study folder"):
         load_study(tmp_path)

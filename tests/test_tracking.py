@@ -111,7 +111,7 @@ def test_gains_must_be_positive(capsys):
     with pytest.raises(ConfigError, match="gain kp must be > 0"):
         PDGains((0.0,) * 7, d.kd, d.dm)
     with pytest.raises(ConfigError, match="gain dm must be > 0"):
-        PDGains(d.kp, d.kd, (-1.0,) + d.dm[1:])
+        PDGains(d.kp, d.kd, (-1.0, *d.dm[1:]))
     assert main(["track", "--motion", "circle", "--kp", "1,2", "--model", "pd"]) == 2
     assert "--kp needs 1 or 7 values" in capsys.readouterr().err
     assert main(["track", "--motion", "circle", "--kd", "0", "--model", "pd"]) == 2

@@ -50,7 +50,7 @@ def test_windows_never_cross_trajectories_and_stride():
     ws = make_windows([a, b], length=25, stride=2)
     assert [s[0] for s in ws.segments] == ["a", "b"]
     for c in ws.centres:
-        seg = [s for s in ws.segments if s[1] <= c < s[2]][0]
+        seg = next(s for s in ws.segments if s[1] <= c < s[2])
         assert seg[1] <= c - 12 and c + 12 < seg[2]
     assert len(ws) == len(range(12, 28, 2)) + len(range(12, 18, 2))
 
@@ -122,7 +122,7 @@ def test_nan_in_training_data_is_a_clear_error(valencia_dir, tmp_path):
     row = src[5].split()
     row[3] = "nan"
     bad = tmp_path / "bad.csv"
-    bad.write_text("\n".join(src[:5] + [" ".join(row)] + src[6:60]) + "\n")
+    bad.write_text("\n".join([*src[:5], " ".join(row), *src[6:60]]) + "\n")
     with pytest.raises(DataFormatError, match=r"bad.csv.*non-finite"):
         load_trajectory(bad)
     q = np.zeros((30, 7))

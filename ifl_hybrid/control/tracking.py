@@ -120,7 +120,7 @@ class Feedforward:
 
 def tick_times(duration: float, dt: float, settle_s: float) -> np.ndarray:
     """Tick times t_k (N,) s from -settle_s to the end of the motion (the last state is at t_N = duration)."""
-    k0, k1 = int(round(settle_s / dt)), int(round(duration / dt))
+    k0, k1 = round(settle_s / dt), round(duration / dt)
     return np.arange(-k0, k1) * dt
 
 

@@ -82,7 +82,7 @@ def savgol_window(rate_hz: float, window_s: float = SAVGOL_WINDOW_S, order: int 
 
 
 def _odd_samples(window_s: float, rate_hz: float) -> int:
-    w = int(round(window_s * rate_hz))
+    w = round(window_s * rate_hz)
     return w + 1 if w % 2 == 0 else w
 
 

@@ -81,7 +81,7 @@ def every_kth(traj: Trajectory, rate_hz: float) -> int | None:
     See the module docstring.
     """
     ratio = traj.rate_hz / rate_hz
-    k = int(round(ratio))
+    k = round(ratio)
     if k < 1:
         return None
     time = _time(traj)

@@ -7,6 +7,7 @@ torque) in N m. ``rate_hz`` is the sampling rate of the rows.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -152,5 +153,5 @@ class Trajectory:
         edges = np.linspace(0, len(self), int(parts) + 1).round().astype(int)
         return [
             self.slice(int(a), int(b), label=f"{self.source}_{i + 1}")
-            for i, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))
+            for i, (a, b) in enumerate(itertools.pairwise(edges))
         ]

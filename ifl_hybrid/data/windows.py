@@ -25,6 +25,7 @@ inside the block, training windows wholly outside it: no window straddles an edg
 
 from __future__ import annotations
 
+import itertools
 import os
 import zlib
 from collections.abc import Sequence
@@ -164,7 +165,7 @@ class PreparedTrajectory:
             raise ConfigError(f"{self.name}: number of parts must be an integer >= 1, got {parts}")
         edges = np.linspace(0, len(self), int(parts) + 1).round().astype(int)
         return [self.slice(int(a), int(b), f"{self.name}_{i + 1}")
-                for i, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
+                for i, (a, b) in enumerate(itertools.pairwise(edges))]
 
 
 def with_ddq(traj: Trajectory, ddq: str = "auto") -> Trajectory:
@@ -283,7 +284,7 @@ def validation_block(n_rows: int, fraction: float, seed: int, name: str) -> tupl
     The start is uniform over the possible positions, drawn from (seed, crc32(name)), so
     it is the same every time for a given run seed and trajectory.
     """
-    size = int(round(fraction * n_rows))
+    size = round(fraction * n_rows)
     if size <= 0:
         return (0, 0)
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32(name.encode())])

@@ -294,7 +294,7 @@ class Coordinator:
         if server_round % self.fed.eval_every == 0 or server_round == self.fed.rounds:
             row["test_mean_mae"] = float(self.evaluate_global()["mean_mae"])
         self.state = ServerState(server_round, {k: np.array(v) for k, v in arrays.items()}, self.fp,
-                                 self.state.rows + [row])
+                                 [*self.state.rows, row])
         save_state(self.out, self.state)
         row["server_s"] = time.perf_counter() - t0
         write_metrics_csv(self.out / METRICS_FILE, self.state.rows)

@@ -204,7 +204,7 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False
         except IflHybridError as exc:
             summary = None
             failures.setdefault(i, exc)
-        out.append(failures[i] if i in failures else summary)  # type: ignore[arg-type]
+        out.append(failures.get(i, summary))  # type: ignore[arg-type]
     return out
 
 

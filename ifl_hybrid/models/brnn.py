@@ -126,7 +126,7 @@ class BiGRUFunction(torch.autograd.Function):
 
     @staticmethod
     def _forward_native(ctx, ops, xa, w_ia, w_hh, b_hh, save):
-        D, S, B, F1 = xa.shape
+        D, S, B, _F1 = xa.shape
         H = w_hh.shape[2]
         hs, sv = _POOL.take((D, S + 1, B, H), xa), _POOL.take((D, S, B, 4 * H), xa)
         ops.bigru_forward(xa, w_ia, w_hh, b_hh, hs, sv)
@@ -239,7 +239,7 @@ class BRNN(nn.Module):
     def forward_directions(self, xd: torch.Tensor) -> torch.Tensor:
         """xd: direction-stacked inputs (2, h + 1, B, F), or (2, h + 1, B, F + 1) whose last column is 1."""
         if xd.shape[-1] == self.n_features:
-            xd = torch.cat([xd, xd.new_ones(xd.shape[:-1] + (1,))], -1)
+            xd = torch.cat([xd, xd.new_ones((*xd.shape[:-1], 1))], -1)
         w_ia = torch.cat([self.weight_ih, self.bias_ih.unsqueeze(-1)], -1)[:, self._perm].transpose(1, 2)
         save = torch.is_grad_enabled() and any(p.requires_grad for p in (self.weight_ih, self.weight_hh))
         # w_ia stays a transposed view (MKL was never slower with it, once 2x faster, than with a copy)

@@ -156,11 +156,11 @@ def simulate_lanes(plant: SEAPlant, ff: Feedforward, lanes: list[list[LaneItem]]
     than the longest hold their last desired point at the end. ``progress`` gets simulated seconds.
     """
     B, n = len(lanes), ff.nominal.n
-    per_rec = int(round(gains.rate_hz / record_hz))
-    sub = int(round(plant.params.rate_hz / gains.rate_hz))
+    per_rec = round(gains.rate_hz / record_hz)
+    sub = round(plant.params.rate_hz / gains.rate_hz)
     n_rec = max(sum(it.rows for it in lane) for lane in lanes)
     n_tick = n_rec * per_rec
-    chunk = max(per_rec, int(round(chunk_s * gains.rate_hz)) // per_rec * per_rec)
+    chunk = max(per_rec, round(chunk_s * gains.rate_hz) // per_rec * per_rec)
     kp, ki, kd, dm = (np.asarray(g, float) for g in (gains.kp, gains.ki, gains.kd, gains.dm))
     tmax, dt_c, lim = ff.nominal.effort_max, 1.0 / gains.rate_hz, gains.integral_limit
     std = np.array([noise.q_std, noise.dq_std, noise.motor_dq_std])[:, None]

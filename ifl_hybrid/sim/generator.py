@@ -10,6 +10,7 @@ of them in one batch (trajectories packed into lanes of similar length), and wri
 from __future__ import annotations
 
 import importlib.metadata
+import itertools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -176,7 +177,7 @@ def pack_lanes(durations: list[float]) -> list[list[int]]:
 
 
 def records(jp: JointPath, record_hz: float) -> int:
-    return int(round(jp.duration * record_hz)) + 1
+    return round(jp.duration * record_hz) + 1
 
 
 def pieces(cfg: SimConfig, planned: list[Planned]) -> list[tuple[int, LaneItem]]:
@@ -188,13 +189,13 @@ def pieces(cfg: SimConfig, planned: list[Planned]) -> list[tuple[int, LaneItem]]
     profiles (quick) are not cut. Each piece draws its noise from its own seeded generator, so a
     trajectory's records do not depend on which other trajectories are simulated with it.
     """
-    piece_rows = int(round(cfg.piece_s * cfg.record_hz))
-    warm = int(round(cfg.warmup_s * cfg.record_hz))
+    piece_rows = round(cfg.piece_s * cfg.record_hz)
+    warm = round(cfg.warmup_s * cfg.record_hz)
     out = []
     for i, p in enumerate(planned):
         n = records(p.joint, cfg.record_hz)
         edges = np.linspace(0, n, -(-n // piece_rows) + 1).round().astype(int)
-        for j, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        for j, (a, b) in enumerate(itertools.pairwise(edges)):
             out.append((i, LaneItem(p.joint, int(b - a), _rng(cfg, p.index, 2, j), int(a), min(int(a), warm))))
     return out
 

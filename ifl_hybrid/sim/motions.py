@@ -61,7 +61,7 @@ class CartesianPath:
 
 
 def _grid(duration: float, rate_hz: float) -> np.ndarray:
-    n = int(round(duration * rate_hz))
+    n = round(duration * rate_hz)
     return np.arange(n + 1) / rate_hz
 
 
@@ -139,7 +139,7 @@ def circle(r_w: float, duration: float, rate_hz: float, ramp_s: float = 1.0) -> 
 def square(duration: float, rate_hz: float, side_m: float = 0.2, speed_m_s: float = 0.27) -> CartesianPath:
     """Laps of a ``side_m`` square (corners at +-side/2 in x and y, z = 0), rest at each vertex."""
     T_side = side_m / speed_m_s
-    n_sides = max(4, int(round(duration / T_side)))
+    n_sides = max(4, round(duration / T_side))
     h = side_m / 2
     corners = np.array([[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]])
     t = _grid(n_sides * T_side, rate_hz)

@@ -127,7 +127,7 @@ class SEAPlant:
         sea = self.K * defl[0] + self.D * defl[1]
         tau_link = sea - self.bl * S[1]
         tau_link[:, self.s1] += self.s1_torque(S[0, :, self.s1])
-        acc = np.empty((2,) + sea.shape)
+        acc = np.empty((2, *sea.shape))
         pin.abaInParallel(1, self._pool, S[0].T, S[1].T, tau_link.T, acc[0].T)
         acc[1] = (tau_motor - sea - self.friction(S[3])) * self._inv_B
         S[1::2] += self.dt * acc                                # velocities first (semi-implicit Euler)

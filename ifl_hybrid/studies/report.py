@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -125,7 +126,7 @@ def judge(claim: dict[str, Any], summary: dict[str, dict[str, Any]], model: str)
         return out | {"verdict": "no results"}
     ms = [float(m) for m in means]  # type: ignore[arg-type]
     if kind == "order":
-        return out | {"verdict": "holds" if all(x < y for x, y in zip(ms, ms[1:], strict=False)) else "does not hold"}
+        return out | {"verdict": "holds" if all(x < y for x, y in itertools.pairwise(ms)) else "does not hold"}
     within = float(claim.get("within", 0.2))
     spread = (max(ms) - min(ms)) / min(ms)
     return out | {"spread": spread, "within": within, "verdict": "holds" if spread <= within else "does not hold"}

@@ -75,7 +75,7 @@ def candidates() -> list[str]:
         except ConfigError:
             continue  # e.g. savgol:4:0.05 is 5 samples, fewer than order + 2
         valid.append(s)
-    return valid + [ZERO]
+    return [*valid, ZERO]
 
 
 def with_ddq(traj: Trajectory, spec: str) -> Trajectory:
