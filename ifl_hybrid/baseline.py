@@ -138,6 +138,7 @@ def run_baseline(
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``baseline`` subcommand to ``sub``."""
     p = sub.add_parser("baseline", help="analytic prior vs measured torques, per joint",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE_OR_DIR", help="trajectory files or folders to evaluate")

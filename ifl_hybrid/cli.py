@@ -29,6 +29,7 @@ COMMAND_MODULES = (
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``ifl-hybrid`` argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
         prog="ifl-hybrid",
         description="Federated learning of robot-arm inverse dynamics: rigid-body prior + learned residual.",
@@ -41,6 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``ifl-hybrid`` command line; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -145,6 +145,7 @@ class RunConfig:
 
     @property
     def seed(self) -> int:
+        """The run seed (``train.seed``)."""
         return int(self.train.seed)
 
     def to_dict(self) -> dict[str, Any]:

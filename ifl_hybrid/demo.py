@@ -49,6 +49,7 @@ def split_files(data: Path) -> tuple[list[Path], list[Path]]:
 
 
 def step_dataset(out: Path, seed: int) -> tuple[Path, float]:
+    """Generate the quick simulated dataset under ``out/data``; returns its folder and the seconds it took."""
     from ifl_hybrid.sim import generate_dataset
 
     data = out / "data"
@@ -60,6 +61,7 @@ def step_dataset(out: Path, seed: int) -> tuple[Path, float]:
 
 
 def step_baseline(out: Path, data: Path) -> dict[str, Any]:
+    """The analytic priors on the test motions: ``baseline.json`` and ``baseline.png`` in ``out``."""
     train, test = split_files(data)
     result = run_baseline(RobotSpec("baxter", "left"), test, fit_on=train)
     write_json_atomic(out / "baseline.json", result)
@@ -142,6 +144,7 @@ def _mae_table(models: dict[str, Any]) -> str:
 
 
 def write_report(out: Path, sections: list[str]) -> Path:
+    """Write ``out/report.md`` from the steps' ``sections``; returns its path."""
     meta = run_metadata()
     head = (f"# ifl_hybrid demo report\n\nifl_hybrid {meta['version']}, commit {meta['git_commit']}, "
             f"{meta['created']}. Simulated data: a stand-in for the paper's dataset (docs/simulator.md).\n")
@@ -149,6 +152,7 @@ def write_report(out: Path, sections: list[str]) -> Path:
 
 
 def run_demo(out: Path, seed: int = 0, epochs: int = 20, fed_rounds: int = 4) -> Path:
+    """Run the whole demo into ``out``; returns the report's path."""
     out.mkdir(parents=True, exist_ok=True)
     sections: list[str] = []
     print("[1/5] generating the quick simulated dataset (left arm)", flush=True)
@@ -187,6 +191,7 @@ def run_demo(out: Path, seed: int = 0, epochs: int = 20, fed_rounds: int = 4) ->
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``python -m ifl_hybrid.demo``; returns the exit status."""
     parser = argparse.ArgumentParser(prog="python -m ifl_hybrid.demo", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=Path("demo-output"))

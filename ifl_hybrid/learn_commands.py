@@ -38,6 +38,7 @@ TRAIN_DEFAULTS = {"model": {"kind": "hybrid"}, "train": {"epochs": 50, "threads"
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``train`` and ``evaluate`` subcommands to ``sub``."""
     t = sub.add_parser("train", help="centralised training of the BRNN or the hybrid model",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     t.add_argument("--data", nargs="+", required=True, metavar="DIR_OR_FILE", help="training trajectory files/folders")

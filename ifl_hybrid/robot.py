@@ -351,11 +351,13 @@ class RobotSpec:
             raise ConfigError("robot: give a registry robot name (robot = \"baxter\") or a urdf path")
 
     def load(self) -> Arm:
+        """Load the arm (from ``urdf`` when given, else the named robot's, default baxter)."""
         if self.urdf:
             return load_arm(self.urdf, side=None, joints=self.joints, tip_frame=self.tip)
         return load_arm(self.robot or "baxter", side=self.side)
 
     def as_dict(self) -> dict[str, Any]:
+        """The spec as a JSON-ready dict."""
         return {"robot": self.robot, "side": self.side, "urdf": self.urdf,
                 "joints": list(self.joints) if self.joints else None, "tip": self.tip}
 

@@ -61,6 +61,7 @@ class TrainConfig:
             raise ConfigError(f"device must be auto, cpu or cuda[:k], got {self.device!r}")
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as a plain dict."""
         return asdict(self)
 
     @classmethod
@@ -101,6 +102,7 @@ class TrainResult:
     gru_kernel: str = ""
 
     def to_dict(self) -> dict[str, Any]:
+        """The result as a plain dict."""
         return asdict(self)
 
 
@@ -134,7 +136,8 @@ def train_local(
 
     Args:
         model: a BRNNModel or HybridModel (moved to ``cfg.device``).
-        train, val: windows (WindowSet, encoded here once) or already encoded windows.
+        train: training windows (WindowSet, encoded here once) or already encoded windows.
+        val: validation windows, likewise (None: no validation).
         cfg: the training settings.
         global_weights: FedProx reference weights, in ``model.parameters()`` order.
         progress: show a tqdm bar over the epochs.

@@ -128,6 +128,7 @@ class CasadiModel:
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return int(self.function.size1_in(0))
 
     def evaluate(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, chunk: int = 2000) -> dict[str, np.ndarray]:

@@ -223,6 +223,7 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``track`` subcommand to ``sub``."""
     p = sub.add_parser("track", help="tracking on the simulated as-built arm with a model as feedforward",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", nargs="+", default=["prior"], metavar="RUN|prior|pd|plant",

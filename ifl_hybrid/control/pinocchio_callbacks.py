@@ -168,6 +168,7 @@ class TorqueModelCallback(_Dynamics):
         super().__init__(prior.arm.model, name or "prior_torque", {"enable_fd": True})
 
     def has_jacobian(self) -> bool:
+        """No analytic Jacobian: CasADi takes finite differences."""
         return False
 
     def _dyn(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -91,7 +91,9 @@ def _derivative(y: np.ndarray, dt: float) -> np.ndarray:
 def plant_inverse_dynamics(plant: SEAPlant, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,
                            dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Motor torque u (T, n), N m, and motor velocity w (T, n), rad/s, for a desired motion sampled
-    every ``dt`` s (q, dq, ddq each (T, n)), from the plant's own (as-built) equations:
+    every ``dt`` s (q, dq, ddq each (T, n)), from the plant's own (as-built) equations.
+
+    The equations:
 
         tau_l = RNEA_asbuilt(q, dq, ddq) + b_l dq - tau_s1_asbuilt(q_s1)     (the springs must carry it)
         x     = tau_l / K - D tau_l' / K^2        (deflection: K x + D x' = tau_l - (D/K)^2 tau_l'')

@@ -49,9 +49,13 @@ class Motion(Protocol):
     """A desired joint motion: ``sample(t)`` -> q, dq, ddq, each (T, n), at times t (T,) s."""
 
     @property
-    def duration(self) -> float: ...
+    def duration(self) -> float:
+        """Length of the motion, s."""
+        ...
 
-    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Desired q, dq, ddq, each (len(t), n), at times ``t`` s from the motion's start."""
+        ...
 
 
 @dataclass
@@ -69,9 +73,11 @@ class SampledMotion:
 
     @property
     def duration(self) -> float:
+        """Length of the motion, s."""
         return float(self.t[-1] - self.t[0])
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Desired q, dq, ddq, each (len(t), n), at times ``t`` s from the motion's start."""
         tt = np.asarray(t, float) + self.t[0]
         inside = ((tt >= self.t[0]) & (tt <= self.t[-1]))[:, None]
         tc = np.clip(tt, self.t[0], self.t[-1])
@@ -104,6 +110,7 @@ class PDGains:
         return cls(g.kp, g.kd, g.dm)
 
     def check(self, n: int) -> None:
+        """Raise ConfigError unless there is one value per joint of an ``n``-joint arm."""
         if len(self.kp) != n:
             raise ConfigError(f"gains have {len(self.kp)} values per gain, the arm has {n} joints")
 
@@ -168,6 +175,7 @@ class Rollout:
 
     @property
     def q(self) -> np.ndarray:
+        """Joint positions of the rollout, rad."""
         return self.x[:, : self.tau.shape[1]]
 
     @property

@@ -133,6 +133,7 @@ class DdqEstimator:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> DdqEstimator:
+        """The estimator a ``to_dict`` mapping describes (ConfigError when it describes none)."""
         if not isinstance(d, dict) or "method" not in d:
             raise ConfigError(f"--ddq: expected a mapping with a 'method' key, got {d!r}")
         extra = set(d) - {"method", "order", "window_s", "cutoff_hz"}

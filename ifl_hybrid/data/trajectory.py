@@ -69,10 +69,12 @@ class Trajectory:
 
     @property
     def n_joints(self) -> int:
+        """Number of joints."""
         return len(self.joint_names)
 
     @property
     def duration_s(self) -> float:
+        """Length of the trajectory, s."""
         return len(self) / self.rate_hz
 
     @property

@@ -85,6 +85,7 @@ class DataConfig:
         return int(self.window)
 
     def to_dict(self) -> dict[str, Any]:
+        """The table as a plain dict."""
         return asdict(self)
 
     @classmethod
@@ -224,10 +225,12 @@ class WindowSet:
 
     @property
     def n_joints(self) -> int:
+        """Number of joints."""
         return int(self.q.shape[1])
 
     @property
     def half(self) -> int:
+        """Samples on each side of a window's centre."""
         return self.length // 2
 
     def rows(self) -> np.ndarray:

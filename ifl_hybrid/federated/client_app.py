@@ -37,6 +37,7 @@ def _who(context: Context, task: LocalTask) -> tuple[Any, int]:
 
 @app.query()
 def query(msg: Message, context: Context) -> Message:
+    """Who this client is: its name, its index in the pool and its number of pieces."""
     spec, index = _who(context, _task(msg))
     content = RecordDict({"client": ConfigRecord({"name": spec.name, "index": index, "pieces": len(spec.pieces)})})
     return Message(content, reply_to=msg)
@@ -55,6 +56,7 @@ def identify(msg: Message, context: Context) -> Message:
 
 @app.train()
 def train(msg: Message, context: Context) -> Message:
+    """One round of local training from the global arrays; replies with the weights, metrics and cube."""
     task = _task(msg)
     spec, index = _who(context, task)
     arrays = {k: a.numpy() for k, a in msg.content.array_records["arrays"].items()}

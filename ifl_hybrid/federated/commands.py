@@ -1,6 +1,6 @@
-"""``ifl-hybrid federate``: a federated run on Flower's simulation engine.
+r"""``ifl-hybrid federate``: a federated run on Flower's simulation engine.
 
-    ifl-hybrid federate --data DIR --pool all --strategy fedcubenq --model hybrid --rounds 500 \\
+    ifl-hybrid federate --data DIR --pool all --strategy fedcubenq --model hybrid --rounds 500 \
         --local-epochs 10 --clients-per-round 4 --seed 0 --out RUN
     ifl-hybrid federate --config run.toml [flags override the file]
     ifl-hybrid federate --resume RUN [--rounds N]
@@ -29,6 +29,7 @@ from ifl_hybrid.federated.strategies import STRATEGIES
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``federate`` subcommand to ``sub``."""
     p = sub.add_parser("federate", help="federated training (FedAvg, FedProx, FedCube, FedCubeNQ) on Flower",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     a = p.add_argument

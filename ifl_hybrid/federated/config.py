@@ -58,12 +58,14 @@ class FederationConfig:
         object.__setattr__(self, "test_files", tf)
 
     def to_dict(self) -> dict[str, Any]:
+        """The table as a plain dict (``test_files`` as a list)."""
         d = asdict(self)
         d["test_files"] = list(self.test_files)
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> FederationConfig:
+        """The table from a mapping (ConfigError naming an unknown key)."""
         from ifl_hybrid.data.windows import checked_keys
 
         return cls(**checked_keys(cls, d, "federation"))

@@ -140,6 +140,7 @@ class Coordinator:
 
     # ------------------------------------------------------------------ weights
     def arrays(self) -> dict[str, np.ndarray]:
+        """Copies of the global model's weights, by state-dict name."""
         return {k: v.detach().cpu().numpy().copy() for k, v in self.model.state_dict().items()}
 
     def _load(self, arrays: dict[str, np.ndarray]) -> None:
@@ -147,6 +148,7 @@ class Coordinator:
 
     # ------------------------------------------------------------------ clients
     def expected_clients(self) -> int:
+        """Number of clients in the run (the pool's, else ``expected-clients``)."""
         return len(self.pool) if self.pool is not None else int(self.fed.expected_clients)
 
     def query_task(self) -> LocalTask:
@@ -284,6 +286,7 @@ class Coordinator:
         return list(self.fed.test_files) or ([str(p) for p in self.pool.test_files] if self.pool is not None else [])
 
     def evaluate_global(self) -> dict[str, Any]:
+        """The global model's figures on the run's test files."""
         return evaluate(self.model, self.test_windows(), self.arm.short_joint_names)
 
     def after_round(self, server_round: int, arrays: dict[str, np.ndarray]) -> dict[str, Any]:

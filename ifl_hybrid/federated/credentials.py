@@ -202,6 +202,7 @@ def make_credentials(out: str | Path, nodes: list[str], hosts: list[str] | tuple
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``credentials`` subcommand to ``sub``."""
     p = sub.add_parser("credentials", help="TLS certificate and SuperNode keys for a secure Flower deployment",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, metavar="DIR", help="credentials folder")

@@ -49,9 +49,11 @@ class Fault:
     value: str = ""
 
     def spec(self) -> str:
+        """The fault as written: ``KIND`` or ``KIND=VALUE``."""
         return f"{self.kind}={self.value}" if self.value else self.kind
 
     def matches(self, name: str, index: int, server_round: int) -> bool:
+        """Whether the fault hits client ``name`` (or ``index``) in round ``server_round`` (any if it names none)."""
         return self.client in (name, str(index)) and self.round in (None, server_round)
 
 

@@ -80,7 +80,8 @@ def fedcube_weights(
     Args:
         cubes: (C, 2, 3) array (min corner, max corner per client; m) or BoundingCubes.
         samples: training samples per client for FedCube (with Q); None for FedCubeNQ.
-        low, high: the normalisation range (paper: 0.1, 1; published code: 0.1, 0.1 + 1/9).
+        low: lower end of the normalisation range (paper and published code: 0.1).
+        high: upper end of the normalisation range (paper: 1; published code: 0.1 + 1/9).
         labels: client names for error messages (default "client <i>").
     """
     t = normalise_scores(overlap_scores(cubes, labels), low, high)

@@ -99,6 +99,7 @@ class LocalTask:
 
     @property
     def prior_fit(self) -> dict[str, Any] | None:
+        """The identified prior's fitted parameters sent with the task, if any."""
         return self.prior.get("fit") if isinstance(self.prior, dict) else None
 
     def local_train_config(self) -> TrainConfig:
@@ -119,6 +120,7 @@ class LocalResult:
 
 @functools.lru_cache(maxsize=4)
 def load_arm_cached(spec: RobotSpec) -> Arm:
+    """The arm of ``spec``, loaded once per process (a few specs kept)."""
     return spec.load()
 
 

@@ -67,6 +67,7 @@ class Piece:
 
     @property
     def name(self) -> str:
+        """The piece's client name: the file stem, with ``_<i>`` when the file is cut."""
         stem = self.path.name.split(".")[0]
         return stem if self.parts == 1 else f"{stem}_{self.index + 1}"
 

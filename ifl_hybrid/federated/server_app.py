@@ -47,10 +47,12 @@ federation has fewer SuperNodes than most pools)."""
 
 
 def to_arrayrecord(arrays: dict[str, np.ndarray]) -> ArrayRecord:
+    """Numpy arrays as a Flower ArrayRecord."""
     return ArrayRecord(array_dict={k: Array(np.ascontiguousarray(v)) for k, v in arrays.items()})
 
 
 def from_arrayrecord(record: ArrayRecord) -> dict[str, np.ndarray]:
+    """A Flower ArrayRecord as numpy arrays."""
     return {k: a.numpy() for k, a in record.items()}
 
 
@@ -91,6 +93,7 @@ class IflStrategy(FedAvg):
 
     def configure_train(self, server_round: int, arrays: ArrayRecord, config: ConfigRecord,
                         grid: Grid) -> Iterable[Message]:
+        """The round's training messages: one task per client the Coordinator samples."""
         r = self.offset + server_round
         plan = self.coord.plan(r)
         self._sent[r] = (time.perf_counter(), [i for i, _ in plan])
@@ -103,6 +106,7 @@ class IflStrategy(FedAvg):
 
     def aggregate_train(self, server_round: int, replies: Iterable[Message]
                         ) -> tuple[ArrayRecord | None, MetricRecord | None]:
+        """Check and aggregate the round's replies with the Coordinator (None: the round is skipped)."""
         r = self.offset + server_round
         t0, sent = self._sent.pop(r)
         replies = [m for m in replies if m.metadata.src_node_id in {self.nodes[i] for i in sent}]

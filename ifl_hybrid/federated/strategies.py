@@ -85,7 +85,8 @@ def aggregation_weights(strategy: str, windows: Sequence[float] | np.ndarray, cu
         strategy: fedavg | fedprox | fedcube | fedcubenq.
         windows: training windows per client, shape (C,).
         cubes: (C, 2, 3) bounding cubes (needed by fedcube and fedcubenq), m.
-        low, high: the cube-weight range (paper 0.1, 1; the published code's 0.1, 0.1 + 1/9).
+        low: lower end of the cube-weight range (paper and published code: 0.1).
+        high: upper end of the cube-weight range (paper 1; the published code's 0.1 + 1/9).
         labels: client names for error messages.
     """
     key = check_strategy(strategy)

@@ -65,9 +65,11 @@ class ModelConfig:
             raise ConfigError(f"model.residual-fraction must be in (0, 10], got {r!r}")
 
     def n_features(self, n_joints: int) -> int:
+        """Inputs per sample: q, dq (and the prior torque with ``prior_feature``) for each joint."""
         return (3 if self.prior_feature else 2) * n_joints
 
     def to_dict(self) -> dict[str, Any]:
+        """The table as a plain dict."""
         return asdict(self)
 
     @classmethod
@@ -103,6 +105,7 @@ class EncodedWindows:
 
     @property
     def device(self) -> torch.device:
+        """The device of the encoded arrays."""
         return self.rows.device
 
     def to_device(self, device: torch.device | str) -> EncodedWindows:
@@ -225,6 +228,7 @@ class HybridModel(BRNNModel):
     kind = "hybrid"
 
     def make_prior(self, arm: Arm) -> TorqueModel:
+        """The analytic prior of the residual: the reference prior on ``arm``."""
         return self.reference_prior(arm)
 
     def _check(self, ws: WindowSet) -> None:
@@ -248,6 +252,7 @@ class HybridModel(BRNNModel):
         return ws.prior
 
     def decode(self, out: torch.Tensor, base: torch.Tensor | None) -> torch.Tensor:
+        """Torque, N m: the prior torque ``base`` plus the network's scaled residual ``out``."""
         if base is None:
             raise ConfigError("the hybrid model's decode needs the prior torque at the window centres")
         r = torch.as_tensor(self.scaling.residual_max(), dtype=out.dtype, device=out.device)

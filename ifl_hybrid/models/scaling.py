@@ -80,6 +80,7 @@ class MinMaxScaling:
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return len(self.joint_names)
 
     # ------------------------------------------------------------------ arrays
@@ -121,6 +122,7 @@ class MinMaxScaling:
 
     # ------------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
+        """The scaling as a JSON-ready dict."""
         return {
             "joint_names": list(self.joint_names),
             "q_low": list(self.q_low),
@@ -132,6 +134,7 @@ class MinMaxScaling:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> MinMaxScaling:
+        """The scaling of a ``to_dict`` mapping (ConfigError when it is incomplete)."""
         try:
             return cls(tuple(d["joint_names"]), d["q_low"], d["q_high"], d["dq_max"], d["tau_max"],
                        float(d.get("residual_fraction", 0.2)))

@@ -40,6 +40,7 @@ class QuasiStaticPrior(RigidBodyPrior):
     acceleration, for the inertial term to help."""
 
     def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Torque, N m, with ddq set to zero."""
         return super().torque(q, dq, np.zeros_like(np.asarray(ddq, dtype=float)))
 
 
@@ -62,10 +63,12 @@ class PriorConfig:
         return self.kind in IDENTIFIED_KINDS
 
     def to_dict(self) -> dict[str, Any]:
+        """The table as a plain dict."""
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> PriorConfig:
+        """The table from a mapping (ConfigError naming an unknown key)."""
         from ifl_hybrid.data.windows import checked_keys
 
         return cls(**checked_keys(cls, d, "prior"))

@@ -46,6 +46,7 @@ SPRING_NODES = 13
 
 
 def check_kind(kind: str) -> str:
+    """``kind`` when it is an identification kind, else ConfigError."""
     if kind not in KINDS:
         raise ConfigError(f"unknown identification kind {kind!r}; kinds: {', '.join(KINDS)}")
     return kind

@@ -23,7 +23,9 @@ class TorqueModel(Protocol):
 
     name: str
 
-    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray: ...
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Joint torque, N m, from q, dq, ddq (rad, rad/s, rad/s^2)."""
+        ...
 
 
 def trajectory_columns(arm: Arm, traj: Trajectory) -> np.ndarray:

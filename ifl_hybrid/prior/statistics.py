@@ -60,6 +60,7 @@ class IdentificationStatistics:
     files: tuple[str, ...] = ()
 
     def identity(self) -> str:
+        """What the statistics are and whose arm, for messages."""
         return f"{self.kind} statistics of arm {self.arm_name} ({self.arm_fingerprint})"
 
     def check_compatible(self, other: IdentificationStatistics) -> None:

@@ -131,6 +131,7 @@ def make_asbuilt_urdf(side: str, out: str | os.PathLike[str], seed: int | None =
 
 
 def sha256(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of a file's bytes, hex."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 

@@ -46,6 +46,7 @@ class Gains:
     rate_hz: float = 1000.0
 
     def as_dict(self) -> dict[str, object]:
+        """The gains as a dict."""
         return asdict(self)
 
 
@@ -63,6 +64,7 @@ class Noise:
     motor_dq_std: float = 2e-3
 
     def as_dict(self) -> dict[str, object]:
+        """The noise settings as a dict."""
         return asdict(self)
 
 
@@ -99,6 +101,7 @@ class LaneItem:
 
     @property
     def rows(self) -> int:
+        """Rows simulated: warm-up and recorded."""
         return self.warmup + self.records
 
 

@@ -85,12 +85,15 @@ class SimConfig:
             raise ConfigError(f"piece_s must be > 0 and warmup_s >= 0, got {self.piece_s}, {self.warmup_s}")
 
     def params(self, motion: str) -> dict[str, float]:
+        """Parameters of ``motion`` (the profile's unless ``motion_params`` is given)."""
         return (self.motion_params or PROFILES[self.profile])[motion]
 
     def plant_params(self) -> PlantParams:
+        """The plant's parameters (the as-built arm's unless ``plant`` is given)."""
         return self.plant or asbuilt_params(self.side)
 
     def selected(self) -> list[tuple[int, Workspace]]:
+        """The (index, workspace) pairs to simulate (all of the paper's unless ``workspaces`` is given)."""
         all_ws = list(enumerate(paper_workspaces(self.side)))
         if self.workspaces is None:
             return all_ws

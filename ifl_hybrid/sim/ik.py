@@ -128,9 +128,12 @@ def track_paths(arm: Arm, targets: list[np.ndarray], q_start: np.ndarray, rest: 
     target a few mm away), with the null-space pull.
 
     Args:
+        arm: the arm.
         targets: B arrays (N_b, 3), m, base frame, one per path, sampled on each path's time grid.
         q_start: (B, n) start postures (at or near each path's first point).
         rest: (B, n) rest postures of the null-space pull.
+        cfg: the IK settings.
+        fade: samples over which the null-space pull fades in at a path's start and out at its end.
 
     Returns:
         q paths, B arrays (N_b, n) rad, and the IK position errors |p(q) - p_des|, B arrays (N_b,) m.
@@ -178,6 +181,7 @@ class JointPath:
 
     @property
     def duration(self) -> float:
+        """Length of the joint path, s."""
         return self.path_duration / self.scale
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

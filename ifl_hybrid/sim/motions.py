@@ -57,6 +57,7 @@ class CartesianPath:
 
     @property
     def duration(self) -> float:
+        """Length of the path, s."""
         return float(self.t[-1])
 
 

@@ -56,12 +56,15 @@ class PlantParams:
     rate_hz: float = 2000.0
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The per-joint parameters as float arrays, by field name."""
         return {k: np.asarray(v, dtype=float) for k, v in asdict(self).items() if isinstance(v, tuple)}
 
     def spring(self) -> S1Spring:
+        """The s1 spring of these parameters."""
         return S1Spring(k=self.s1_spring_k, offset=self.s1_spring_offset)
 
     def as_dict(self) -> dict[str, object]:
+        """The parameters as a dict."""
         return asdict(self)
 
 

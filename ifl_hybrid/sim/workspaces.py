@@ -98,6 +98,7 @@ class Workspace:
         return d <= self.r_w + tol
 
     def as_dict(self) -> dict[str, object]:
+        """The workspace as a JSON-ready dict."""
         return {"label": self.label, "first_deg": self.first, "second_deg": self.second,
                 "azimuth_used_deg": self.azimuth_deg, "polar_deg": self.second,
                 "r_c_m": self.r_c, "r_w_m": self.r_w, "centre_base_m": self.centre.tolist()}

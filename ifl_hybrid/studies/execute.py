@@ -183,6 +183,7 @@ def plan_runs(study: Study, only: list[str] | None = None) -> list[tuple[Variant
 
 
 def is_done(study: Study, variant: Variant, seed: int) -> bool:
+    """Whether the run of ``variant`` with ``seed`` has its result file."""
     return (study.run_dir(variant, seed) / RESULT_FILE).is_file()
 
 

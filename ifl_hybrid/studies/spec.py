@@ -58,14 +58,17 @@ class Variant:
 
     @property
     def model(self) -> str:
+        """The variant's model kind (default hybrid)."""
         return str(self.settings.get("model", "hybrid"))
 
     @property
     def pool(self) -> str:
+        """The variant's client pool (default all)."""
         return str(self.settings.get("pool", "all"))
 
     @property
     def federated(self) -> bool:
+        """Whether the variant's method is a federated strategy."""
         return self.method in STRATEGIES
 
 
@@ -87,6 +90,7 @@ class Study:
 
     @property
     def name(self) -> str:
+        """The study's name: its folder's."""
         return self.folder.name
 
     @property
@@ -95,9 +99,11 @@ class Study:
         return self.folder / "results" / self.profile
 
     def run_dir(self, variant: Variant, seed: int) -> Path:
+        """The run folder of ``variant`` with ``seed``."""
         return self.results / "runs" / variant.name / f"seed{seed}"
 
     def variant(self, name: str) -> Variant:
+        """The variant called ``name`` (ConfigError when there is none)."""
         for v in self.variants:
             if v.name == name:
                 return v
