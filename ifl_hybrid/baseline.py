@@ -137,7 +137,7 @@ def run_baseline(
     return result
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``baseline`` subcommand to ``sub``."""
     p = sub.add_parser("baseline", help="analytic prior vs measured torques, per joint",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

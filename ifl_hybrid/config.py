@@ -26,7 +26,7 @@ from ifl_hybrid.prior.choice import PriorConfig
 from ifl_hybrid.robot import RobotSpec
 from ifl_hybrid.training import TrainConfig
 
-TABLES = {"robot": RobotSpec, "data": DataConfig, "prior": PriorConfig, "model": ModelConfig,
+TABLES: dict[str, type[Any]] = {"robot": RobotSpec, "data": DataConfig, "prior": PriorConfig, "model": ModelConfig,
           "train": TrainConfig, "federation": FederationConfig}
 
 FLAT_KEYS: dict[str, tuple[str, str]] = {

@@ -33,11 +33,12 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.provenance import run_metadata, write_json_atomic
 from ifl_hybrid.training import evaluate, prior_report, resolve_device
 
-TRAIN_DEFAULTS = {"model": {"kind": "hybrid"}, "train": {"epochs": 50, "threads": os.cpu_count() or 1}}
+TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {"model": {"kind": "hybrid"},
+                                             "train": {"epochs": 50, "threads": os.cpu_count() or 1}}
 """``ifl-hybrid train``'s defaults where they differ from the tables': the hybrid, 50 epochs, every core."""
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``train`` and ``evaluate`` subcommands to ``sub``."""
     t = sub.add_parser("train", help="centralised training of the BRNN or the hybrid model",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

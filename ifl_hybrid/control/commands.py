@@ -222,7 +222,7 @@ def _track(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``track`` subcommand to ``sub``."""
     p = sub.add_parser("track", help="tracking on the simulated as-built arm with a model as feedforward",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -28,7 +28,7 @@ from ifl_hybrid.federated.pools import POOL_NAMES
 from ifl_hybrid.federated.strategies import STRATEGIES
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``federate`` subcommand to ``sub``."""
     p = sub.add_parser("federate", help="federated training (FedAvg, FedProx, FedCube, FedCubeNQ) on Flower",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

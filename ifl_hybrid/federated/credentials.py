@@ -201,7 +201,7 @@ def make_credentials(out: str | Path, nodes: list[str], hosts: list[str] | tuple
     return creds
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``credentials`` subcommand to ``sub``."""
     p = sub.add_parser("credentials", help="TLS certificate and SuperNode keys for a secure Flower deployment",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

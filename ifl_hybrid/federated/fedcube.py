@@ -39,7 +39,7 @@ def _as_cubes(cubes: np.ndarray | Sequence[BoundingCube], labels: Sequence[str] 
         names = list(labels) if labels is not None else [f"client {i}" for i in range(arr.shape[0])]
         out = [BoundingCube(a[0], a[1], names[i]) for i, a in enumerate(arr)]
     else:
-        out = list(cubes)  # type: ignore[arg-type]
+        out = list(cubes)
     for cube in out:
         cube.validate()
     return out

@@ -175,7 +175,7 @@ def client_split(task: LocalTask, spec: ClientSpec) -> Split:
     return split_windows(list(trajs), data, seed=train.seed)
 
 
-def client_statistics(task: LocalTask, spec: ClientSpec):  # type: ignore[no-untyped-def]
+def client_statistics(task: LocalTask, spec: ClientSpec):
     """The identification statistics of this client's pieces (its whole data, ddq by the run's estimator at
     the files' own rate): what it sends in round 0 of an identified prior."""
     from ifl_hybrid.data import load_trajectory

@@ -57,7 +57,7 @@ def load_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     return dict(data.get("federate", data))
 
 
-def validate(cfg: RunConfig):  # type: ignore[no-untyped-def]
+def validate(cfg: RunConfig):
     """Check every setting before anything starts; returns the pool (None in deployment)."""
     from ifl_hybrid.federated.local import load_arm_cached
 
@@ -195,7 +195,7 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False
     warnings.filterwarnings("ignore", message="Tip: In future versions of Ray", category=FutureWarning)
     failures: dict[int, IflHybridError] = {}
     run_simulation(server_app=make_server_app(runs, started=started, failures=failures), client_app=client_app,
-                   num_supernodes=len(pool), backend_config=backend_config(first),  # type: ignore[arg-type]
+                   num_supernodes=len(pool), backend_config=backend_config(first),
                    verbose_logging=first.fed.verbose)
     out: list[dict[str, Any] | IflHybridError] = []
     for i, (cfg, _) in enumerate(runs):

@@ -79,7 +79,7 @@ class BiGRUFunction(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, xa, w_ia, w_hh, b_hh, save):  # type: ignore[override]
+    def forward(ctx, xa, w_ia, w_hh, b_hh, save):
         """Last hidden states (2, B, H) of both directions (see the class docstring)."""
         ops = _native_ops(xa, w_hh.shape[2])
         ctx.native_ops = ops  # the backward pass runs the same version as the forward one
@@ -140,7 +140,7 @@ class BiGRUFunction(torch.autograd.Function):
         return out
 
     @staticmethod
-    def backward(ctx, dh):  # type: ignore[override]
+    def backward(ctx, dh):
         """Gradients of the inputs from the gradient ``dh`` of the last hidden states."""
         if not ctx.pooled:
             raise RuntimeError("BiGRUFunction: backward ran twice through one graph (retain_graph is not supported)")

@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``study`` subcommand to ``sub``."""
     p = sub.add_parser("study", help="run a study (the paper's tables) and build its report",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -133,7 +133,7 @@ def train_centralised(settings: dict[str, Any], central_epochs: int) -> dict[str
             "train_windows": len(split.train), "window_passes": res.window_passes, "seconds": res.seconds}
 
 
-def study_config(settings: dict[str, Any], where: str):  # type: ignore[no-untyped-def]
+def study_config(settings: dict[str, Any], where: str):
     """A variant's run settings (its short keys, dotted keys or tables) as a federated RunConfig."""
     from ifl_hybrid.config import RunConfig
 
