@@ -229,7 +229,7 @@ def tta(args: argparse.Namespace) -> dict:
             split = split_windows(prepare_files(paths, arm, 100.0, model.make_prior(arm)), DataConfig(),
                                   seed=args.seed)
             res = train_local(model, split.train, TrainConfig(args.epochs, seed=args.seed, device=args.device),
-                              val=split.val, on_epoch=lambda h, k=kind: print(k, h, flush=True))
+                              val=split.val, on_epoch=lambda h, k=kind: print(k, h, flush=True))  # type: ignore[misc]
             hist[kind] = res.history
     target = hist["brnn"][-1]["val_mean_mae"]
     reached = _first_reaching(hist["hybrid"], target)

@@ -57,7 +57,7 @@ def test_casadi_model_equals_torch(left_arm, kind, prior_feature):
     assert np.abs(out["tau"] - ref).max() < 1e-6
     np.testing.assert_allclose(out["tau"], out["prior"] + out["residual"], atol=1e-12)
     if kind == "hybrid":
-        c = prior.torque(q[:, L // 2], dq[:, L // 2], ddq[:, L // 2])
+        c = prior.torque(q[:, L // 2], dq[:, L // 2], ddq[:, L // 2])  # type: ignore[union-attr]
         assert np.abs(out["prior"] - c).max() < 1e-9
     # and the float32 torch model as trained and served (window set -> predict): float32 rounding only
     n = left_arm.n
@@ -70,7 +70,7 @@ def test_casadi_model_equals_torch(left_arm, kind, prior_feature):
     rows = ws.rows()
     mine = cm.evaluate(ws.q[rows].astype(float), ws.dq[rows].astype(float), ddqs[rows])
     if kind == "hybrid":  # the window set stores the prior in float32: compare on the same prior
-        mine["tau"] = mine["residual"] + ws.prior[ws.centres]
+        mine["tau"] = mine["residual"] + ws.prior[ws.centres]  # type: ignore[index]
     assert np.abs(mine["tau"] - pred).max() < 2e-3
 
 
@@ -159,7 +159,7 @@ def test_casadi_model_on_every_prior_kind_equals_torch(left_arm, valencia_dir, k
     prior = model.make_prior(left_arm)
     q, dq, ddq = _windows(left_arm, N=8)
     out = model_function(model, prior).evaluate(q, dq, ddq)
-    c = prior.torque(q[:, L // 2], dq[:, L // 2], ddq[:, L // 2])
+    c = prior.torque(q[:, L // 2], dq[:, L // 2], ddq[:, L // 2])  # type: ignore[union-attr]
     assert np.abs(out["prior"] - c).max() < 1e-9
     assert np.abs(out["tau"] - _torch_float64(model, q, dq, ddq, prior)).max() < 1e-6
     if kind == "nominal-no-accel":  # ddq does not enter

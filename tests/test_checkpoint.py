@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import pytest
 import torch
 
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
-from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, make_windows
+from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, WindowSet, make_windows
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
 from ifl_hybrid.robot import RobotSpec, describe_robot, load_arm
@@ -18,7 +19,7 @@ from ifl_hybrid.training import TrainConfig, train_local
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-def _windows(prior: bool) -> object:
+def _windows(prior: bool) -> WindowSet:
     rng = np.random.default_rng(0)
     T = 120
     q, dq = rng.uniform(-0.5, 0.5, (T, 7)), rng.uniform(-1, 1, (T, 7))
@@ -53,7 +54,7 @@ def test_rewrite_replaces_and_a_crashed_write_never_shadows(left_arm, tmp_path):
     s = paper_scaling(left_arm)
     first = build_model(ModelConfig("brnn"), s, seed=1)
     second = build_model(ModelConfig("brnn"), s, seed=2)
-    kw = {"robot": RobotSpec("baxter", "left"), "data": DataConfig()}
+    kw: dict[str, Any] = {"robot": RobotSpec("baxter", "left"), "data": DataConfig()}
     save_checkpoint(tmp_path / "run", first, **kw)
     # a crash mid-write leaves only a temporary folder, which nothing loads
     crashed = tmp_path / "run.tmp-99999"
@@ -104,8 +105,8 @@ def test_identified_prior_is_rebuilt_exactly_and_refused_on_another_arm(left_arm
     ck = load_checkpoint(out)
     rng = np.random.default_rng(2)
     q, dq, ddq = rng.uniform(-1, 1, (20, 7)), rng.uniform(-1, 1, (20, 7)), rng.uniform(-3, 3, (20, 7))
-    a = model.make_prior(left_arm).torque(q, dq, ddq)
-    b = ck.model.make_prior(ck.load_arm()).torque(q, dq, ddq)
+    a = model.make_prior(left_arm).torque(q, dq, ddq)  # type: ignore[union-attr]
+    b = ck.model.make_prior(ck.load_arm()).torque(q, dq, ddq)  # type: ignore[union-attr]
     np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
     assert ck.model.prior_config == pcfg
     with pytest.raises(ConfigError, match=f"{out}: .*baxter-left.*baxter-right|{out}: .*baxter-right.*baxter-left"):

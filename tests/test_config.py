@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict
+from typing import Any
 
 import pytest
 
@@ -22,7 +23,7 @@ from ifl_hybrid.studies import load_study
 from ifl_hybrid.studies.execute import run_settings, study_config
 
 # one non-default value for every table's keys that a user sets (robot: the right arm)
-TABLES = {
+TABLES: dict[str, dict[str, Any]] = {
     "robot": {"robot": "baxter", "side": "right"},
     "data": {"window": 21, "stride": 3, "rate_hz": 50.0, "val_fraction": 0.3, "file_rate_hz": 100.0,
              "ddq": "central:6"},

@@ -47,8 +47,8 @@ def test_paper_layout_round_trip_and_downsampling(tmp_path):
     down = load_trajectory(path, rate_hz=500, downsample=5)
     assert down.rate_hz == 100 and len(down) == 60
     np.testing.assert_allclose(down.dq, traj.dq[::5], rtol=1e-8, atol=1e-12)
-    write_cube_sidecar(path, [0, -1, 0.5], [1, 2, 3], "left_arm_mount")
-    np.testing.assert_allclose(read_cube_sidecar(path), [[0, -1, 0.5], [1, 2, 3]])
+    write_cube_sidecar(path, [0, -1, 0.5], [1, 2, 3], "left_arm_mount")  # type: ignore[arg-type]
+    np.testing.assert_allclose(read_cube_sidecar(path), [[0, -1, 0.5], [1, 2, 3]])  # type: ignore[arg-type]
 
 
 def test_rate_from_manifest(tmp_path):
@@ -72,11 +72,11 @@ def test_named_csv_round_trip_and_savgol(tmp_path):
     ddq = back.with_accelerations().ddq
     w = savgol_window(200.0)
     ref = savgol_filter(named.dq, w, 3, deriv=1, delta=1 / 200.0, axis=0, mode="interp")
-    np.testing.assert_allclose(ddq, ref, atol=1e-6)
+    np.testing.assert_allclose(ddq, ref, atol=1e-6)  # type: ignore[arg-type]
     # ... which on a sine is the analytic derivative, away from the ends
     t = np.arange(400) / 200.0
     exact = -0.3 * (np.pi) ** 2 * np.sin(np.pi * t[:, None] + np.arange(7))
-    np.testing.assert_allclose(ddq[20:-20], exact[20:-20], atol=2e-3)
+    np.testing.assert_allclose(ddq[20:-20], exact[20:-20], atol=2e-3)  # type: ignore[index]
 
 
 def test_time_column_follows_downsampling_and_slicing(tmp_path):
@@ -84,10 +84,10 @@ def test_time_column_follows_downsampling_and_slicing(tmp_path):
     path = write_named_csv(tmp_path / "t.csv", traj, include_ddq=False)
     back = read_named_csv(path)
     down = back.downsample(4)
-    np.testing.assert_allclose(down.meta["time"], np.arange(0, 400, 4) / 200.0, atol=1e-9)
+    np.testing.assert_allclose(down.meta["time"], np.arange(0, 400, 4) / 200.0, atol=1e-9)  # type: ignore[call-overload]
     part = back.slice(100, 150)
-    np.testing.assert_allclose(part.meta["time"], np.arange(100, 150) / 200.0, atol=1e-9)
-    assert down.with_accelerations().ddq.shape == (100, 7)
+    np.testing.assert_allclose(part.meta["time"], np.arange(100, 150) / 200.0, atol=1e-9)  # type: ignore[call-overload]
+    assert down.with_accelerations().ddq.shape == (100, 7)  # type: ignore[union-attr]
 
 
 def test_savgol_without_time_uses_declared_rate(tmp_path):

@@ -199,7 +199,7 @@ def test_defaults_per_rate():
     for rate in (5.0, 10.0, 20.0, 100.0, 149.0, 150.0, 1000.0):
         est = default_ddq(rate)
         est.check(rate)  # always usable, widened at very low rates
-        assert est.samples(rate) >= est.order + 2
+        assert est.order is not None and est.samples(rate) >= est.order + 2
 
 
 def _sine_traj(rate: float, T: int, names=JOINTS) -> Trajectory:
@@ -229,8 +229,8 @@ def test_with_accelerations_uses_the_time_column(tmp_path):
     back = read_named_csv(path)
     assert back.ddq is None  # estimated on use, so a chosen estimator applies
     t = back.meta["time"]
-    np.testing.assert_allclose(back.with_accelerations("central:5").ddq,
-                               parse_ddq("central:5").estimate(back.dq, time=t), atol=1e-12)
+    np.testing.assert_allclose(back.with_accelerations("central:5").ddq,  # type: ignore[arg-type]
+                               parse_ddq("central:5").estimate(back.dq, time=t), atol=1e-12)  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="--ddq 'bad:1': unknown method 'bad'"):
         back.with_accelerations("bad:1")
 

@@ -312,7 +312,7 @@ def test_a_simulation_with_fewer_supernodes_than_clients_fails_fast(data, tmp_pa
     coord = Coordinator(federated_config(data_dir=str(data), out=str(tmp_path / "r")))
     with pytest.raises(FederatedRunError, match=r'has 18 clients but the simulation runs 2 SuperNodes: give flwr run '
                                                 r'--federation-config "num-supernodes=18"'):
-        server_app.identify_clients(TwoNodes(), coord)
+        server_app.identify_clients(TwoNodes(), coord)  # type: ignore[arg-type]
 
 
 def test_round_lines_stay_short_with_long_client_names(data, tmp_path, capsys):

@@ -119,7 +119,7 @@ def test_federated_equals_centralised(left_arm, valencia_training, kind):
     stats = [identification_statistics(left_arm, g, kind) for g in groups]
     federated = solve_identification(stats, left_arm, kind)
     central = fit_identified_prior(left_arm, valencia_training, kind=kind)
-    assert sum(stats).samples == central.fit_info["fit_samples"]
+    assert sum(stats).samples == central.fit_info["fit_samples"]  # type: ignore[union-attr]
     for fed, cen in zip(_vector(federated), _vector(central), strict=True):
         np.testing.assert_allclose(fed, cen, rtol=1e-9, atol=1e-9 * np.abs(cen).max())
     traj = valencia_training[0]
@@ -146,9 +146,9 @@ def test_to_dict_round_trip_and_other_arm_refused(left_arm, right_arm, plant):
         with pytest.raises(ConfigError, match="dynamics"):  # same name, other URDF
             IdentifiedPrior.from_dict(plant, fit.to_dict())
     report = fit.parameters()
-    assert report["kind"] == "identified-rbd" and len(report["base_parameters"]) == 43
-    assert set(report["rms_residual_Nm"]) == set(left_arm.short_joint_names)
-    assert report["condition_number"] > 1 and report["fit_samples"] == 1500
+    assert report["kind"] == "identified-rbd" and len(report["base_parameters"]) == 43  # type: ignore[arg-type]
+    assert set(report["rms_residual_Nm"]) == set(left_arm.short_joint_names)  # type: ignore[call-overload]
+    assert report["condition_number"] > 1 and report["fit_samples"] == 1500  # type: ignore[operator]
 
 
 def test_unexcited_joint_warns_and_keeps_nominal(left_arm, plant):

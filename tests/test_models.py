@@ -56,7 +56,7 @@ def test_buffers_are_not_shared_between_live_graphs():
     net = BRNN(14, 7)
     x1, x2 = torch.rand(40, 25, 14), torch.rand(40, 25, 14)
     (net(x1).sum() + 2 * net(x2).sum()).backward()  # two forwards before one backward
-    got = [p.grad.clone() for p in net.parameters()]
+    got = [p.grad.clone() for p in net.parameters()]  # type: ignore[union-attr]
     net.zero_grad()
     net(x1).sum().backward()  # one graph at a time: no buffer can be shared
     (2 * net(x2).sum()).backward()
@@ -125,8 +125,8 @@ def test_quasi_static_prior_leaves_out_the_inertial_term(left_arm):
     full = build_model(ModelConfig("hybrid"), s).make_prior(left_arm)
     rng = np.random.default_rng(1)
     q, dq, ddq = (rng.uniform(-0.5, 0.5, (4, 7)) for _ in range(3))
-    np.testing.assert_allclose(prior.torque(q, dq, ddq), full.torque(q, dq, np.zeros_like(ddq)))
-    assert prior.name == "prior+spring (ddq=0)"
+    np.testing.assert_allclose(prior.torque(q, dq, ddq), full.torque(q, dq, np.zeros_like(ddq)))  # type: ignore[union-attr]
+    assert prior.name == "prior+spring (ddq=0)"  # type: ignore[union-attr]
     with pytest.raises(ConfigError, match=r"prior\.kind: unknown prior 'nominal-no-acc'"):
         PriorConfig("nominal-no-acc")
     with pytest.raises(ConfigError, match="needs the prior's fitted parameters"):

@@ -30,7 +30,7 @@ def _forward_backward(net: BRNN, x: torch.Tensor, y: torch.Tensor) -> list[torch
     net.zero_grad()
     out = net(x)
     ((out - y) ** 2).mean().backward()
-    return [out.detach().clone()] + [p.grad.clone() for p in net.parameters()]
+    return [out.detach().clone()] + [p.grad.clone() for p in net.parameters()]  # type: ignore[union-attr]
 
 
 @pytest.mark.parametrize("threads", [1, 2])
@@ -53,7 +53,7 @@ def test_native_equals_torch_operations(hidden, batch, window, features, threads
         torch.set_num_threads(prev)
     names = ["output"] + [n for n, _ in net.named_parameters()]
     for name, a, b in zip(names, got, ref, strict=True):
-        torch.testing.assert_close(a, b, rtol=2e-4, atol=2e-6, msg=lambda m, n=name: f"{n}: {m}")
+        torch.testing.assert_close(a, b, rtol=2e-4, atol=2e-6, msg=lambda m, n=name: f"{n}: {m}")  # type: ignore[misc]
 
 
 def test_saturated_gates_and_nan_propagation():
@@ -71,7 +71,7 @@ def test_saturated_gates_and_nan_propagation():
     out = net(x)
     assert bool(torch.isnan(out).all()), "a NaN weight must give NaN outputs, not be clamped away"
     out.sum().backward()
-    assert bool(torch.isnan(net.weight_hh.grad).any())
+    assert bool(torch.isnan(net.weight_hh.grad).any())  # type: ignore[arg-type]
 
 
 def test_failed_build_falls_back_to_torch_operations(tmp_path):
@@ -105,7 +105,7 @@ def test_backward_runs_the_version_the_forward_ran():
     out = net(x)  # native forward
     with native.disabled():
         out.sum().backward()  # must still use the native backward (its saved tensors)
-    got = [p.grad.clone() for p in net.parameters()]
+    got = [p.grad.clone() for p in net.parameters()]  # type: ignore[union-attr]
     net.zero_grad()
     with native.disabled():
         net(x).sum().backward()

@@ -127,7 +127,7 @@ def test_named_csv_at_200_04_hz_resampled(known_motion, tmp_path):
     # its native-rate accelerations (up to 66 rad/s^2) went through the same filter and spline: they
     # match their own linear interpolation to 0.26 rad/s^2 (measured, inside the edges)
     inner = slice(EDGE, -EDGE)
-    np.testing.assert_allclose(r.ddq[inner], np.stack([np.interp(g, t, traj.ddq[:, j]) for j in range(7)],
+    np.testing.assert_allclose(r.ddq[inner], np.stack([np.interp(g, t, traj.ddq[:, j]) for j in range(7)],  # type: ignore[call-overload, index]
                                                        axis=1)[inner], atol=0.5)
 
 

@@ -11,7 +11,7 @@ import pytest
 from ifl_hybrid.cli import main as cli_main
 from ifl_hybrid.data import load_trajectory, read_cube_sidecar
 from ifl_hybrid.errors import ConfigError, DataFormatError
-from ifl_hybrid.robot import load_arm
+from ifl_hybrid.robot import Arm, load_arm
 from ifl_hybrid.sim import PROFILES, SimConfig, describe_dataset, generate_dataset
 from ifl_hybrid.sim import motions as M
 from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path, is_valid_inertia, make_asbuilt_urdf, perturb_inertia, sha256
@@ -89,7 +89,7 @@ def test_spiral_matches_the_paper_by_hand() -> None:
     path = M.spiral(0.18, segment_s=3.0, rate_hz=100.0)
     k = 250                                                     # t = 2.5 s, tau = 2.0 s in segment 1
     assert np.allclose(path.p[k], M.spiral_point(2.0, 0.025, 0.18), atol=1e-12)
-    seg = path.meta["segments"]
+    seg: list[dict[str, float]] = path.meta["segments"]  # type: ignore[assignment]
     assert [s["f_s"] for s in seg] == [0.025, 0.033, 0.05]
     # three equal segments and equal joins: cutting the file in three equal parts gives one f_s each
     T = path.duration
@@ -112,7 +112,7 @@ def test_circle_and_square_geometry() -> None:
 
 
 # ---------------------------------------------------------------- IK
-def test_ik_reaches_paths_within_limits(left: object) -> None:
+def test_ik_reaches_paths_within_limits(left: Arm) -> None:
     cfg = SimConfig(workspaces=("p60_t70", "p15_t140"))
     for p in plan(cfg, left):
         t = np.arange(0, p.joint.duration, 1 / 500)
@@ -127,7 +127,7 @@ def test_ik_reaches_paths_within_limits(left: object) -> None:
     assert free_last_joint(left)
 
 
-def test_ik_refuses_what_it_cannot_follow(left: object) -> None:
+def test_ik_refuses_what_it_cannot_follow(left: Arm) -> None:
     with pytest.raises(ConfigError, match="out of reach"):
         rest_posture(left, np.array([2.0, 0.0, 0.0]), 0.18)
     strict = SimConfig(workspaces=("p15_t70",), motions=("circle",), ik=IKConfig(tolerance=1e-9))
@@ -190,7 +190,7 @@ def test_asbuilt_urdf_cache_fallback(tmp_path: Path, monkeypatch: pytest.MonkeyP
 
 
 # ---------------------------------------------------------------- plant
-def test_plant_static_pose_and_energy(left: object) -> None:
+def test_plant_static_pose_and_energy(left: Arm) -> None:
     arm = left.with_urdf(asbuilt_urdf_path("left"))
     q0 = np.array([[0.2, -0.6, 0.3, 1.4, 0.2, 0.6, 0.0]])
     # holding torque = spring torque at the static state: nothing moves
@@ -283,7 +283,7 @@ def test_bad_input_errors(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------- the whole quick profile
-def test_quick_profile_one_arm(quick_left: Path, left: object) -> None:
+def test_quick_profile_one_arm(quick_left: Path, left: Arm) -> None:
     info = json.loads(quick_left.read_text())
     files = info["files"]
     assert len(files) == 24
@@ -336,7 +336,7 @@ def test_quick_profile_is_small() -> None:
     assert SimConfig(profile="paper").params("random")["duration_s"] > 100
 
 
-def test_simulate_core_matches_lanes(left: object) -> None:
+def test_simulate_core_matches_lanes(left: Arm) -> None:
     """Packing trajectories into shared lanes does not change any trajectory's records."""
     cfg = SimConfig(workspaces=("p60_t140",), motions=("random", "square", "circle"))
     planned = plan(cfg, left)
@@ -347,7 +347,7 @@ def test_simulate_core_matches_lanes(left: object) -> None:
     assert np.allclose(together[2].q, alone[0].q, atol=1e-12)
 
 
-def test_pieces_join_like_a_continuous_run(left: object) -> None:
+def test_pieces_join_like_a_continuous_run(left: Arm) -> None:
     """A trajectory cut into pieces (each after the first with a 4 s warm-up) joins seamlessly."""
     cfg = SimConfig(workspaces=("p15_t70",), motions=("random",), motion_params={"random": {"duration_s": 20.0}},
                     noise=Noise(0.0, 0.0, 0.0))

@@ -33,17 +33,17 @@ def good() -> dict[str, np.ndarray]:
 
 def test_arrays_each_kind():
     assert check_arrays(good(), G) is None
-    assert check_arrays({"w": good()["w"]}, G)[0] == "names"
+    assert check_arrays({"w": good()["w"]}, G)[0] == "names"  # type: ignore[index]
     assert check_arrays({**good(), "x": G["b"]}, G) == ("names", "arrays unknown x")
-    assert check_arrays({**good(), "w": np.zeros((3, 2), np.float32)}, G)[0] == "shape"
-    assert check_arrays({**good(), "b": np.ones(3, np.float64)}, G)[0] == "dtype"
-    assert check_arrays({**good(), "b": [1.0, 1.0, 1.0]}, G)[0] == "dtype"
+    assert check_arrays({**good(), "w": np.zeros((3, 2), np.float32)}, G)[0] == "shape"  # type: ignore[index]
+    assert check_arrays({**good(), "b": np.ones(3, np.float64)}, G)[0] == "dtype"  # type: ignore[index]
+    assert check_arrays({**good(), "b": [1.0, 1.0, 1.0]}, G)[0] == "dtype"  # type: ignore[index]
     bad = good()
     bad["w"][1, 2] = np.inf
     assert check_arrays(bad, G) == ("non-finite", "array 'w' holds 1 non-finite value(s)")
     # ||update||^2 = 6 * 0.25 + 3 = 4.5
     assert update_norm(good(), G) == pytest.approx(np.sqrt(4.5))
-    assert check_arrays(good(), G, max_update_norm=2.1)[0] == "norm"
+    assert check_arrays(good(), G, max_update_norm=2.1)[0] == "norm"  # type: ignore[index]
     assert check_arrays(good(), G, max_update_norm=2.13) is None
 
 
@@ -51,15 +51,15 @@ def test_cube_each_kind():
     box = np.array([[-1.0, -1, -1], [1, 1, 1]])
     ok = np.array([[0.0, 0, 0], [0.2, 0.2, 0.1]])
     assert check_cube(ok, box, 1e-6) is None
-    assert check_cube([[0, 0, np.nan], [1, 1, 1]])[0] == "cube-non-finite"
-    assert check_cube([[0, 0, 0], [0.2, 0.2, 0.0]])[0] == "cube-inverted"
-    assert check_cube([[0, 0.3, 0], [0.2, 0.2, 0.1]])[0] == "cube-inverted"
-    assert check_cube([[0, 0, 0], [0.005, 0.005, 0.005]], box, 1e-6)[0] == "cube-volume"
-    assert check_cube([[0.9, 0, 0], [1.1, 0.2, 0.1]], box, 1e-6)[0] == "cube-outside"
-    assert check_cube("nonsense")[0] == "format"
-    assert check_windows(10) is None and check_windows(0)[0] == "windows" and check_windows(2.5)[0] == "windows"
+    assert check_cube([[0, 0, np.nan], [1, 1, 1]])[0] == "cube-non-finite"  # type: ignore[index]
+    assert check_cube([[0, 0, 0], [0.2, 0.2, 0.0]])[0] == "cube-inverted"  # type: ignore[index]
+    assert check_cube([[0, 0.3, 0], [0.2, 0.2, 0.1]])[0] == "cube-inverted"  # type: ignore[index]
+    assert check_cube([[0, 0, 0], [0.005, 0.005, 0.005]], box, 1e-6)[0] == "cube-volume"  # type: ignore[index]
+    assert check_cube([[0.9, 0, 0], [1.1, 0.2, 0.1]], box, 1e-6)[0] == "cube-outside"  # type: ignore[index]
+    assert check_cube("nonsense")[0] == "format"  # type: ignore[index]
+    assert check_windows(10) is None and check_windows(0)[0] == "windows" and check_windows(2.5)[0] == "windows"  # type: ignore[index]
     rej = check_update("c3", good(), 10, [[0, 0, 0], [3, 3, 3]], G, box=box)
-    assert rej == Rejection("c3", "cube-outside", rej.reason) and "c3 (cube-outside)" in str(rej)
+    assert rej == Rejection("c3", "cube-outside", rej.reason) and "c3 (cube-outside)" in str(rej)  # type: ignore[union-attr]
     assert check_update("c3", good(), 10, [[0, 0, 0], [3, 3, 3]], G, box=box, cubes=False) is None
     rs = [Rejection("a", "timeout", ""), Rejection("b", "non-finite", ""), Rejection("c", "timeout", "")]
     assert count_kinds(rs) == {"timeout": 2, "non-finite": 1} and set(count_kinds(rs)) <= set(REJECTION_KINDS)
@@ -117,7 +117,7 @@ def test_fault_specs_and_their_effect():
     w, glob, cube = good(), G, np.array([[0.0, 0, 0], [0.1, 0.1, 0.1]])
     for spec, kind in (("nan", "non-finite"), ("shape", "shape"), ("names", "names"), ("dtype", "dtype")):
         arrays, _, _ = apply_fault(spec, w, 10, cube, glob)
-        assert check_arrays(arrays, glob)[0] == kind
+        assert check_arrays(arrays, glob)[0] == kind  # type: ignore[index]
     arrays, _, _ = apply_fault("scale=-5", w, 10, cube, glob)
     np.testing.assert_allclose(arrays["b"], -5 * np.ones(3))
     _, windows, _ = apply_fault("windows=1000", w, 10, cube, glob)

@@ -107,8 +107,8 @@ def test_prepare_downsamples_with_native_rate_accelerations(left_arm):
     prior = RigidBodyPrior(left_arm)
     p = prepare_trajectory(traj, left_arm, 100.0, prior)
     assert len(p) == 100 and p.rate_hz == 100.0
-    ddq = traj.with_accelerations().ddq[::5]
-    np.testing.assert_allclose(p.prior, prior.torque(q[::5], dq[::5], ddq))
+    ddq = traj.with_accelerations().ddq[::5]  # type: ignore[index]
+    np.testing.assert_allclose(p.prior, prior.torque(q[::5], dq[::5], ddq))  # type: ignore[arg-type]
     assert prepare_trajectory(traj, left_arm, 100.0).prior is None and p.resampled_from_hz is None
     # 500 Hz is no integer multiple of 150 Hz: resampled, anti-aliased at 60 Hz, and it says so
     odd = prepare_trajectory(traj, left_arm, 150.0, prior)
