@@ -30,8 +30,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 check: $(STAMP)
-	$(VENV)/bin/ruff check ifl_hybrid tests benchmarks
-	$(VENV)/bin/mypy ifl_hybrid
+	$(VENV)/bin/ruff check ifl_hybrid tests benchmarks studies
+	$(VENV)/bin/mypy ifl_hybrid tests benchmarks
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
