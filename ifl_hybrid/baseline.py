@@ -73,9 +73,9 @@ def format_joint_table(reports: dict[str, Any]) -> str:
                                     f"{np.mean(list(reports[m]['rmse'].values())):.3f}",
                                     f"{reports[m]['r2_pooled']:.3f}")
     ])
-    widths = [max(len(r[i]) for r in [head] + rows) for i in range(len(head))]
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     fmt = ["  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-           for r in [head] + rows]
+           for r in [head, *rows]]
     fmt.insert(1, "-" * len(fmt[0]))
     return "\n".join(fmt) + "\n(torques in N m; r2 per joint, and the paper's pooled r2 (eq. 6) on the last row)"
 
@@ -137,7 +137,8 @@ def run_baseline(
     return result
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``baseline`` subcommand to ``sub``."""
     p = sub.add_parser("baseline", help="analytic prior vs measured torques, per joint",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE_OR_DIR", help="trajectory files or folders to evaluate")
@@ -147,7 +148,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--joints", help="comma-separated chain joint names, base to tip (with --urdf)")
     p.add_argument("--tip", help="end-effector frame (with --urdf)")
     p.add_argument("--fit-on", nargs="+", default=[], metavar="FILE_OR_DIR",
-                   help="training files for the identified priors (friction, bias, s1 spring; and base inertial parameters)")
+                   help="training files for the identified priors (friction, bias, s1 spring; "
+                        "and base inertial parameters)")
     p.add_argument("--rate", type=float, default=None, help="sampling rate of the files in Hz, when not recorded")
     p.add_argument("--downsample", type=int, default=1, help="keep every k-th row (5: 500 Hz -> 100 Hz)")
     p.add_argument("--out", type=Path, help="write the figures as JSON (and a PNG bar chart beside it)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict
+from typing import Any
 
 import pytest
 
@@ -22,7 +23,7 @@ from ifl_hybrid.studies import load_study
 from ifl_hybrid.studies.execute import run_settings, study_config
 
 # one non-default value for every table's keys that a user sets (robot: the right arm)
-TABLES = {
+TABLES: dict[str, dict[str, Any]] = {
     "robot": {"robot": "baxter", "side": "right"},
     "data": {"window": 21, "stride": 3, "rate_hz": 50.0, "val_fraction": 0.3, "file_rate_hz": 100.0,
              "ddq": "central:6"},
@@ -43,7 +44,7 @@ def _toml_value(v: object) -> str:
     return json.dumps(v) if not isinstance(v, bool) else str(v).lower()
 
 
-def _write_tables(path, tables) -> None:  # noqa: ANN001
+def _write_tables(path, tables) -> None:
     lines = []
     for t, sub in tables.items():
         lines.append(f"[{t}]")

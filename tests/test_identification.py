@@ -119,7 +119,7 @@ def test_federated_equals_centralised(left_arm, valencia_training, kind):
     stats = [identification_statistics(left_arm, g, kind) for g in groups]
     federated = solve_identification(stats, left_arm, kind)
     central = fit_identified_prior(left_arm, valencia_training, kind=kind)
-    assert sum(stats).samples == central.fit_info["fit_samples"]
+    assert sum(stats).samples == central.fit_info["fit_samples"]  # type: ignore[union-attr]
     for fed, cen in zip(_vector(federated), _vector(central), strict=True):
         np.testing.assert_allclose(fed, cen, rtol=1e-9, atol=1e-9 * np.abs(cen).max())
     traj = valencia_training[0]
@@ -141,14 +141,14 @@ def test_to_dict_round_trip_and_other_arm_refused(left_arm, right_arm, plant):
         back = IdentifiedPrior.from_dict(left_arm, json.loads(json.dumps(fit.to_dict())))
         assert back.name == kind and back.fit_info == fit.fit_info
         np.testing.assert_allclose(back.torque(qh, dqh, ddqh), fit.torque(qh, dqh, ddqh), rtol=0, atol=1e-12)
-        with pytest.raises(ConfigError, match="baxter-left.*baxter-right"):
+        with pytest.raises(ConfigError, match=r"baxter-left.*baxter-right"):
             IdentifiedPrior.from_dict(right_arm, fit.to_dict())
         with pytest.raises(ConfigError, match="dynamics"):  # same name, other URDF
             IdentifiedPrior.from_dict(plant, fit.to_dict())
     report = fit.parameters()
-    assert report["kind"] == "identified-rbd" and len(report["base_parameters"]) == 43
-    assert set(report["rms_residual_Nm"]) == set(left_arm.short_joint_names)
-    assert report["condition_number"] > 1 and report["fit_samples"] == 1500
+    assert report["kind"] == "identified-rbd" and len(report["base_parameters"]) == 43  # type: ignore[arg-type]
+    assert set(report["rms_residual_Nm"]) == set(left_arm.short_joint_names)  # type: ignore[call-overload]
+    assert report["condition_number"] > 1 and report["fit_samples"] == 1500  # type: ignore[operator]
 
 
 def test_unexcited_joint_warns_and_keeps_nominal(left_arm, plant):
@@ -191,7 +191,7 @@ def test_statistics_of_different_kinds_or_arms_refuse_to_add(left_arm, right_arm
     c = identification_statistics(right_arm, [traj_of(right_arm, q, dq, ddq, left.tau)], "identified")
     with pytest.raises(ConfigError, match="kinds 'identified' and 'identified-rbd'"):
         a + b
-    with pytest.raises(ConfigError, match="arm baxter-left.*arm baxter-right"):
+    with pytest.raises(ConfigError, match=r"arm baxter-left.*arm baxter-right"):
         sum([a, c])
     with pytest.raises(ConfigError, match="from identified statistics"):
         solve_identification([a], left_arm, "identified-rbd")

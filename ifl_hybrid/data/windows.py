@@ -5,8 +5,9 @@ model's (100 Hz by default; the simulated dataset is 500 Hz) first gets its
 accelerations at its native rate, then keeps every k-th row when the rate is an
 integer multiple (the paper's protocol), else is resampled, anti-aliased
 (``Trajectory.resample``, :mod:`ifl_hybrid.data.resample`; the prepared trajectory
-records ``resampled_from_hz``). Columns are put in the arm's joint order. For the hybrid model the rigid-body prior torque is
-computed here, once, at every prepared sample: on the client, never in training.
+records ``resampled_from_hz``). Columns are put in the arm's joint order. For the hybrid model
+the rigid-body prior torque is computed here, once, at every prepared sample: on the client,
+never in training.
 
 Windows (``WindowSet``): a window is ``length`` consecutive samples (25 at 100 Hz
 = 250 ms) of [q, dq]; its target is the torque at the centre sample
@@ -24,6 +25,7 @@ inside the block, training windows wholly outside it: no window straddles an edg
 
 from __future__ import annotations
 
+import itertools
 import os
 import zlib
 from collections.abc import Sequence
@@ -83,6 +85,7 @@ class DataConfig:
         return int(self.window)
 
     def to_dict(self) -> dict[str, Any]:
+        """The table as a plain dict."""
         return asdict(self)
 
     @classmethod
@@ -163,7 +166,7 @@ class PreparedTrajectory:
             raise ConfigError(f"{self.name}: number of parts must be an integer >= 1, got {parts}")
         edges = np.linspace(0, len(self), int(parts) + 1).round().astype(int)
         return [self.slice(int(a), int(b), f"{self.name}_{i + 1}")
-                for i, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
+                for i, (a, b) in enumerate(itertools.pairwise(edges))]
 
 
 def with_ddq(traj: Trajectory, ddq: str = "auto") -> Trajectory:
@@ -222,10 +225,12 @@ class WindowSet:
 
     @property
     def n_joints(self) -> int:
+        """Number of joints."""
         return int(self.q.shape[1])
 
     @property
     def half(self) -> int:
+        """Samples on each side of a window's centre."""
         return self.length // 2
 
     def rows(self) -> np.ndarray:
@@ -282,7 +287,7 @@ def validation_block(n_rows: int, fraction: float, seed: int, name: str) -> tupl
     The start is uniform over the possible positions, drawn from (seed, crc32(name)), so
     it is the same every time for a given run seed and trajectory.
     """
-    size = int(round(fraction * n_rows))
+    size = round(fraction * n_rows)
     if size <= 0:
         return (0, 0)
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32(name.encode())])

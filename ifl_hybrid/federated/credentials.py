@@ -19,7 +19,7 @@ Running the command again keeps what exists: it adds keys for new node names, an
 re-issues the server certificate from the same CA when a ``--host`` is new (its old names
 are kept; SuperNodes keep their ``ca.crt``). ``--force`` replaces the CA, the certificate
 and the named nodes' keys.
-"""
+"""  # noqa: E501 - rows of a markdown table cannot be wrapped
 
 from __future__ import annotations
 
@@ -201,7 +201,8 @@ def make_credentials(out: str | Path, nodes: list[str], hosts: list[str] | tuple
     return creds
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``credentials`` subcommand to ``sub``."""
     p = sub.add_parser("credentials", help="TLS certificate and SuperNode keys for a secure Flower deployment",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True, metavar="DIR", help="credentials folder")

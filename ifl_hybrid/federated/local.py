@@ -99,6 +99,7 @@ class LocalTask:
 
     @property
     def prior_fit(self) -> dict[str, Any] | None:
+        """The identified prior's fitted parameters sent with the task, if any."""
         return self.prior.get("fit") if isinstance(self.prior, dict) else None
 
     def local_train_config(self) -> TrainConfig:
@@ -119,6 +120,7 @@ class LocalResult:
 
 @functools.lru_cache(maxsize=4)
 def load_arm_cached(spec: RobotSpec) -> Arm:
+    """The arm of ``spec``, loaded once per process (a few specs kept)."""
     return spec.load()
 
 
@@ -173,7 +175,7 @@ def client_split(task: LocalTask, spec: ClientSpec) -> Split:
     return split_windows(list(trajs), data, seed=train.seed)
 
 
-def client_statistics(task: LocalTask, spec: ClientSpec):  # type: ignore[no-untyped-def]
+def client_statistics(task: LocalTask, spec: ClientSpec):
     """The identification statistics of this client's pieces (its whole data, ddq by the run's estimator at
     the files' own rate): what it sends in round 0 of an identified prior."""
     from ifl_hybrid.data import load_trajectory

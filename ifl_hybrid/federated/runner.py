@@ -58,7 +58,7 @@ def load_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     return dict(data.get("federate", data))
 
 
-def validate(cfg: RunConfig):  # type: ignore[no-untyped-def]
+def validate(cfg: RunConfig):
     """Check every setting before anything starts; returns the pool (None in deployment)."""
     from ifl_hybrid.federated.local import load_arm_cached
 
@@ -202,7 +202,7 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False
     failures: dict[int, IflHybridError] = {}
     with filtered_stderr(enabled=not first.fed.verbose):
         run_simulation(server_app=make_server_app(runs, started=started, failures=failures), client_app=client_app,
-                       num_supernodes=len(pool), backend_config=backend_config(first),  # type: ignore[arg-type]
+                       num_supernodes=len(pool), backend_config=backend_config(first),
                        verbose_logging=first.fed.verbose)
     out: list[dict[str, Any] | IflHybridError] = []
     for i, (cfg, _) in enumerate(runs):
@@ -211,7 +211,7 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False
         except IflHybridError as exc:
             summary = None
             failures.setdefault(i, exc)
-        out.append(failures[i] if i in failures else summary)  # type: ignore[arg-type]
+        out.append(failures.get(i, summary))  # type: ignore[arg-type]
     return out
 
 

@@ -43,7 +43,7 @@ MIN_MASS_KG = 0.05
 REPO_URDF_DIR = Path(__file__).resolve().parents[2] / "urdf"
 
 
-def arm_links(urdf, side: str) -> list[str]:  # noqa: ANN001 - a yourdfpy.URDF
+def arm_links(urdf, side: str) -> list[str]:  # a yourdfpy.URDF
     """Links downstream of ``<side>_s0`` (the arm's chain and everything fixed to it), in tree order."""
     children: dict[str, list[str]] = {}
     for j in urdf.robot.joints:
@@ -131,6 +131,7 @@ def make_asbuilt_urdf(side: str, out: str | os.PathLike[str], seed: int | None =
 
 
 def sha256(path: str | os.PathLike[str]) -> str:
+    """SHA-256 of a file's bytes, hex."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 

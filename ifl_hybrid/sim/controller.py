@@ -46,6 +46,7 @@ class Gains:
     rate_hz: float = 1000.0
 
     def as_dict(self) -> dict[str, object]:
+        """The gains as a dict."""
         return asdict(self)
 
 
@@ -63,6 +64,7 @@ class Noise:
     motor_dq_std: float = 2e-3
 
     def as_dict(self) -> dict[str, object]:
+        """The noise settings as a dict."""
         return asdict(self)
 
 
@@ -99,6 +101,7 @@ class LaneItem:
 
     @property
     def rows(self) -> int:
+        """Rows simulated: warm-up and recorded."""
         return self.warmup + self.records
 
 
@@ -156,11 +159,11 @@ def simulate_lanes(plant: SEAPlant, ff: Feedforward, lanes: list[list[LaneItem]]
     than the longest hold their last desired point at the end. ``progress`` gets simulated seconds.
     """
     B, n = len(lanes), ff.nominal.n
-    per_rec = int(round(gains.rate_hz / record_hz))
-    sub = int(round(plant.params.rate_hz / gains.rate_hz))
+    per_rec = round(gains.rate_hz / record_hz)
+    sub = round(plant.params.rate_hz / gains.rate_hz)
     n_rec = max(sum(it.rows for it in lane) for lane in lanes)
     n_tick = n_rec * per_rec
-    chunk = max(per_rec, int(round(chunk_s * gains.rate_hz)) // per_rec * per_rec)
+    chunk = max(per_rec, round(chunk_s * gains.rate_hz) // per_rec * per_rec)
     kp, ki, kd, dm = (np.asarray(g, float) for g in (gains.kp, gains.ki, gains.kd, gains.dm))
     tmax, dt_c, lim = ff.nominal.effort_max, 1.0 / gains.rate_hz, gains.integral_limit
     std = np.array([noise.q_std, noise.dq_std, noise.motor_dq_std])[:, None]

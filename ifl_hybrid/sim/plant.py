@@ -56,12 +56,15 @@ class PlantParams:
     rate_hz: float = 2000.0
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The per-joint parameters as float arrays, by field name."""
         return {k: np.asarray(v, dtype=float) for k, v in asdict(self).items() if isinstance(v, tuple)}
 
     def spring(self) -> S1Spring:
+        """The s1 spring of these parameters."""
         return S1Spring(k=self.s1_spring_k, offset=self.s1_spring_offset)
 
     def as_dict(self) -> dict[str, object]:
+        """The parameters as a dict."""
         return asdict(self)
 
 
@@ -127,7 +130,7 @@ class SEAPlant:
         sea = self.K * defl[0] + self.D * defl[1]
         tau_link = sea - self.bl * S[1]
         tau_link[:, self.s1] += self.s1_torque(S[0, :, self.s1])
-        acc = np.empty((2,) + sea.shape)
+        acc = np.empty((2, *sea.shape))
         pin.abaInParallel(1, self._pool, S[0].T, S[1].T, tau_link.T, acc[0].T)
         acc[1] = (tau_motor - sea - self.friction(S[3])) * self._inv_B
         S[1::2] += self.dt * acc                                # velocities first (semi-implicit Euler)

@@ -133,7 +133,7 @@ def train_centralised(settings: dict[str, Any], central_epochs: int) -> dict[str
             "train_windows": len(split.train), "window_passes": res.window_passes, "seconds": res.seconds}
 
 
-def study_config(settings: dict[str, Any], where: str):  # type: ignore[no-untyped-def]
+def study_config(settings: dict[str, Any], where: str):
     """A variant's run settings (its short keys, dotted keys or tables) as a federated RunConfig."""
     from ifl_hybrid.config import RunConfig
 
@@ -183,6 +183,7 @@ def plan_runs(study: Study, only: list[str] | None = None) -> list[tuple[Variant
 
 
 def is_done(study: Study, variant: Variant, seed: int) -> bool:
+    """Whether the run of ``variant`` with ``seed`` has its result file."""
     return (study.run_dir(variant, seed) / RESULT_FILE).is_file()
 
 
@@ -259,7 +260,7 @@ def run_study(study: Study, only: list[str] | None = None, device: str = "auto",
 
 
 def load_results(study: Study) -> dict[str, list[dict[str, Any]]]:
-    """variant name -> its finished runs' result.json, by seed (only seeds < study.seeds)."""
+    """By variant name: its finished runs' result.json, by seed (only seeds < study.seeds)."""
     out: dict[str, list[dict[str, Any]]] = {}
     for v in study.variants:
         rows = []

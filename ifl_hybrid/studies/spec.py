@@ -58,14 +58,17 @@ class Variant:
 
     @property
     def model(self) -> str:
+        """The variant's model kind (default hybrid)."""
         return str(self.settings.get("model", "hybrid"))
 
     @property
     def pool(self) -> str:
+        """The variant's client pool (default all)."""
         return str(self.settings.get("pool", "all"))
 
     @property
     def federated(self) -> bool:
+        """Whether the variant's method is a federated strategy."""
         return self.method in STRATEGIES
 
 
@@ -87,6 +90,7 @@ class Study:
 
     @property
     def name(self) -> str:
+        """The study's name: its folder's."""
         return self.folder.name
 
     @property
@@ -95,9 +99,11 @@ class Study:
         return self.folder / "results" / self.profile
 
     def run_dir(self, variant: Variant, seed: int) -> Path:
+        """The run folder of ``variant`` with ``seed``."""
         return self.results / "runs" / variant.name / f"seed{seed}"
 
     def variant(self, name: str) -> Variant:
+        """The variant called ``name`` (ConfigError when there is none)."""
         for v in self.variants:
             if v.name == name:
                 return v
@@ -165,8 +171,9 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
     if dataset.get("kind", "sim") not in ("sim", "files"):
         raise ConfigError(f"{path}: [dataset] kind must be sim or files, got {dataset.get('kind')!r}")
     paper = {str(k): dict(v) for k, v in raw.get("paper", {}).items()}
-    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, data_profile, dataset, tuple(variants), paper,
-                 tuple(dict(a) for a in raw.get("anova", [])), tuple(dict(c) for c in raw.get("claims", [])), raw)
+    return Study(root, str(raw.get("title", root.name)), profile, n_seeds, data_profile, dataset, tuple(variants),
+                 paper, tuple(dict(a) for a in raw.get("anova", [])), tuple(dict(c) for c in raw.get("claims", [])),
+                 raw)
 
 
 def _variant(path: Path, name: str, settings: dict[str, Any]) -> Variant:
