@@ -13,8 +13,8 @@ SCRIPT = ROOT / "studies" / "real_cv" / "run.py"
 
 def _load():
     spec = importlib.util.spec_from_file_location("real_cv_run", SCRIPT)
+    assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
     spec.loader.exec_module(mod)
     return mod
 

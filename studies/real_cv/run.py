@@ -84,7 +84,7 @@ def probe_priors(arm, kinds: list[str], traj) -> tuple[list[str], dict[str, str]
         cfg = PriorConfig(kind)
         try:
             build_prior(arm, cfg, fit_prior(arm, cfg, [traj]))
-        except Exception as exc:  # noqa: BLE001 - any failure: this kind is not available here
+        except Exception as exc:  # any failure: this kind is not available here
             skipped[kind] = f"fit_prior raised {type(exc).__name__}: {exc}"
             continue
         ok.append(kind)
