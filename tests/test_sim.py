@@ -247,7 +247,7 @@ def test_reduced_generation_files_and_reproducibility(tmp_path: Path) -> None:
         traj = load_trajectory(a)
         assert traj.rate_hz == 500 and traj.q.shape[1] == 7 and len(traj) == f["rows"]
         assert len(a.read_text().splitlines()[1].split()) == 21
-        assert f["rms_tracking_error_mm"] < 5.0
+        assert f["rms_tracking_error_mm"] < 0.6  # measured 0.26-0.29 mm
         assert np.all(np.abs(traj.tau) <= np.array([50] * 4 + [15] * 3) + 1e-9)
         cube = read_cube_sidecar(a)
         assert np.all(cube[0] < cube[1])
@@ -290,7 +290,7 @@ def test_quick_profile_one_arm(quick_left: Path, left: Arm) -> None:
     names = {f["file"] for f in files}
     assert "spiral_p60_t70.csv" in names and "circle_p-15_t105.csv" in names and "random_p15_t70.csv" in names
     for f in files:
-        assert f["rms_tracking_error_mm"] < 5.0, f["file"]
+        assert f["rms_tracking_error_mm"] < 1.5, f["file"]  # measured up to 0.72 mm
         assert np.all(np.array(f["max_abs_tau_nm"]) <= np.array([50] * 4 + [15] * 3) + 1e-9), f["file"]
         assert (quick_left.parent / (f["file"] + ".cube")).is_file()
     rows = np.array([f["rows"] for f in files])
