@@ -80,7 +80,7 @@ def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data,
     assert cfg["config"]["federation"]["strategy"] == "fedcubenq" and cfg["config"]["model"]["hidden"] == 4
     assert "git_commit" in cfg["provenance"]
     out = cubenq_run / "eval.json"
-    assert main(["evaluate", str(cubenq_run / "model"), *map(str, pool.test_files), "--out", str(out)]) == 0
+    assert main(["evaluate", str(cubenq_run), *map(str, pool.test_files), "--out", str(out)]) == 0  # the run folder
     summary = json.loads((cubenq_run / "summary.json").read_text())
     assert json.loads(out.read_text())["models"]["hybrid"]["mean_mae"] == pytest.approx(summary["test"]["mean_mae"],
                                                                                          rel=1e-9)

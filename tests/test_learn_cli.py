@@ -77,6 +77,9 @@ def test_brnn_run_is_seeded(small_data, tmp_path, capsys):
     (["--lr", "0"], "learning rate must be > 0, got 0.0"),
     (["--window", "24"], "data.window (window length) must be an odd integer"),
     (["--device", "tpu"], "device must be auto, cpu or cuda"),
+    (["--epochs", "0"], "--epochs must be >= 1 (an untrained checkpoint is of no use), got 0"),
+    (["--prior", "identifed"], "prior.kind: unknown prior 'identifed'"),
+    (["--ddq", "savgol:2"], "--ddq"),
 ])
 def test_bad_settings_exit_2_with_one_line(small_data, tmp_path, capsys, extra, message):
     train, _ = small_data
