@@ -59,6 +59,7 @@ def _load(npz: Path) -> tuple[list[ClientUpdate], dict[str, np.ndarray]]:
     return ups, {k: z[f"global/{k}"] for k in keys}
 
 
+@pytest.mark.slow
 def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data, capsys):
     pool = build_pool("all", data)
     state = load_state(cubenq_run)
@@ -103,6 +104,7 @@ def test_interrupted_and_resumed_equals_uninterrupted(cubenq_run, data, tmp_path
     assert main(["federate", "--resume", str(run), "--rounds", "4", "--strategy", "fedavg"]) == 2
 
 
+@pytest.mark.slow
 def test_fedavg_all_run_completes(data, tmp_path, capsys):
     run = tmp_path / "fedavg"
     rc = main(["federate", "--data", str(data), "--pool", "all", "--strategy", "fedavg", "--rounds", "2",
@@ -122,6 +124,7 @@ def test_fedavg_all_run_completes(data, tmp_path, capsys):
     assert main(["federate", "--data", str(data), "--out", str(run), *TINY]) == 2
 
 
+@pytest.mark.slow
 def test_failed_client_is_rejected_and_a_round_without_enough_replies_fails_the_run(data, tmp_path, capsys):
     """A corrupt client file is an error reply, rejected; with min-replies 10 of 10 the only
     round is skipped, so no round was aggregated: exit 2 naming the client, metrics still written."""
@@ -146,6 +149,7 @@ def test_failed_client_is_rejected_and_a_round_without_enough_replies_fails_the_
     assert not (run / "model").exists()
 
 
+@pytest.mark.slow
 def test_faults_injected_are_survived(data, tmp_path, capsys):
     """A client killed mid-round (its Ray actor dies), NaN, a wrong shape, an error and a forged cube:
     the run completes every round, records each rejection by kind, and its checkpoint loads."""
