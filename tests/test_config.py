@@ -129,3 +129,15 @@ def test_flat_keys_still_read_with_a_deprecation_naming_the_table():
         RunConfig.from_mapping({"federation": {"rounds": 2}}, "train.toml")
     with pytest.raises(ConfigError, match="--ddq"):
         RunConfig.from_mapping({"data": {"ddq": "savgol:2"}}, "x")
+
+
+def test_any_urdf_arm_through_the_robot_flags(tmp_path):
+    """``--urdf --joints --tip`` fill the [robot] table for train and federate alike; the chain must be given."""
+    args = build_parser().parse_args(["federate", "--urdf", "/arms/panda.urdf", "--joints", "j1, j2,j3", "--tip",
+                                      "hand", "--out", str(tmp_path / "r")])
+    cfg = config_from_flags(args, federated=True, extra=_federation_flags(args))
+    assert cfg.robot.urdf == "/arms/panda.urdf" and cfg.robot.joints == ("j1", "j2", "j3") and cfg.robot.tip == "hand"
+    assert cfg.robot.robot is None and cfg.robot.side is None
+    args = build_parser().parse_args(["train", "--data", "x", "--out", "r", "--urdf", "/arms/panda.urdf"])
+    with pytest.raises(ConfigError, match="needs joints"):
+        config_from_flags(args, federated=False)
