@@ -64,11 +64,12 @@ def summarise(study: Study, results: dict[str, list[dict[str, Any]]]) -> dict[st
         r2 = [float(r["test"]["r2_pooled"]) for r in rows]
         joints = list(rows[0]["test"]["mae"]) if rows else []
         prior = [float(r["prior_test"]["mean_mae"]) for r in rows if r.get("prior_test")]
+        prior_names = sorted({str(r["prior_test"].get("name")) for r in rows if r.get("prior_test")})
         out[v.name] = {
             "method": v.method, "model": v.model, "pool": v.pool, "seeds": [r["seed"] for r in rows],
             "mae": {"values": mae, **_stats(mae)}, "r2": {"values": r2, **_stats(r2)},
             "joint_mae": {j: _stats([float(r["test"]["mae"][j]) for r in rows]) for j in joints},
-            "prior_mae": _stats(prior), "paper": study.paper.get(v.name, {}),
+            "prior_mae": _stats(prior), "prior_name": ", ".join(prior_names), "paper": study.paper.get(v.name, {}),
         }
     return out
 
@@ -244,12 +245,13 @@ def _markdown(study: Study, summary: dict[str, dict[str, Any]], tests: list[dict
     learn = [v for v in study.variants if v.method != "tracking"]
     if learn:
         lines += ["## Results (test set; mean ± std over seeds)", "",
-                  "| variant | seeds | MAE N m | paper MAE | r^2 | paper r^2 | prior+spring MAE |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| variant | seeds | MAE N m | paper MAE | r^2 | paper r^2 | its prior | prior MAE |",
+                  "|---|---|---|---|---|---|---|---|"]
         for v in learn:
             s = summary[v.name]
             lines.append(f"| {v.name} | {s['mae']['n']} | {_fmt(s['mae'])} | {_num(s['paper'].get('mae'))} | "
-                         f"{_fmt(s['r2'])} | {_num(s['paper'].get('r2'))} | {_fmt(s['prior_mae'])} |")
+                         f"{_fmt(s['r2'])} | {_num(s['paper'].get('r2'))} | {s.get('prior_name') or '-'} | "
+                         f"{_fmt(s['prior_mae'])} |")
         joints: list[str] = next((list(summary[v.name]["joint_mae"]) for v in learn if summary[v.name]["joint_mae"]),
                                  [])
         if joints:
