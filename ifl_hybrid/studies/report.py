@@ -90,6 +90,11 @@ def _models(study: Study) -> list[str]:
     return list(dict.fromkeys(v.model for v in study.variants if v.method != "tracking"))
 
 
+def _kinds(study: Study, spec: dict[str, Any]) -> list[str]:
+    """The model kinds an anova or claim entry expands over: every kind when it names ``{model}``, else once."""
+    return _models(study) if any("{model}" in str(x) for x in spec.values()) else ["-"]
+
+
 def _expand(names: list[str], model: str) -> list[str]:
     return [n.replace("{model}", model) for n in names]
 
@@ -212,10 +217,9 @@ def _csv(study: Study, summary: dict[str, dict[str, Any]]) -> str:
 def build_report(study: Study) -> Path:
     """Write every output from the saved runs; returns the report's path."""
     summary = summarise(study, load_results(study))
-    tests = [anova(summary, a, b) for spec in study.anova for m in _models(study)
+    tests = [anova(summary, a, b) for spec in study.anova for m in _kinds(study, spec)
              for a, b in [_expand([str(spec["a"]), str(spec["b"])], m)] if a in summary and b in summary]
-    claims = [judge(c, summary, m) for c in study.claims for m in
-              (_models(study) if any("{model}" in str(x) for x in c.values()) else ["-"])]
+    claims = [judge(c, summary, m) for c in study.claims for m in _kinds(study, c)]
     res = study.results
     write_json_atomic(res / "results.json", {"variants": summary, "profile": study.profile, "seeds": study.seeds})
     write_text_atomic(res / "results.csv", _csv(study, summary))
