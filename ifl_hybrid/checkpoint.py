@@ -31,10 +31,11 @@ import torch
 
 from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.errors import ConfigError, DataFormatError
+from ifl_hybrid.io import json_default
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import MinMaxScaling, paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
-from ifl_hybrid.provenance import json_default, run_metadata
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import Arm, RobotSpec
 
 FORMAT = "ifl_hybrid.checkpoint/2"

@@ -33,7 +33,8 @@ from typing import Any
 from ifl_hybrid.baseline import plot_mae_bars, run_baseline
 from ifl_hybrid.cli import main as cli
 from ifl_hybrid.errors import IflHybridError
-from ifl_hybrid.provenance import run_metadata, write_json_atomic, write_text_atomic
+from ifl_hybrid.io import write_json_atomic, write_text_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import RobotSpec
 
 TRAIN_MOTIONS = ("random", "spiral")

@@ -30,7 +30,8 @@ from ifl_hybrid.config_flags import add_config_flags, config_from_flags
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.data.windows import make_windows, prepare_files
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.io import write_json_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.training import evaluate, prior_report, resolve_device
 
 TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {"model": {"kind": "hybrid"},

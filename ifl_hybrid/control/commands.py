@@ -39,9 +39,10 @@ from ifl_hybrid.control.tracking import (
     zero_feedforward,
 )
 from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.prior.rnea import RigidBodyPrior, trajectory_columns
 from ifl_hybrid.prior.spring import S1Spring
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import Arm, load_arm
 from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path
 from ifl_hybrid.sim.ik import IKConfig, free_last_joint, joint_path, rest_posture, solve_point, track_paths, wrist_roll

@@ -28,7 +28,7 @@ import numpy as np
 
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.provenance import write_text_atomic
+from ifl_hybrid.io import write_text_atomic
 
 PAPER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 N_COLUMNS = 3 * len(PAPER_JOINTS)

@@ -52,10 +52,10 @@ from ifl_hybrid.federated.strategies import (
     sample_clients,
 )
 from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
+from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.models.hybrid import build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
-from ifl_hybrid.provenance import write_json_atomic
 from ifl_hybrid.training import evaluate, prior_report
 
 PRIOR_FIT_FILE = "prior_fit.json"

@@ -30,7 +30,8 @@ from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
 from ifl_hybrid.federated.config import RUN_SETTINGS
 from ifl_hybrid.federated.pools import FLEET_TEST, build_pool
 from ifl_hybrid.federated.state import STATE_FILE, load_state
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.io import write_json_atomic
+from ifl_hybrid.provenance import run_metadata
 
 
 def federated_config(**flat: Any) -> RunConfig:

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.provenance import json_default, write_text_atomic
+from ifl_hybrid.io import json_default, write_text_atomic
 
 STATE_FILE = "state.npz"
 METRICS_FILE = "metrics.csv"

@@ -21,9 +21,10 @@ from ifl_hybrid.cubes import BoundingCube
 from ifl_hybrid.data import Trajectory, write_cube_sidecar, write_paper_file
 from ifl_hybrid.data.paper_format import PAPER_JOINTS
 from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import Arm, load_arm
 from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path, sha256
 from ifl_hybrid.sim.controller import Feedforward, Gains, LaneItem, Noise, simulate_lanes

@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.errors import ConfigError, IflHybridError
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.io import write_json_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.studies.spec import STUDY_KEYS, Study, Variant
 
 RESULT_FILE = "result.json"
