@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ifl_hybrid.control.casadi_model import model_function, prior_function
-from ifl_hybrid.control.commands import plan_motion
+from ifl_hybrid.control.experiment import plan_motion
 from ifl_hybrid.control.plant_casadi import CasadiPlant
 from ifl_hybrid.control.tracking import PDGains, TrackingLoop, tick_times, window_feedforward
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling

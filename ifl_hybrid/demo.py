@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ifl_hybrid.baseline import plot_mae_bars, run_baseline
+from ifl_hybrid.analytic import plot_mae_bars, run_baseline
 from ifl_hybrid.cli import main as cli
 from ifl_hybrid.errors import IflHybridError
 from ifl_hybrid.io import write_json_atomic, write_text_atomic

@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ifl_hybrid.baseline import format_joint_table
+from ifl_hybrid.analytic import format_joint_table
 from ifl_hybrid.centralised import train_on_files
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.config_flags import add_config_flags, config_from_flags

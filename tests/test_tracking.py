@@ -9,7 +9,7 @@ import pytest
 
 from ifl_hybrid.checkpoint import save_checkpoint
 from ifl_hybrid.cli import main
-from ifl_hybrid.control.commands import load_model, plan_motion
+from ifl_hybrid.control.experiment import load_model, plan_motion
 from ifl_hybrid.control.plant_casadi import CasadiPlant
 from ifl_hybrid.control.tracking import (
     PDGains,
@@ -152,7 +152,7 @@ def test_cli_compare_end_to_end(tmp_path, left_arm, capsys):
 
 
 def test_run_names_come_from_the_run_folders():
-    from ifl_hybrid.control.commands import run_names
+    from ifl_hybrid.control.experiment import run_names
 
     assert run_names(["pd", "runs/a/model", "runs/b", "plant"]) == ["pd", "a", "b", "plant"]
     assert run_names(["s/x/seed0/model", "s/y/seed0/model"]) == ["x/seed0", "y/seed0"]

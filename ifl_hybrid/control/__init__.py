@@ -5,6 +5,7 @@
 - ``plant_casadi``: the simulator's as-built series-elastic plant in CasADi (RK4 step) and its
   own inverse dynamics;
 - ``tracking``: feedforward, the 1 kHz loop (``mapaccum``), metrics and plots;
+- ``experiment``: a motion planned or read, the models loaded, each tracked: the core of ``track``;
 - ``commands``: ``ifl-hybrid track``.
 """
 

@@ -7,6 +7,7 @@
 - ``plant``: series-elastic joints, motor friction, the s1 spring, batched forward dynamics;
 - ``controller``: joint tracking controller on noisy measurements, batched closed loop;
 - ``generator``: profiles, files in the paper's layout, cube sidecars and the manifest;
+- ``describe``: rows, rate, duration and cube of each file of a dataset folder;
 - ``commands``: ``ifl-hybrid dataset generate|describe``.
 
 See docs/simulator.md for the protocol as implemented and its measured figures.
@@ -14,7 +15,7 @@ See docs/simulator.md for the protocol as implemented and its measured figures.
 
 from __future__ import annotations
 
-from ifl_hybrid.sim.commands import describe_dataset
+from ifl_hybrid.sim.describe import describe_dataset
 from ifl_hybrid.sim.generator import PROFILES, SimConfig, generate_dataset
 
 __all__ = ["PROFILES", "SimConfig", "describe_dataset", "generate_dataset"]

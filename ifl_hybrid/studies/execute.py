@@ -143,7 +143,7 @@ def study_config(settings: dict[str, Any], where: str):
 
 def track_models(study: Study, variant: Variant, seed: int) -> dict[str, Any]:
     """pd, prior, the named variants' models (this seed) and the oracle on one motion of the as-built arm."""
-    from ifl_hybrid.control.commands import plan_motion, track
+    from ifl_hybrid.control.experiment import plan_motion, track
     from ifl_hybrid.robot import load_arm
     from ifl_hybrid.sim.workspaces import Workspace
 
