@@ -71,7 +71,7 @@ class FederationConfig:
         return cls(**checked_keys(cls, d, "federation"))
 
     def check(self) -> None:
-        """Range checks of every key (the pool and files are checked by ``runner.validate``)."""
+        """Range checks of every key (the pool and files are checked by ``setup.validate``)."""
         from ifl_hybrid.federated.faults import parse_faults
         from ifl_hybrid.federated.pools import POOL_NAMES
         from ifl_hybrid.federated.strategies import check_robust, check_strategy

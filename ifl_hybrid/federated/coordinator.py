@@ -254,6 +254,11 @@ class Coordinator:
             self._save_replies(server_round, ups, agg)
         return agg
 
+    def round_record(self, server_round: int) -> dict[str, Any]:
+        """The figures ``aggregate`` kept of ``server_round`` (rejections, clients, weights, loss; a skipped
+        round's too), until ``after_round`` writes them into the round's row."""
+        return self._pending[server_round]
+
     def max_weight(self) -> float:
         """The weight cap as a multiple of the equal share (0: none): ``max-weight``; -1 (the default):
         ``CUBE_CAP`` for the cube strategies, none for FedAvg and FedProx."""

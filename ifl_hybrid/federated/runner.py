@@ -28,10 +28,8 @@ from typing import Any
 from ifl_hybrid.config import RunConfig, nest
 from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
 from ifl_hybrid.federated.config import RUN_SETTINGS
-from ifl_hybrid.federated.pools import FLEET_TEST, build_pool
-from ifl_hybrid.federated.state import STATE_FILE, load_state
-from ifl_hybrid.io import write_json_atomic
-from ifl_hybrid.provenance import run_metadata
+from ifl_hybrid.federated.setup import prepare_run_dir, validate
+from ifl_hybrid.federated.state import load_state
 
 
 def federated_config(**flat: Any) -> RunConfig:
@@ -57,52 +55,6 @@ def load_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise ConfigError(f"{p}: no such config file")
     data = read_toml(p)
     return dict(data.get("federate", data))
-
-
-def validate(cfg: RunConfig):
-    """Check every setting before anything starts; returns the pool (None in deployment)."""
-    from ifl_hybrid.federated.local import load_arm_cached
-
-    fed = cfg.fed
-    fed.check()
-    if cfg.train.epochs < 1:
-        raise ConfigError(f"train.epochs (local epochs) must be an integer >= 1, got {cfg.train.epochs}")
-    if cfg.train.threads is None:
-        raise ConfigError("train.threads must be set for a federated run (torch CPU threads per client)")
-    load_arm_cached(cfg.robot)
-    for f in fed.test_files:
-        if not Path(f).is_file():
-            raise DataFormatError(f"{f}: test file not found")
-    if not fed.data_dir:
-        if not fed.expected_clients or not fed.test_files:
-            raise ConfigError("without data-dir (deployment) give expected-clients and test-files")
-        n = fed.expected_clients
-        pool = None
-    else:
-        pool = build_pool(fed.pool, fed.data_dir)
-        n = len(pool)
-        if not pool.test_files and not fed.test_files:
-            raise ConfigError(f"{fed.data_dir}: pool {fed.pool!r} has no test files: add a {FLEET_TEST}/ subfolder "
-                              f"with them or give --test-files FILES")
-        if fed.expected_clients and fed.expected_clients != n:
-            raise ConfigError(f"expected-clients is {fed.expected_clients} but pool {fed.pool!r} has {n} clients")
-    if fed.clients_per_round > n:
-        raise ConfigError(f"clients-per-round ({fed.clients_per_round}) is larger than pool {fed.pool!r} "
-                          f"({n} clients)")
-    return pool
-
-
-def prepare_run_dir(cfg: RunConfig, resume: bool, force: bool = False) -> None:
-    """Refuse to start a new run over an old one (unless ``force``), and write RUN/config.json."""
-    out = Path(cfg.fed.out)
-    if not resume and (out / STATE_FILE).exists() and not force:
-        raise ConfigError(f"{out} already holds a federated run: --resume {out} continues it, --force replaces it")
-    if not resume and force and out.exists():
-        for name in (STATE_FILE, "metrics.csv", "summary.json"):
-            (out / name).unlink(missing_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / "config.json", {"config": cfg.to_dict(), "resumed": resume,
-                                            "provenance": run_metadata()})
 
 
 def resume_config(run: str | os.PathLike[str], overrides: dict[str, Any]) -> RunConfig:

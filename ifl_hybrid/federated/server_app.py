@@ -1,7 +1,7 @@
 """Flower ServerApp: translates between Flower messages and the plain ``Coordinator``.
 
 One strategy class, ``IflStrategy``, a subclass of ``flwr.serverapp.strategy.FedAvg``
-(so Flower's reply checks, timeouts and failure handling stay in use), serves all four
+(so Flower's round loop, timeouts and failure handling stay in use), serves all four
 strategies: it overrides the sampling (``configure_train``: the Coordinator's seeded
 choice of clients, one message per client with its own task) and the aggregation
 (``aggregate_train``: the replies as ``ClientUpdate``s -> ``Coordinator.aggregate``). A
@@ -28,10 +28,12 @@ import re
 import time
 from collections.abc import Iterable
 from dataclasses import asdict
+from logging import INFO
 from typing import Any
 
 import numpy as np
 from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MessageType, MetricRecord, RecordDict
+from flwr.common import log
 from flwr.serverapp import Grid, ServerApp
 from flwr.serverapp.strategy import FedAvg
 
@@ -77,6 +79,20 @@ def _errors(replies: list[Message], names: dict[int, str] | None = None) -> list
             for m in replies if m.has_error()]
 
 
+def split_replies(replies: list[Message]) -> tuple[list[Message], list[Message]]:
+    """The replies with content and the failed ones (``has_error()``: the client raised, or its process
+    died), the failures logged on Flower's logger as Flower's strategies log them. No consistency check
+    across replies (Flower's raises for the whole round when one reply differs): ``aggregate_train``
+    checks each reply on its own."""
+    valid = [m for m in replies if not m.has_error()]
+    failed = [m for m in replies if m.has_error()]
+    if replies:
+        log(INFO, "aggregate_train: Received %s results and %s failures", len(valid), len(failed))
+    for m in failed:
+        log(INFO, "\t> Received error in reply from node %d: %s", m.metadata.src_node_id, m.error.reason)
+    return valid, failed
+
+
 class IflStrategy(FedAvg):
     """FedAvg / FedProx / FedCube / FedCubeNQ: Flower's FedAvg with the Coordinator's sampling and aggregation.
 
@@ -110,9 +126,7 @@ class IflStrategy(FedAvg):
         r = self.offset + server_round
         t0, sent = self._sent.pop(r)
         replies = [m for m in replies if m.metadata.src_node_id in {self.nodes[i] for i in sent}]
-        # Flower's own check (errors logged) without its consistency check, which raises for the
-        # whole round when one reply differs: each reply is checked on its own below
-        valid, failed = self._check_and_log_replies(replies, is_train=True, validate=False)
+        valid, failed = split_replies(replies)
         pos = {self.nodes[i]: i for i in sent}
         name = {self.nodes[i]: self.coord.names[i] for i in sent}
         rejected = [Rejection(name[m.metadata.src_node_id], _error_kind(m.error.reason or ""),
@@ -133,7 +147,7 @@ class IflStrategy(FedAvg):
             except (KeyError, TypeError, ValueError) as exc:
                 rejected.append(Rejection(name[node], "format", f"malformed reply ({type(exc).__name__}: {exc})"))
         agg = self.coord.aggregate(r, updates, time.perf_counter() - t0, rejected)
-        row = self.coord._pending[r]
+        row = self.coord.round_record(r)
         if agg is None:  # skipped: Flower keeps the previous global arrays
             return None, None
         summary = MetricRecord({"train-loss": float(row["train_loss"] or 0.0), "windows": int(sum(row["windows"]))})
@@ -251,7 +265,7 @@ app = ServerApp()
 def main(grid: Grid, context: Context) -> None:
     """``flwr run``: the run config is the nested RunConfig (dotted keys, plus ``resume`` and ``force``)."""
     from ifl_hybrid.config import RunConfig
-    from ifl_hybrid.federated.runner import prepare_run_dir, validate
+    from ifl_hybrid.federated.setup import prepare_run_dir, validate
 
     run_config = dict(context.run_config)
     resume = bool(run_config.pop("resume", False))
