@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from ifl_hybrid.data import expand_paths, load_trajectory
-from ifl_hybrid.prior import identification_statistics, solve_identification, trajectory_columns
+from ifl_hybrid.data.columns import trajectory_columns
+from ifl_hybrid.prior import identification_statistics, solve_identification
 from ifl_hybrid.robot import load_arm
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "baxter-real-valencia2023"

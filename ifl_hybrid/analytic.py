@@ -16,15 +16,17 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid.data import expand_paths, load_trajectory
+from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.io import save_figure_atomic
 from ifl_hybrid.metrics import error_report
 from ifl_hybrid.prior.design import KINDS as IDENTIFICATION_KINDS
 from ifl_hybrid.prior.identified import IdentifiedPrior, fit_identified_prior
-from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel, trajectory_columns
+from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import Arm, RobotSpec
+from ifl_hybrid.torque_model import TorqueModel
 
 
 def analytic_models(arm: Arm, fit_on: Sequence[Trajectory] = ()) -> list[TorqueModel]:

@@ -36,8 +36,9 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN
 from ifl_hybrid.models.hybrid import BRNNModel
 from ifl_hybrid.prior.choice import QuasiStaticPrior
-from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel
+from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
+from ifl_hybrid.torque_model import TorqueModel
 
 IN_NAMES = ("q", "dq", "ddq")
 OUT_NAMES = ("tau", "prior", "residual")

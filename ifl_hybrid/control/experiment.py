@@ -29,8 +29,9 @@ from ifl_hybrid.control.tracking import (
     window_feedforward,
     zero_feedforward,
 )
+from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.prior.rnea import RigidBodyPrior, trajectory_columns
+from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.robot import Arm, load_arm
 from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path

@@ -34,10 +34,11 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError, DataFormatError
-from ifl_hybrid.prior.rnea import TorqueModel, trajectory_columns
 from ifl_hybrid.robot import Arm
+from ifl_hybrid.torque_model import TorqueModel
 
 
 @dataclass(frozen=True)

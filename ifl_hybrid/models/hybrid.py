@@ -33,8 +33,8 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN, HIDDEN
 from ifl_hybrid.models.scaling import MinMaxScaling
 from ifl_hybrid.prior.choice import PriorConfig, QuasiStaticPrior, build_prior
-from ifl_hybrid.prior.rnea import TorqueModel
 from ifl_hybrid.robot import Arm
+from ifl_hybrid.torque_model import TorqueModel
 
 __all__ = ["MODEL_KINDS", "BRNNModel", "EncodedWindows", "HybridModel", "ModelConfig", "Prediction",
            "QuasiStaticPrior", "build_model"]

@@ -3,7 +3,7 @@
 from ifl_hybrid.prior.design import KINDS as IDENTIFICATION_KINDS
 from ifl_hybrid.prior.identified import IdentifiedPrior, fit_identified_prior, solve_identification
 from ifl_hybrid.prior.regressor import BaseParameters, base_parameters, standard_parameters, torque_regressor
-from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel, baxter_priors, trajectory_columns
+from ifl_hybrid.prior.rnea import RigidBodyPrior, baxter_priors
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.prior.statistics import IdentificationStatistics, identification_statistics
 
@@ -14,7 +14,6 @@ __all__ = [
     "IdentifiedPrior",
     "RigidBodyPrior",
     "S1Spring",
-    "TorqueModel",
     "base_parameters",
     "baxter_priors",
     "fit_identified_prior",
@@ -22,5 +21,4 @@ __all__ = [
     "solve_identification",
     "standard_parameters",
     "torque_regressor",
-    "trajectory_columns",
 ]

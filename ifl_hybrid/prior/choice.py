@@ -25,9 +25,10 @@ import numpy as np
 
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.prior.rnea import RigidBodyPrior, TorqueModel
+from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.robot import Arm
+from ifl_hybrid.torque_model import TorqueModel
 
 PRIOR_KINDS = ("nominal", "nominal-no-accel", "identified", "identified-rbd")
 IDENTIFIED_KINDS = ("identified", "identified-rbd")

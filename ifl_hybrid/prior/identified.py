@@ -24,11 +24,12 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.prior.design import COULOMB_SMOOTHING, check_kind, identification_design
 from ifl_hybrid.prior.regressor import arm_fingerprint, arm_with_parameters, standard_parameters
-from ifl_hybrid.prior.rnea import RigidBodyPrior, trajectory_columns
+from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.solve import UNEXCITED_RESOLUTION, solve_design
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.prior.statistics import IdentificationStatistics, identification_statistics

@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.prior.design import IdentificationDesign, check_kind, identification_design
 from ifl_hybrid.prior.regressor import arm_fingerprint
-from ifl_hybrid.prior.rnea import trajectory_columns
 from ifl_hybrid.robot import Arm
 
 CHUNK_SAMPLES = 2048
