@@ -14,8 +14,11 @@ naming the source and the table.
 
 from __future__ import annotations
 
+import os
+import tomllib
 import warnings
 from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.data.windows import DataConfig
@@ -182,3 +185,22 @@ class RunConfig:
 def replace_table(cfg: RunConfig, table: str, **changes: Any) -> RunConfig:
     """``cfg`` with ``changes`` in one table (dataclasses.replace one level down)."""
     return replace(cfg, **{table: replace(getattr(cfg, table), **changes)})
+
+
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A TOML file's tables; ConfigError naming the file when it is not valid TOML."""
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from exc
+
+
+def load_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The keys of a TOML config file: its tables ([robot], [data], [prior], [model], [train],
+    [federation]); a file of the first releases (flat keys, or a [federate] table of them) too."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{p}: no such config file")
+    data = read_toml(p)
+    return dict(data.get("federate", data))

@@ -8,7 +8,7 @@ import argparse
 import sys
 from typing import Any
 
-from ifl_hybrid.config import RunConfig, merge, nest
+from ifl_hybrid.config import RunConfig, load_config_file, merge, nest
 from ifl_hybrid.models.hybrid import MODEL_KINDS
 from ifl_hybrid.prior.choice import PRIOR_KINDS
 from ifl_hybrid.robot_flags import add_robot_flags, robot_flags
@@ -67,8 +67,6 @@ def table_flags(args: argparse.Namespace) -> dict[str, Any]:
 def config_from_flags(args: argparse.Namespace, *, federated: bool, defaults: dict[str, dict[str, Any]] | None = None,
                       extra: dict[str, Any] | None = None) -> RunConfig:
     """The run config of ``--config`` (if given) overridden by the flags (and ``extra`` flat keys)."""
-    from ifl_hybrid.federated.runner import load_config_file
-
     base = nest(load_config_file(args.config), args.config) if getattr(args, "config", None) else {}
     flags = nest(table_flags(args) | (extra or {}), "flags", legacy="accept")
     return RunConfig.from_mapping(merge(base, flags), args.config or "flags", federated=federated,

@@ -85,7 +85,8 @@ def _federation_flags(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _federate(args: argparse.Namespace) -> int:
-    from ifl_hybrid.federated.runner import load_config_file, resume_config, run_federated
+    from ifl_hybrid.config import load_config_file
+    from ifl_hybrid.federated.runner import resume_config, run_federated
     from ifl_hybrid.federated.setup import validate
 
     fed_flags = _federation_flags(args)

@@ -20,7 +20,6 @@ import logging
 import os
 import sys
 import time
-import tomllib
 import warnings
 from pathlib import Path
 from typing import Any
@@ -36,25 +35,6 @@ def federated_config(**flat: Any) -> RunConfig:
     """A federated RunConfig from flat keyword arguments (the flags' names: ``pool="all", rounds=3,
     local_epochs=1``) or tables (``train={"epochs": 1}``); for scripts and tests."""
     return RunConfig.from_mapping(flat, "arguments", federated=True, legacy="accept")
-
-
-def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """A TOML file's tables; ConfigError naming the file when it is not valid TOML."""
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML ({exc})") from exc
-
-
-def load_config_file(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The keys of a TOML config file: its tables ([robot], [data], [prior], [model], [train],
-    [federation]); a file of the first releases (flat keys, or a [federate] table of them) too."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"{p}: no such config file")
-    data = read_toml(p)
-    return dict(data.get("federate", data))
 
 
 def resume_config(run: str | os.PathLike[str], overrides: dict[str, Any]) -> RunConfig:

@@ -128,7 +128,7 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
     path = root / STUDY_FILE
     if not path.is_file():
         raise ConfigError(f"{root}: not a study folder (no {STUDY_FILE})")
-    from ifl_hybrid.federated.runner import read_toml
+    from ifl_hybrid.config import read_toml
 
     raw = read_toml(path)
     profiles = raw.get("profiles", {})
