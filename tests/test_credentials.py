@@ -12,7 +12,7 @@ from cryptography.hazmat.primitives.serialization import load_ssh_private_key, l
 from cryptography.x509.verification import PolicyBuilder, Store, VerificationError
 
 from ifl_hybrid.cli import main
-from ifl_hybrid.federated.credentials import certificate_hosts, make_credentials
+from ifl_hybrid.federated.certificates import certificate_hosts, make_credentials
 
 
 def _verify(creds, host: str) -> None:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from ifl_hybrid.federated.credentials import Credentials, make_credentials
+from ifl_hybrid.federated.certificates import Credentials, make_credentials
 
 pytestmark = pytest.mark.slow
 
