@@ -32,6 +32,7 @@ test: $(STAMP)
 check: $(STAMP)
 	$(VENV)/bin/ruff check ifl_hybrid tests benchmarks studies
 	$(VENV)/bin/mypy ifl_hybrid tests benchmarks
+	$(VENV)/bin/lint-imports
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -17,7 +17,9 @@ Steps, each writing into the output folder:
 
 Every step runs the same ``ifl-hybrid`` command a user types.
 
-Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``).
+Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``). A script on top of the
+package, beside the command line: nothing in ifl_hybrid imports it (the layers contract in
+pyproject.toml, checked by ``make check``, keeps it so).
 """
 
 from __future__ import annotations
