@@ -3,23 +3,29 @@
 ``train_on_files(cfg, paths)``: load the files, fit the prior when it is an identified one (on
 these training files only, with the run's ddq estimator), prepare them (model rate, the prior
 torque for the hybrid), hold out one validation block per trajectory (from the run seed) and
-run the one local training loop.
+run the one local training loop. ``train_checkpoint`` adds the validation figures and writes the
+checkpoint folder (``ifl-hybrid train``); ``evaluate_checkpoint`` gives a checkpoint's per-joint
+figures, beside its prior's, on trajectory files (``ifl-hybrid evaluate``).
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.config import RunConfig
-from ifl_hybrid.data import load_trajectory
-from ifl_hybrid.data.windows import Split, prepare_trajectory, split_windows, with_ddq
+from ifl_hybrid.data import expand_paths, load_trajectory
+from ifl_hybrid.data.windows import Split, make_windows, prepare_files, prepare_trajectory, split_windows, with_ddq
 from ifl_hybrid.models.hybrid import BRNNModel, build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import fit_prior
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import Arm
-from ifl_hybrid.training import TrainResult, resolve_device, train_local
+from ifl_hybrid.training import TrainResult, evaluate, prior_report, resolve_device, train_local
 
 
 class CentralRun(NamedTuple):
@@ -55,3 +61,47 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
     val = split.val if validate and len(split.val) else None
     result = train_local(model, split.train, cfg.train, val=val, progress=progress)
     return CentralRun(arm, model, split, result)
+
+
+def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.PathLike[str],
+                     progress: bool = True) -> tuple[CentralRun, dict[str, Any], Path]:
+    """Train on ``paths``, evaluate on the validation blocks and write the checkpoint folder ``out``;
+    returns the run, the validation reports (model and prior; empty without validation windows) and the folder."""
+    run = train_on_files(cfg, paths, progress=progress)
+    arm, model, split, result = run
+    reports: dict[str, Any] = {}
+    if len(split.val):
+        reports[cfg.model.kind] = evaluate(model, split.val)
+        if split.val.prior is not None:
+            reports[model.reference_prior(arm).name] = prior_report(split.val, arm.short_joint_names)
+    metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks}}
+    folder = save_checkpoint(out, model, config=cfg, metrics=metrics, inputs={"files": [str(p) for p in paths]})
+    return run, reports, folder
+
+
+def evaluate_checkpoint(run: str | os.PathLike[str], files: Sequence[str | os.PathLike[str]], name: str | None = None,
+                        file_rate_hz: float | None = None, device: str = "auto") -> tuple[dict[str, Any], str]:
+    """A checkpoint's per-joint figures on the trajectory ``files`` or folders (stride-1 windows)
+    beside its reference prior's, JSON-ready (``models``, ``files``, ``checkpoint``, ``robot``,
+    ``rate_hz``, ``samples``, provenance); and the model kind."""
+    ckpt = load_checkpoint(run)
+    arm = ckpt.load_arm()
+    model = ckpt.model.to(resolve_device(device))
+    paths = expand_paths(files)
+    prior = model.reference_prior(arm)
+    data = replace(ckpt.data, file_rate_hz=file_rate_hz) if file_rate_hz else ckpt.data
+    trajs = prepare_files(paths, arm, data, prior)
+    ws = make_windows(trajs, ckpt.data.window, 1)
+    reports: dict[str, Any] = {name or model.kind: evaluate(model, ws, arm.short_joint_names)}
+    reports[prior.name] = prior_report(ws, arm.short_joint_names)
+    result = {
+        "models": reports,
+        "files": [str(p) for p in paths],
+        "checkpoint": str(run),
+        "robot": ckpt.robot.as_dict() | {"arm": arm.name, "urdf_path": str(arm.urdf_path)},
+        "rate_hz": ckpt.data.rate_hz,
+        "samples": len(ws),
+        "provenance": run_metadata(),
+        "checkpoint_provenance": ckpt.provenance,
+    }
+    return result, model.kind

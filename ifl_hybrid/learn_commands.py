@@ -19,20 +19,15 @@ from __future__ import annotations
 
 import argparse
 import os
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.analytic import format_joint_table
-from ifl_hybrid.centralised import train_on_files
-from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
+from ifl_hybrid.centralised import evaluate_checkpoint, train_checkpoint
 from ifl_hybrid.config_flags import add_config_flags, config_from_flags
 from ifl_hybrid.data import expand_paths
-from ifl_hybrid.data.windows import make_windows, prepare_files
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
-from ifl_hybrid.provenance import run_metadata
-from ifl_hybrid.training import evaluate, prior_report, resolve_device
 
 TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {"model": {"kind": "hybrid"},
                                              "train": {"epochs": 50, "threads": os.cpu_count() or 1}}
@@ -65,15 +60,8 @@ def _train(args: argparse.Namespace) -> int:
     if cfg.train.epochs < 1:
         raise ConfigError(f"--epochs must be >= 1 (an untrained checkpoint is of no use), got {cfg.train.epochs}")
     paths = expand_paths(args.data)
-    run = train_on_files(cfg, paths, progress=not args.no_progress)
-    arm, model, split, result = run
-    reports: dict[str, Any] = {}
-    if len(split.val):
-        reports[cfg.model.kind] = evaluate(model, split.val)
-        if split.val.prior is not None:
-            reports[model.reference_prior(arm).name] = prior_report(split.val, arm.short_joint_names)
-    metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks}}
-    out = save_checkpoint(args.out, model, config=cfg, metrics=metrics, inputs={"files": [str(p) for p in paths]})
+    run, reports, out = train_checkpoint(cfg, paths, args.out, progress=not args.no_progress)
+    result = run.result
     print(f"{result.window_passes} window passes in {result.seconds:.1f} s ({result.windows_per_s:,.0f} windows/s)")
     if reports:
         print("validation blocks:")
@@ -83,29 +71,10 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    ckpt = load_checkpoint(args.run)
-    arm = ckpt.load_arm()
-    model = ckpt.model.to(resolve_device(args.device))
-    paths = expand_paths(args.files)
-    prior = model.reference_prior(arm)
-    data = replace(ckpt.data, file_rate_hz=args.file_rate) if args.file_rate else ckpt.data
-    trajs = prepare_files(paths, arm, data, prior)
-    ws = make_windows(trajs, ckpt.data.window, 1)
-    name = args.name or model.kind
-    reports: dict[str, Any] = {name: evaluate(model, ws, arm.short_joint_names)}
-    reports[prior.name] = prior_report(ws, arm.short_joint_names)
-    result = {
-        "models": reports,
-        "files": [str(p) for p in paths],
-        "checkpoint": str(args.run),
-        "robot": ckpt.robot.as_dict() | {"arm": arm.name, "urdf_path": str(arm.urdf_path)},
-        "rate_hz": ckpt.data.rate_hz,
-        "samples": len(ws),
-        "provenance": run_metadata(),
-        "checkpoint_provenance": ckpt.provenance,
-    }
-    print(f"{args.run} ({model.kind}) on {len(paths)} file(s), {len(ws)} window centres at {ckpt.data.rate_hz:g} Hz")
-    print(format_joint_table(reports))
+    result, kind = evaluate_checkpoint(args.run, args.files, args.name, args.file_rate, args.device)
+    print(f"{args.run} ({kind}) on {len(result['files'])} file(s), {result['samples']} window centres at "
+          f"{result['rate_hz']:g} Hz")
+    print(format_joint_table(result["models"]))
     if args.out:
         print(f"wrote {write_json_atomic(args.out, result)}")
     return 0
