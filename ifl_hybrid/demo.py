@@ -17,7 +17,9 @@ Steps, each writing into the output folder:
 
 Every step runs the same ``ifl-hybrid`` command a user types.
 
-Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``).
+Run: ``python -m ifl_hybrid.demo --out demo-output`` (``make demo``). A script on top of the
+package, beside the command line: nothing in ifl_hybrid imports it (the layers contract in
+pyproject.toml, checked by ``make check``, keeps it so).
 """
 
 from __future__ import annotations
@@ -30,10 +32,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ifl_hybrid.baseline import plot_mae_bars, run_baseline
+from ifl_hybrid.analytic import plot_mae_bars, run_baseline
 from ifl_hybrid.cli import main as cli
 from ifl_hybrid.errors import IflHybridError
-from ifl_hybrid.provenance import run_metadata, write_json_atomic, write_text_atomic
+from ifl_hybrid.io import write_json_atomic, write_text_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import RobotSpec
 
 TRAIN_MOTIONS = ("random", "spiral")

@@ -52,10 +52,10 @@ from ifl_hybrid.federated.strategies import (
     sample_clients,
 )
 from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
+from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.models.hybrid import build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
-from ifl_hybrid.provenance import write_json_atomic
 from ifl_hybrid.training import evaluate, prior_report
 
 PRIOR_FIT_FILE = "prior_fit.json"
@@ -253,6 +253,11 @@ class Coordinator:
         if c.save_replies:
             self._save_replies(server_round, ups, agg)
         return agg
+
+    def round_record(self, server_round: int) -> dict[str, Any]:
+        """The figures ``aggregate`` kept of ``server_round`` (rejections, clients, weights, loss; a skipped
+        round's too), until ``after_round`` writes them into the round's row."""
+        return self._pending[server_round]
 
     def max_weight(self) -> float:
         """The weight cap as a multiple of the equal share (0: none): ``max-weight``; -1 (the default):

@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.errors import ConfigError, IflHybridError
-from ifl_hybrid.provenance import run_metadata, write_json_atomic
+from ifl_hybrid.io import write_json_atomic
+from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.studies.spec import STUDY_KEYS, Study, Variant
 
 RESULT_FILE = "result.json"
@@ -142,7 +143,7 @@ def study_config(settings: dict[str, Any], where: str):
 
 def track_models(study: Study, variant: Variant, seed: int) -> dict[str, Any]:
     """pd, prior, the named variants' models (this seed) and the oracle on one motion of the as-built arm."""
-    from ifl_hybrid.control.commands import plan_motion, track
+    from ifl_hybrid.control.experiment import plan_motion, track
     from ifl_hybrid.robot import load_arm
     from ifl_hybrid.sim.workspaces import Workspace
 
