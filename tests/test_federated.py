@@ -370,9 +370,9 @@ def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(data, tmp_path)
     else:
         proc.kill()
         pytest.fail("no round within 120 s")
-    proc.stdout.close()  # the pipe's reader is gone, as tee after Ctrl-C
     t0 = time.time()
-    os.killpg(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole group ...
+    proc.stdout.close()  # ... and ends the pipe's reader (tee) with it
     try:
         rc = proc.wait(timeout=30)
     except subprocess.TimeoutExpired:

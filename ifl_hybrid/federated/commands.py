@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from typing import Any
 
@@ -102,19 +103,26 @@ def _federate(args: argparse.Namespace) -> int:
     print(f"federate: pool {fed.pool}, strategy {fed.strategy}, model {cfg.model.kind} on prior {cfg.prior.kind}, "
           f"rounds {fed.rounds}, {fed.clients_per_round} clients/round, {cfg.train.epochs} local epochs, "
           f"seed {cfg.seed} -> {fed.out}" + (" (resumed)" if args.resume else ""), flush=True)
-    try:
-        summary = run_federated(cfg, resume=bool(args.resume), force=args.force)
-    except KeyboardInterrupt:
-        # Flower's ServerApp thread is not a daemon and would wait for its round's replies:
-        # leave at once; RUN/state.npz holds the last finished round. Under `| tee` the same
-        # Ctrl-C has ended the pipe's reader: the hint may not be writable, the exit must not wait.
+    hint = f"interrupted: --resume {fed.out} continues from the last finished round"
+
+    def leave(signum: int | None = None, frame: object = None) -> None:
+        # Flower's ServerApp thread is not a daemon and would wait for its round's replies: leave at
+        # once (RUN/state.npz holds the last finished round). Under `| tee` the same Ctrl-C has ended
+        # the pipe's reader: the hint may not be writable, and the exit must not wait for anything.
         try:
-            print(f"interrupted: --resume {fed.out} continues from the last finished round", file=sys.stderr,
-                  flush=True)
+            print(hint, file=sys.stderr, flush=True)
         except OSError:
             pass
         finally:
             os._exit(130)
+
+    previous = signal.signal(signal.SIGINT, leave)  # at once, before a thread can trip over the dead pipe
+    try:
+        summary = run_federated(cfg, resume=bool(args.resume), force=args.force)
+    except KeyboardInterrupt:
+        leave()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     test, prior = summary["test"], summary.get("prior_test") or {}
     print(f"done: {summary['rounds']} rounds; test mean MAE {test['mean_mae']:.4f} N m "
           f"({prior.get('name', 'prior')}: {prior.get('mean_mae', float('nan')):.4f} N m); "
