@@ -22,7 +22,7 @@ from pathlib import Path
 from ifl_hybrid.analytic import format_joint_table, plot_mae_bars, run_baseline
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
-from ifl_hybrid.robot import RobotSpec
+from ifl_hybrid.robot_flags import add_robot_flags, robot_spec_from_flags
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,25 +30,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("baseline", help="analytic prior vs measured torques, per joint",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE_OR_DIR", help="trajectory files or folders to evaluate")
-    p.add_argument("--robot", default="baxter", help="registry robot name (default baxter)")
-    p.add_argument("--side", default="left", help="arm side for two-armed robots (default left)")
-    p.add_argument("--urdf", help="any arm: URDF path (then --joints and --tip)")
-    p.add_argument("--joints", help="comma-separated chain joint names, base to tip (with --urdf)")
-    p.add_argument("--tip", help="end-effector frame (with --urdf)")
     p.add_argument("--fit-on", nargs="+", default=[], metavar="FILE_OR_DIR",
                    help="training files for the identified priors (friction, bias, s1 spring; "
                         "and base inertial parameters)")
     p.add_argument("--rate", type=float, default=None, help="sampling rate of the files in Hz, when not recorded")
     p.add_argument("--downsample", type=int, default=1, help="keep every k-th row (5: 500 Hz -> 100 Hz)")
     p.add_argument("--out", type=Path, help="write the figures as JSON (and a PNG bar chart beside it)")
+    add_robot_flags(p)
     p.set_defaults(func=_main)
 
 
 def _main(args: argparse.Namespace) -> int:
-    if args.urdf and not (args.joints and args.tip):
-        raise ConfigError("--urdf needs --joints j1,...,jn and --tip FRAME")
-    spec = (RobotSpec(None, None, args.urdf, tuple(j.strip() for j in args.joints.split(",")), args.tip)
-            if args.urdf else RobotSpec(args.robot, args.side))
+    spec = robot_spec_from_flags(args)
     if args.downsample < 1:
         raise ConfigError(f"--downsample must be >= 1, got {args.downsample}")
     result = run_baseline(spec, args.files, args.fit_on, args.rate, args.downsample)

@@ -359,3 +359,15 @@ def test_pieces_join_like_a_continuous_run(left: Arm) -> None:
     assert len(whole.q) == len(cut.q)
     assert np.abs(whole.q_true - cut.q_true).max() < 1e-4        # well below the 2.2e-4 rad encoder noise
     assert np.abs(whole.tau - cut.tau).max() < 0.05
+
+
+def test_generation_progress_shows_whole_sim_seconds(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+    """The progress bar counts simulated seconds as whole numbers (it showed raw floats such as
+    ``6.242235729888879/263``)."""
+    import re
+
+    cfg = SimConfig(side="left", seed=1, workspaces=("p15_t70",), motions=("square",),
+                    motion_params={"square": {"duration_s": 1.0}})
+    generate_dataset(tmp_path / "p", config=cfg, progress=True)
+    err = capsys.readouterr().err
+    assert "sim-s" in err and not re.search(r"\d\.\d{3,}/\d", err), err[-300:]
