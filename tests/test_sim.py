@@ -361,7 +361,7 @@ def test_pieces_join_like_a_continuous_run(left: Arm) -> None:
     assert np.abs(whole.tau - cut.tau).max() < 0.05
 
 
-def test_generation_progress_shows_whole_sim_seconds(tmp_path: Path, capsys) -> None:  # noqa: ANN001
+def test_generation_progress_shows_whole_sim_seconds(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The progress bar counts simulated seconds as whole numbers (it showed raw floats such as
     ``6.242235729888879/263``)."""
     import re
