@@ -336,7 +336,7 @@ def plot_curves(name: str, res: dict, path: Path) -> None:
             ax.plot([p["steps"] for p in cur], [p["val_mean_mae"] for p in cur], color=c, lw=1, alpha=0.8,
                     label=lab if k == 0 else None)
     summ = res["summary"]
-    for lab, ls in (("prior identified", "--"), ("prior nominal", ":")):
+    for lab, ls in (("prior identified-rbd", "-."), ("prior identified", "--"), ("prior nominal", ":")):
         if lab in summ:
             ax.axhline(summ[lab]["mean_mae"], color="grey", ls=ls, label=f"{lab} (held-out CV mean)")
     ax.set_xlabel("optimizer steps")
