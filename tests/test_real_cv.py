@@ -1,4 +1,5 @@
-"""The real-data CV folds (studies/real_cv/run.py): never a held-out test file, every training file once."""
+"""The real-data CV folds (studies/real_sets.py, used by studies/real_cv and studies/ddq_selection): never a
+held-out test file, every training file once."""
 
 from __future__ import annotations
 
@@ -8,11 +9,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "studies" / "real_cv" / "run.py"
+SCRIPT = ROOT / "studies" / "real_sets.py"
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("real_cv_run", SCRIPT)
+    spec = importlib.util.spec_from_file_location("real_sets", SCRIPT)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -32,8 +33,6 @@ def test_make_folds_round_robin_on_sorted_names():
 def test_folds_exclude_test_files_and_cover_training_files_once(name):
     folder, k, test = cv.SETS[name]
     root = cv.DATA_ROOT / folder
-    if not root.is_dir():
-        pytest.skip(f"{root} not present")
     folds = cv.set_folds(name)
     assert len(folds) == k
     names = [p.name for f in folds for p in f]

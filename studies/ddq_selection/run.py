@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ifl_hybrid.data import Trajectory, expand_paths, load_trajectory
+from ifl_hybrid.data import Trajectory, load_trajectory
 from ifl_hybrid.data.derivatives import default_ddq, parse_ddq
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import save_figure_atomic, write_json_atomic, write_text_atomic
@@ -32,16 +32,9 @@ from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import load_arm
 
 HERE = Path(__file__).resolve().parent
-DATA_ROOT = HERE.parents[2] / "shared" / "data"
-RATE_HZ = 100.0
-SETS = {  # name: (folder under the data root, number of folds, held-out test files: never read)
-    "valencia": ("baxter-real-valencia2023", 3, (
-        "sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv",
-        "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
-        "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv",
-    )),
-    "polydoros": ("baxter-real-polydoros2016", 4, ("pickplace_09.csv", "pickplace_10.csv")),
-}
+sys.path.insert(0, str(HERE.parent))
+from real_sets import DATA_ROOT, RATE_HZ, SETS, make_folds, training_files  # noqa: E402 - the studies folder's shared set definitions
+
 SAVGOL_WINDOWS_S = (0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17, 0.19, 0.21, 0.23, 0.25, 0.29, 0.33)
 """Odd sample counts at 100 Hz (5 ... 33 samples)."""
 SPLINE_CUTOFFS_HZ = (2, 3, 4, 5, 6, 8, 10, 12, 15, 20)
@@ -50,19 +43,6 @@ ZERO = "zero"
 """The reference candidate: ddq = 0 (no inertial torque)."""
 OLD_DEFAULT = "savgol:3:0.09"
 """The toolkit's earlier default savgol:3:0.08: at 100 Hz it is the same 9-sample window."""
-
-
-def training_files(name: str, data_root: Path = DATA_ROOT) -> list[Path]:
-    """The set's files less its held-out test files, sorted by name."""
-    folder, _, test = SETS[name]
-    files = [p for p in expand_paths([data_root / folder]) if p.name not in test]
-    assert not {p.name for p in files} & set(test)
-    return files
-
-
-def make_folds(files: list[Path], k: int) -> list[list[Path]]:
-    """``k`` folds, file i (sorted order) in fold i mod k."""
-    return [files[i::k] for i in range(k)]
 
 
 def candidates() -> list[str]:

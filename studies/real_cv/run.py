@@ -33,7 +33,7 @@ import numpy as np
 
 from ifl_hybrid import centralised
 from ifl_hybrid.config import RunConfig
-from ifl_hybrid.data import expand_paths, load_trajectory
+from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
 from ifl_hybrid.io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.metrics import error_report
@@ -43,37 +43,11 @@ from ifl_hybrid.robot import load_arm
 from ifl_hybrid.training import evaluate, prior_report
 
 HERE = Path(__file__).resolve().parent
-DATA_ROOT = HERE.parents[2] / "shared" / "data"
-RATE_HZ = 100.0
-SETS = {  # name: (folder under the data root, number of folds, held-out test files: never read)
-    "valencia": ("baxter-real-valencia2023", 3, (
-        "sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv",
-        "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
-        "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv",
-    )),
-    "polydoros": ("baxter-real-polydoros2016", 4, ("pickplace_09.csv", "pickplace_10.csv")),
-}
+sys.path.insert(0, str(HERE.parent))
+from real_sets import DATA_ROOT, RATE_HZ, SETS, set_folds, training_files  # noqa: E402 - the studies folder's shared set definitions
+
 DEFAULT_EPOCHS = {"valencia": 20, "polydoros": 40}
 ZERO = "zero"
-
-
-def training_files(name: str, data_root: Path = DATA_ROOT) -> list[Path]:
-    """The set's files less its held-out test files, sorted by name."""
-    folder, _, test = SETS[name]
-    files = sorted((p for p in expand_paths([data_root / folder]) if p.name not in test), key=lambda p: p.name)
-    assert not {p.name for p in files} & set(test)
-    return files
-
-
-def make_folds(files: list[Path], k: int) -> list[list[Path]]:
-    """``k`` folds of the sorted files, file i in fold i mod k."""
-    files = sorted(files, key=lambda p: p.name)
-    return [files[i::k] for i in range(k)]
-
-
-def set_folds(name: str, data_root: Path = DATA_ROOT) -> list[list[Path]]:
-    """The folds of set ``name`` (its training files only)."""
-    return make_folds(training_files(name, data_root), SETS[name][1])
 
 
 # --- identified priors on this branch --------------------------------------------------------
