@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import tomllib
 import warnings
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -180,11 +180,6 @@ class RunConfig:
         built = {t: _build(t, tables.get(t, {}), where) for t in TABLES if t != "federation"}
         fed = _build("federation", tables.get("federation", {}), where) if federated else None
         return cls(**built, federation=fed)
-
-
-def replace_table(cfg: RunConfig, table: str, **changes: Any) -> RunConfig:
-    """``cfg`` with ``changes`` in one table (dataclasses.replace one level down)."""
-    return replace(cfg, **{table: replace(getattr(cfg, table), **changes)})
 
 
 def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
