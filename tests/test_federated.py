@@ -38,7 +38,15 @@ def data(tmp_path_factory) -> Path:
 
 
 def _toml(path: Path, **kw) -> Path:
-    path.write_text("".join(f"{k} = {json.dumps(v)}\n" for k, v in kw.items()))
+    """A run config file in tables, written as TOML dotted keys (``federation.rounds = 2``) from the
+    flags' names; an unknown name is written flat, as a user's typo would be."""
+    from ifl_hybrid.config import FLAT_KEYS
+
+    def key(k: str) -> str:
+        flat = k.replace("-", "_")
+        return f"{FLAT_KEYS[flat][0]}.{FLAT_KEYS[flat][1].replace('_', '-')}" if flat in FLAT_KEYS else k
+
+    path.write_text("".join(f"{key(k)} = {json.dumps(v)}\n" for k, v in kw.items()))
     return path
 
 
