@@ -96,13 +96,13 @@ class Coordinator:
         self.out = Path(fed.out)
         self.robot = cfg.robot
         self.arm = load_arm_cached(self.robot)
-        self.prior_fit: dict[str, Any] | None = None
+        fit = None
         if resume and (self.out / PRIOR_FIT_FILE).is_file():
-            self.prior_fit = json.loads((self.out / PRIOR_FIT_FILE).read_text())
+            fit = json.loads((self.out / PRIOR_FIT_FILE).read_text())
         # the weights do not depend on the prior: an identified prior is set after round 0 (set_prior_fit)
         self.model = build_model(cfg.model, paper_scaling(self.arm, cfg.model.residual_fraction), seed=cfg.seed,
-                                 window=cfg.data.window, prior=cfg.prior if self.prior_fit or not cfg.prior.identified
-                                 else PriorConfig("nominal", cfg.prior.spring), prior_fit=self.prior_fit)
+                                 window=cfg.data.window, prior=cfg.prior if fit or not cfg.prior.identified
+                                 else PriorConfig("nominal", cfg.prior.spring), prior_fit=fit)
         self.pool = build_pool(fed.pool, fed.data_dir) if fed.data_dir else None
         self.fp = fingerprint(cfg.weights_config())
         if resume:
@@ -128,13 +128,12 @@ class Coordinator:
     # ------------------------------------------------------------------ prior
     def needs_identification(self) -> bool:
         """An identified prior not yet fitted: round 0 collects the clients' statistics."""
-        return self.cfg.prior.identified and self.prior_fit is None
+        return self.cfg.prior.identified and self.model.prior_fit is None
 
     def set_prior_fit(self, fit: dict[str, Any]) -> None:
         """The identified prior solved from the summed statistics: kept in RUN/prior_fit.json (resume),
         sent in every task, saved with the model."""
         write_json_atomic(self.out / PRIOR_FIT_FILE, fit)
-        self.prior_fit = fit
         self.model.prior_config, self.model.prior_fit = self.cfg.prior, fit
         self._test = None
 
@@ -159,7 +158,7 @@ class Coordinator:
         """The run's sub-configs as a client receives them (no per-round values yet)."""
         c = self.cfg
         return LocalTask(robot=c.robot.as_dict(), data=c.data.to_dict(),
-                         prior={"config": c.prior.to_dict(), "fit": self.prior_fit}, model=c.model.to_dict(),
+                         prior={"config": c.prior.to_dict(), "fit": self.model.prior_fit}, model=c.model.to_dict(),
                          train=c.train.to_dict(), segments=c.fed.online_segments, validate=c.fed.validate,
                          pool=c.fed.pool if self.pool is not None else None, data_dir=c.fed.data_dir or None)
 

@@ -43,7 +43,7 @@ from ifl_hybrid.federated.faults import apply_fault
 from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import paper_scaling
-from ifl_hybrid.prior.choice import PriorConfig, build_prior
+from ifl_hybrid.prior.choice import PriorConfig, build_prior, uses_spring
 from ifl_hybrid.robot import Arm, RobotSpec
 from ifl_hybrid.training import TrainConfig, evaluate, train_local
 
@@ -190,8 +190,7 @@ def client_statistics(task: LocalTask, spec: ClientSpec):
         for p in spec.pieces:
             if p.path == path:
                 trajs.append(whole.cut(p.parts)[p.index] if p.parts > 1 else whole)
-    spring = prior.spring and "s1" in arm.short_joint_names
-    return identification_statistics(arm, trajs, prior.kind, spring=spring)
+    return identification_statistics(arm, trajs, prior.kind, spring=uses_spring(arm, prior))
 
 
 def online_stop(n_rows: int, used: int, segments: int) -> int:

@@ -75,8 +75,13 @@ class PriorConfig:
         return cls(**checked_keys(cls, d, "prior"))
 
 
+def uses_spring(arm: Arm, cfg: PriorConfig) -> bool:
+    """Whether a prior of ``cfg`` on ``arm`` has Baxter's s1 spring term (asked for, and the arm has an s1 joint)."""
+    return bool(cfg.spring) and "s1" in arm.short_joint_names
+
+
 def _spring(arm: Arm, cfg: PriorConfig) -> S1Spring | None:
-    return S1Spring() if cfg.spring and "s1" in arm.short_joint_names else None
+    return S1Spring() if uses_spring(arm, cfg) else None
 
 
 def prior_name(arm: Arm, cfg: PriorConfig) -> str:
@@ -110,5 +115,4 @@ def fit_prior(arm: Arm, cfg: PriorConfig, trajectories: Sequence[Trajectory]) ->
         return None
     from ifl_hybrid.prior.identified import fit_identified_prior
 
-    use_spring = bool(_spring(arm, cfg))
-    return fit_identified_prior(arm, trajectories, kind=cfg.kind, spring=use_spring).to_dict()
+    return fit_identified_prior(arm, trajectories, kind=cfg.kind, spring=uses_spring(arm, cfg)).to_dict()
