@@ -154,6 +154,20 @@ class IflStrategy(FedAvg):
         return to_arrayrecord(agg.arrays), summary
 
 
+def query_all(grid: Grid, coord: Coordinator, nodes: list[int], message_type: str, what: str, who: str,
+              names: dict[int, str] | None = None) -> list[Message]:
+    """Send the run's query task to every node and return the replies; FederatedRunError naming ``what``
+    failed unless every node answered without error (``names``: node id -> client, for the message)."""
+    task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
+    msgs = [Message(RecordDict({"config": task}), message_type=message_type, dst_node_id=n) for n in nodes]
+    replies = list(grid.send_and_receive(msgs, timeout=coord.fed.round_timeout))
+    bad = _errors(replies, names)
+    if bad or len(replies) != len(nodes):
+        why = "; ".join(bad) or f"{len(nodes) - len(replies)} {who} did not reply"
+        raise FederatedRunError(f"{what} failed: {why}")
+    return replies
+
+
 def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
     """Wait for the expected nodes, ask each which client it is; node ids in client order."""
     want = coord.expected_clients()
@@ -171,13 +185,7 @@ def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
             raise FederatedRunError(f"only {len(nodes)} of {want} nodes connected within "
                                     f"{coord.fed.round_timeout:g} s")
         time.sleep(0.05)
-    task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
-    msgs = [Message(RecordDict({"config": task}), message_type=MessageType.QUERY, dst_node_id=n) for n in nodes]
-    replies = list(grid.send_and_receive(msgs, timeout=coord.fed.round_timeout))
-    bad = _errors(replies)
-    if bad or len(replies) != len(nodes):
-        why = "; ".join(bad) or f"{len(nodes) - len(replies)} nodes did not reply"
-        raise FederatedRunError(f"client identification failed: {why}")
+    replies = query_all(grid, coord, nodes, MessageType.QUERY, "client identification", "nodes")
     ids = [(int(m.content.config_records["client"]["index"]),  # type: ignore[arg-type]
             str(m.content.config_records["client"]["name"]), m.metadata.src_node_id) for m in replies]
     return coord.order_clients(ids)
@@ -189,15 +197,9 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     from ifl_hybrid.prior import IdentificationStatistics, solve_identification
 
     t0 = time.perf_counter()
-    task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
-    msgs = [Message(RecordDict({"config": task}), message_type=f"{MessageType.QUERY}.identify", dst_node_id=n)
-            for n in nodes]
-    replies = list(grid.send_and_receive(msgs, timeout=coord.fed.round_timeout))
-    names = dict(zip(nodes, coord.names, strict=True))
-    bad = _errors(replies, names)
-    if bad or len(replies) != len(nodes):
-        why = "; ".join(bad) or f"{len(nodes) - len(replies)} clients did not reply"
-        raise FederatedRunError(f"round 0 (identification of the {coord.cfg.prior.kind} prior) failed: {why}")
+    replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify",
+                        f"round 0 (identification of the {coord.cfg.prior.kind} prior)", "clients",
+                        dict(zip(nodes, coord.names, strict=True)))
     stats = []
     for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
         meta = json.loads(str(m.content.config_records["identify"]["meta"]))
