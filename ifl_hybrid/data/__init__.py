@@ -45,7 +45,7 @@ def load_trajectory(path: str | os.PathLike[str], rate_hz: float | None = None, 
     p = Path(path)
     if not p.is_file():
         raise DataFormatError(f"{p}: no such file")
-    first = read_text_file(p).split("\n", 1)[0]
+    first = read_text_file(p, first_line=True)
     if "," in first:
         fields = [f.strip() for f in first.split(",")]
         named = all(f == "time" or any(f.startswith(k + "_") for k in ("q", "dq", "ddq", "tau")) for f in fields)

@@ -53,9 +53,13 @@ def manifest_rate(path: Path) -> float | None:
     return None if rate is None else float(rate)  # type: ignore[arg-type]
 
 
-def read_text_file(path: Path) -> str:
-    """The text of a trajectory file; a binary (non UTF-8) file is a DataFormatError naming it."""
+def read_text_file(path: Path, first_line: bool = False) -> str:
+    """The text of a trajectory file (only its first line with ``first_line``); a binary (non UTF-8)
+    file is a DataFormatError naming it."""
     try:
+        if first_line:
+            with open(path) as fh:
+                return fh.readline()
         return path.read_text()
     except UnicodeDecodeError as exc:
         raise DataFormatError(f"{path}: not a text file (byte {exc.start} is not UTF-8 text); trajectory files are "
