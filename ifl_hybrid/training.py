@@ -154,6 +154,16 @@ def proximal_term(params: Sequence[torch.Tensor], global_params: Sequence[torch.
     return 0.5 * mu * total
 
 
+def prox_reference(params: Sequence[torch.Tensor], global_weights: Sequence[torch.Tensor] | None,
+                   device: torch.device, what: str = "") -> list[torch.Tensor]:
+    """FedProx's reference weights: copies of ``global_weights`` (None: of ``params`` as they are now) on
+    ``device`` in each parameter's dtype; ConfigError (prefixed by ``what``) when they do not match."""
+    src = list(global_weights) if global_weights is not None else [p.detach() for p in params]
+    if len(src) != len(params) or any(g.shape != p.shape for g, p in zip(src, params, strict=False)):
+        raise ConfigError(f"{what}global_weights must match the model's parameters in number and shape")
+    return [g.detach().to(device=device, dtype=p.dtype).clone() for g, p in zip(src, params, strict=True)]
+
+
 def _encode(model: BRNNModel, data: WindowSet | EncodedWindows, device: torch.device, what: str) -> EncodedWindows:
     enc = data.to_device(device) if isinstance(data, EncodedWindows) else model.encode(data, device)
     for name in ("rows", "target", "tau"):
@@ -196,12 +206,7 @@ def train_local(
     if n == 0 and cfg.epochs > 0:
         raise DataFormatError("no training windows (every trajectory shorter than a window, or all in validation)")
     params = [p for p in model.parameters() if p.requires_grad]
-    ref: list[torch.Tensor] = []
-    if cfg.prox_mu > 0:
-        src = list(global_weights) if global_weights is not None else [p.detach() for p in params]
-        if len(src) != len(params) or any(g.shape != p.shape for g, p in zip(src, params, strict=False)):
-            raise ConfigError("global_weights must match the model's parameters in number and shape")
-        ref = [g.detach().to(device=device, dtype=p.dtype).clone() for g, p in zip(src, params, strict=True)]
+    ref = prox_reference(params, global_weights, device) if cfg.prox_mu > 0 else []
     opt = torch.optim.Adam(params, lr=cfg.lr)
     if optimizer_state:
         load_adam_arrays(opt, optimizer_state)

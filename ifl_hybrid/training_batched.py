@@ -45,6 +45,7 @@ from ifl_hybrid.training import (
     _encode,
     adam_arrays,
     load_adam_arrays,
+    prox_reference,
     resolve_device,
 )
 
@@ -175,12 +176,7 @@ def train_batched(
     mu = torch.tensor([c.prox_mu for c in cfgs], dtype=stack[0].dtype, device=device)
     refs = None
     if any(c.prox_mu > 0 for c in cfgs):
-        rows = []
-        for k, r in enumerate(refs_in):
-            src = list(r) if r is not None else [p.detach() for p in params[k]]
-            if len(src) != len(params[k]) or any(g.shape != p.shape for g, p in zip(src, params[k], strict=False)):
-                raise ConfigError(f"client {k}: global_weights must match the model's parameters in number and shape")
-            rows.append([g.detach().to(device=device, dtype=p.dtype) for g, p in zip(src, params[k], strict=True)])
+        rows = [prox_reference(params[k], r, device, f"client {k}: ") for k, r in enumerate(refs_in)]
         refs = [torch.stack([row[j] for row in rows]) for j in range(len(stack))]
     m_adam, v_adam, step = _stacked_adam(models, states, device)
     gens = [torch.Generator().manual_seed(int(c.seed)) for c in cfgs]

@@ -99,10 +99,15 @@ def jitter_ticks(chain: LogChain, rows: int, per_rec: int, controller_hz: float,
 
 @dataclass
 class VelocityEstimator:
-    """The encoder chain of B lanes: quantised positions and the filtered velocity estimate, per tick."""
+    """The encoder chain of B lanes: quantised positions and the filtered velocity estimate, per tick.
+
+    ``encoder_step`` (rad) and ``gain`` (the low-pass's dt_c / (tau_v + dt_c)) are derived once in
+    :meth:`start`, not every tick."""
 
     chain: LogChain
     dt: float
+    encoder_step: float
+    gain: float
     q_prev: np.ndarray
     v: np.ndarray
 
@@ -110,18 +115,18 @@ class VelocityEstimator:
     def start(cls, chain: LogChain, dt: float, q: np.ndarray, dq: np.ndarray) -> VelocityEstimator:
         """An estimator at rest-consistent start states q, dq (B, n)."""
         step = 2 * np.pi / chain.encoder_counts
-        return cls(chain, dt, quantise(q, step), dq.copy())
+        gain = dt / (chain.velocity_time_constant_s + dt)
+        return cls(chain, dt, step, gain, quantise(q, step), dq.copy())
 
     def reset(self, lanes: list[int], q: np.ndarray, dq: np.ndarray) -> None:
         """Restart ``lanes`` at true states q, dq (len(lanes), n)."""
-        self.q_prev[lanes] = quantise(q, 2 * np.pi / self.chain.encoder_counts)
+        self.q_prev[lanes] = quantise(q, self.encoder_step)
         self.v[lanes] = dq
 
     def update(self, q: np.ndarray) -> None:
         """One controller tick at true link angles q (B, n)."""
-        qq = quantise(q, 2 * np.pi / self.chain.encoder_counts)
-        a = self.dt / (self.chain.velocity_time_constant_s + self.dt)
-        self.v += a * ((qq - self.q_prev) / self.dt - self.v)
+        qq = quantise(q, self.encoder_step)
+        self.v += self.gain * ((qq - self.q_prev) / self.dt - self.v)
         self.q_prev = qq
 
     def logged(self) -> tuple[np.ndarray, np.ndarray]:
