@@ -98,6 +98,16 @@ model = ["brnn"]
     assert [(v.name, v.settings["mu"], v.settings["strategy"]) for v in swept.variants] == [
         ("o70/fedprox-mu0/brnn", 0, "fedprox"), ("o70/fedprox-mu0.01/brnn", 0.01, "fedprox")]
     assert len(load_study(tmp_path / "sw", "quick").variants) == 4
+    # extends: a profile starts from another's table (sub-tables included) and replaces what it sets
+    short = load_study(_write(tmp_path / "ex", sweep + '[profiles.short]\nextends = "sweep"\nrounds = 3\n'), "short")
+    assert [v.name for v in short.variants] == [v.name for v in swept.variants] and short.seeds == 1
+    assert {v.settings["rounds"] for v in short.variants} == {3}
+    assert all("rounds" not in v.settings for v in load_study(tmp_path / "ex", "sweep").variants)
+    with pytest.raises(ConfigError, match=r"unknown profile 'nope' \(extended by 'short'\)"):
+        load_study(_write(tmp_path / "ex2", sweep + '[profiles.short]\nextends = "nope"\n'), "short")
+    loop = sweep + '[profiles.a]\nextends = "b"\n[profiles.b]\nextends = "a"\n'
+    with pytest.raises(ConfigError, match=r"profiles extend each other in a loop: a -> b -> a"):
+        load_study(_write(tmp_path / "ex3", loop), "a")
     with pytest.raises(ConfigError, match=r"unknown profile 'huge'; .* has: quick, paper"):
         load_study(tmp_path / "s", "huge")
     with pytest.raises(ConfigError, match="not a study folder"):

@@ -128,6 +128,21 @@ def _expand(pattern: str, values: dict[str, Any]) -> str:
         raise ConfigError(f"name pattern {pattern!r} uses {exc} which the variant does not set") from None
 
 
+def _profile_table(profiles: dict[str, Any], name: str, path: Path, chain: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``[profiles.NAME]`` with what it ``extends``: ``extends = "P"`` starts from profile P's table (its
+    own ``extends`` too) and the profile's keys replace P's, sub-tables (``matrix``, ``anova``, ...) whole."""
+    if name not in profiles:
+        where = f" (extended by {chain[-1]!r})" if chain else ""
+        raise ConfigError(f"unknown profile {name!r}{where}; {path} has: {', '.join(profiles) or 'none'}")
+    if name in chain:
+        raise ConfigError(f"{path}: profiles extend each other in a loop: {' -> '.join((*chain, name))}")
+    table = dict(profiles[name])
+    parent = table.pop("extends", None)
+    if parent is None:
+        return table
+    return _profile_table(profiles, str(parent), path, (*chain, name)) | table
+
+
 def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = None) -> Study:
     """Read STUDY/study.toml and resolve its variants for ``profile``; errors name the file and key."""
     root = Path(folder)
@@ -137,10 +152,7 @@ def load_study(folder: str | Path, profile: str = "quick", seeds: int | None = N
     from ifl_hybrid.config import read_toml
 
     raw = read_toml(path)
-    profiles = raw.get("profiles", {})
-    if profile not in profiles:
-        raise ConfigError(f"unknown profile {profile!r}; {path} has: {', '.join(profiles) or 'none'}")
-    prof = _keys(profiles[profile])
+    prof = _keys(_profile_table(raw.get("profiles", {}), profile, path))
     data_profile = str(prof.pop("data_profile", profile))
     if data_profile not in PROFILES:
         raise ConfigError(f"{path}: [profiles.{profile}] data-profile must be one of {', '.join(PROFILES)}, "
