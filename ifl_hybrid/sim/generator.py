@@ -305,10 +305,16 @@ def simulate(cfg: SimConfig, planned: list[Planned], progress: bool = False) -> 
         bar = tqdm(total=round(work_s), unit="sim-s", desc=f"simulating {len(planned)} trajectories in "
                    f"{len(lanes)} lanes", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} sim-s [{elapsed}<{remaining}]")
-    res = simulate_lanes(plant, ff, lanes, gains, cfg.noise, cfg.record_hz,
-                         progress=(lambda s: bar.update(s * work_s / lane_s)) if bar else None,
+
+    def advance(lane_seconds: float) -> None:
+        # the lanes' last ticks may pass lane_s by a record or so: never past the bar's total
+        assert bar is not None
+        bar.update(min(lane_seconds * work_s / lane_s, bar.total - bar.n))
+
+    res = simulate_lanes(plant, ff, lanes, gains, cfg.noise, cfg.record_hz, progress=advance if bar else None,
                          log=cfg.log_chain())
     if bar:
+        bar.update(bar.total - bar.n)  # done: whatever the lanes' rounding left
         bar.close()
     parts: dict[int, list[tuple[int, tuple[np.ndarray, ...]]]] = {}
     for b, lane in enumerate(lanes_idx):
