@@ -143,6 +143,8 @@ def test_anova_and_claims_match_hand_worked_figures(tmp_path):
     f_hand = (ssb / 1) / (ssw / 4)
     t = anova(summary, "o70/fedavg/hybrid", "o70/fedcubenq/hybrid")
     assert t["df"] == [1, 4] and t["F"] == pytest.approx(f_hand, rel=1e-12) and 0 < t["p"] < 0.05
+    none = anova(summary, "o70/fedavg/hybrid", "o70/centralised/hybrid")  # no runs of the second: no test
+    assert none["F"] is None and none["p"] is None and none["df"] is None and none["n_b"] == 0
     assert summary["o70/fedavg/hybrid"]["mae"]["std"] == pytest.approx(np.std(a, ddof=1))
     c = judge(study.claims[0], summary, "hybrid")
     assert c["verdict"] == "holds" and c["reduction"] == pytest.approx((ma - mb) / ma)

@@ -93,7 +93,7 @@ def anova(summary: dict[str, dict[str, Any]], a: str, b: str) -> dict[str, Any]:
     xa, xb = summary[a]["mae"]["values"], summary[b]["mae"]["values"]
     res: dict[str, Any] = {"a": a, "b": b, "n_a": len(xa), "n_b": len(xb), "df": [1, len(xa) + len(xb) - 2]}
     if len(xa) < 2 or len(xb) < 2 or (np.ptp(xa) == 0 and np.ptp(xb) == 0):
-        return res | {"F": None, "p": None, "note": "needs >= 2 seeds per variant and some spread"}
+        return res | {"F": None, "p": None, "df": None, "note": "needs >= 2 seeds per variant and some spread"}
     f, p = f_oneway(xa, xb)
     return res | {"F": float(f), "p": float(p), "paired": paired(summary, a, b)}
 
@@ -351,7 +351,8 @@ def _markdown(study: Study, summary: dict[str, dict[str, Any]], tests: list[dict
         lines += ["", "## One-way ANOVA (per-seed mean MAE)", "", "| a | b | F | df | p |", "|---|---|---|---|---|"]
         for t in tests:
             p = "-" if t.get("p") is None else f"{t['p']:.3g}"
-            lines.append(f"| {t['a']} | {t['b']} | {_num(t.get('F'))} | ({t['df'][0]}, {t['df'][1]}) | {p} |")
+            df = "-" if t.get("df") is None else f"({t['df'][0]}, {t['df'][1]})"
+            lines.append(f"| {t['a']} | {t['b']} | {_num(t.get('F'))} | {df} | {p} |")
         pairs = [t for t in tests if (t.get("paired") or {}).get("ratio_mean") is not None]
         if pairs:
             lines += ["", "## Seed-paired tests (the same seed: the same client schedule and initial weights)", "",
