@@ -3,27 +3,17 @@ tiny fake runs (metrics.csv and result.json as the federated runner writes them)
 
 from __future__ import annotations
 
-import importlib.util
 import json
+import runpy
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from ifl_hybrid.errors import DataFormatError
 
-ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = ROOT / "studies" / "table2_spatial" / "aggregation_weights.py"
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("aggregation_weights", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-agg = _load()
+SCRIPT = Path(__file__).resolve().parents[1] / "studies" / "table2_spatial" / "aggregation_weights.py"
+agg = SimpleNamespace(**runpy.run_path(str(SCRIPT)))  # run_name is not __main__: defines, does not run
 HEADER = "round,clients,weights,windows,train_loss,update_norms\n"
 
 
