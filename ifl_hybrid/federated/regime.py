@@ -17,6 +17,7 @@ test figure; ``plot_learning_curves`` draws one or several runs' curves into a P
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -99,7 +100,7 @@ def plot_learning_curves(path: str | Path, curves: Mapping[str, Sequence[Sequenc
     ax.set_ylabel("global model's mean MAE, N m")
     ax.set_yscale("log")
     ax.grid(alpha=0.3, which="both")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(textwrap.fill(title, 80), fontsize=9)  # a study's long title would run off the figure
     if ax.lines:
         ax.legend(fontsize=7)
     fig.tight_layout()
