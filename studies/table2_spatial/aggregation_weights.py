@@ -52,6 +52,12 @@ def read_rounds(run: Path) -> list[dict[str, list]]:
     return out
 
 
+def small_share(rounds: list[dict[str, list]], median: float) -> float:
+    """The weight a run gave, per round, to its clients with fewer windows than ``median``; mean over rounds."""
+    return float(np.mean([sum(w for w, n in zip(r["weights"], r["windows"], strict=True) if n < median)
+                          for r in rounds]))
+
+
 def compare_pair(runs: Path, a: str, b: str) -> dict[str, object] | None:
     """The pair's figures over the seeds both have (None when they share none)."""
     seeds = sorted({p.name for p in (runs / a).glob("seed*") if (p / "result.json").is_file()}
@@ -66,21 +72,16 @@ def compare_pair(runs: Path, a: str, b: str) -> dict[str, object] | None:
         sizes = {c: n for r in ra for c, n in zip(r["clients"], r["windows"], strict=True)}
         median = float(np.median(list(sizes.values())))
         l1 = [float(np.abs(np.subtract(x["weights"], y["weights"])).sum()) for x, y in zip(ra, rb, strict=True)]
-
-        def small(rounds: list[dict[str, list]], median: float = median) -> float:
-            return float(np.mean([sum(w for w, n in zip(r["weights"], r["windows"], strict=True) if n < median)
-                                  for r in rounds]))
-
         mae = [json.loads((runs / v / s / "result.json").read_text())["test"]["mean_mae"] for v in (a, b)]
-        per_seed.append({"seed": s, "weight_l1": float(np.mean(l1)), "small_share_a": small(ra),
-                         "small_share_b": small(rb),
+        per_seed.append({"seed": s, "rounds": len(ra), "weight_l1": float(np.mean(l1)),
+                         "small_share_a": small_share(ra, median), "small_share_b": small_share(rb, median),
                          "update_norm_a": float(np.mean([np.mean(r["update_norms"]) for r in ra])),
                          "update_norm_b": float(np.mean([np.mean(r["update_norms"]) for r in rb])),
                          "mae_a": mae[0], "mae_b": mae[1], "ratio_b_a": mae[1] / mae[0]})
-    col = {k: np.array([p[k] for p in per_seed]) for k in per_seed[0] if k != "seed"}
+    col = {k: np.array([p[k] for p in per_seed]) for k in per_seed[0] if k not in ("seed", "rounds")}
     corr = (float(np.corrcoef(col["weight_l1"], col["ratio_b_a"])[0, 1])
             if len(seeds) > 2 and np.ptp(col["weight_l1"]) > 0 and np.ptp(col["ratio_b_a"]) > 0 else None)
-    return {"a": a, "b": b, "seeds": len(seeds), "rounds": len(read_rounds(runs / a / seeds[0])),
+    return {"a": a, "b": b, "seeds": len(seeds), "rounds": per_seed[0]["rounds"],
             "mean": {k: float(v.mean()) for k, v in col.items()}, "corr_weight_l1_ratio": corr, "per_seed": per_seed}
 
 
