@@ -195,10 +195,10 @@ def test_asbuilt_urdfs_differ_but_are_valid(tmp_path: Path) -> None:
                 assert name.startswith(side)
                 assert 0.87 < link.inertial.mass / ref.mass < 1.13
         assert changed == 9
-        # the committed file is what the generator makes (deterministic)
+        # the committed file is what the generator makes, to the last bits LAPACK's eigh leaves free
         fresh = tmp_path / f"{side}.urdf"
         make_asbuilt_urdf(side, fresh)
-        assert sha256(fresh) == sha256(path)
+        assert_same_inertials(fresh, path)
     a_l = nominal.with_urdf(asbuilt_urdf_path("left"))
     q = np.random.default_rng(2).uniform(nominal.q_lower, nominal.q_upper, size=(20, 7))
     diff = np.abs(a_l.gravity(q) - nominal.gravity(q))
@@ -216,11 +216,46 @@ def test_asbuilt_urdf_cache_fallback(tmp_path: Path, monkeypatch: pytest.MonkeyP
     """Installed without the repository's urdf/ folder, the same file is generated into a cache."""
     from ifl_hybrid.sim import asbuilt
 
-    committed = sha256(asbuilt_urdf_path("left"))
+    committed = asbuilt_urdf_path("left")
     monkeypatch.setattr(asbuilt, "REPO_URDF_DIR", tmp_path / "no-such-folder")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     path = asbuilt.asbuilt_urdf_path("left")
-    assert path.is_relative_to(tmp_path / "cache") and sha256(path) == committed
+    assert path.is_relative_to(tmp_path / "cache")
+    assert_same_inertials(path, committed)
+
+
+ASBUILT_RTOL = 1e-12
+"""How far a regenerated as-built URDF's inertial values may lie from the committed file's, relative to
+the largest entry of each quantity (mass, centre of mass, inertia tensor) of a link. The generator's
+eigendecomposition (numpy's LAPACK through OpenBLAS) rounds differently on each CPU kernel: measured
+on one Xeon, the SkylakeX (AVX-512) and Haswell (AVX2, ``OPENBLAS_CORETYPE=Haswell``) kernels' files
+differ by at most 2.9e-15 of that scale (4.7e-17 kg m^2) on both arms, and their bytes differ
+(sha256 55c07edd... vs 6c240bb9... for the left arm), so the files are compared by value, not by hash."""
+
+
+def assert_same_inertials(a: Path, b: Path) -> None:
+    """Two URDFs hold the same links with the same inertial values (to ``ASBUILT_RTOL``) and the same
+    everything else (the text outside the ``<inertial>`` elements identical)."""
+    import re
+
+    import yourdfpy
+
+    load = dict(build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False,
+                load_collision_meshes=False)
+    ua, ub = (yourdfpy.URDF.load(str(p), **load) for p in (a, b))
+    assert ua.link_map.keys() == ub.link_map.keys()
+    for name, link in ua.link_map.items():
+        ia, ib = link.inertial, ub.link_map[name].inertial
+        assert (ia is None) == (ib is None), name
+        if ia is None:
+            continue
+        for what, x, y in (("mass", ia.mass, ib.mass), ("origin", ia.origin, ib.origin),
+                           ("inertia", ia.inertia, ib.inertia)):
+            x, y = np.asarray(x, float), np.asarray(y, float)
+            scale = max(float(np.abs(x).max()), 1e-300)
+            assert np.abs(x - y).max() <= ASBUILT_RTOL * scale, f"{name} {what}: {x} vs {y}"
+    outside = [re.sub(r"<inertial>.*?</inertial>", "", p.read_text(), flags=re.S) for p in (a, b)]
+    assert outside[0] == outside[1]
 
 
 # ---------------------------------------------------------------- plant

@@ -59,8 +59,19 @@ def test_batched_equals_sequential_for_clients_of_different_sizes(left_arm, kind
                                    [h["train_loss"] for h in seq_res[k].history], rtol=1e-5)
         sa, sb = seq_res[k].optimizer_state, bat_res[k].optimizer_state
         assert sa is not None and sb is not None and sorted(sa) == sorted(sb)
-        for name in sa:
-            np.testing.assert_allclose(sb[name], sa[name], rtol=1e-4, atol=1e-9, err_msg=f"client {k} {name}")
+        for name in sa:  # each state tensor to ADAM_STATE_RTOL of its own largest entry (not element-wise)
+            scale = float(np.abs(sa[name]).max())
+            np.testing.assert_allclose(sb[name], sa[name], rtol=0, atol=ADAM_STATE_RTOL * scale,
+                                       err_msg=f"client {k} {name}")
+
+
+ADAM_STATE_RTOL = 2e-5
+"""The batched and sequential Adam moments agree to this fraction of each state tensor's largest entry.
+The two trainers sum the same float32 products in different orders, so an element near zero (a first
+moment that changes sign) has no meaningful relative error: an element-wise rtol of 1e-4 failed on an
+AVX2 machine (2 of 24,576 elements of one ``exp_avg``). Measured with this test's data on one Xeon,
+AVX-512 and AVX2 builds (``-march=x86-64-v3``, ``ATEN_CPU_CAPABILITY=avx2``): at most 2.6e-6 (the
+hybrid's third client, FedProx and a carried-on state); the weights differ by at most 2.2e-6 absolute."""
 
 
 def test_batched_refuses_mixed_models_and_an_absent_cuda(left_arm):
