@@ -16,11 +16,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data import expand_paths, load_trajectory
 from ifl_hybrid.data.windows import Split, make_windows, prepare_files, prepare_trajectory, split_windows, with_ddq
-from ifl_hybrid.models.hybrid import BRNNModel, build_model
+from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import fit_prior
 from ifl_hybrid.provenance import run_metadata
@@ -60,6 +62,12 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
         print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "
               f"windows at {cfg.data.rate_hz:g} Hz; model {cfg.model.kind} on prior "
               f"{model.reference_prior(arm).name}, device {resolve_device(cfg.train.device)}")
+    if isinstance(model, HybridModel) and cfg.model.linear_stage:
+        stage = model.fit_stage(split.train)
+        if progress:
+            cv = "" if np.isnan(stage.cv_rms).all() else f", leave-one-file-out {np.mean(stage.cv_rms):.4g}"
+            print(f"linear stage: residual RMS {np.mean(stage.rms_before):.4g} -> {np.mean(stage.residual_scale):.4g} "
+                  f"N m on the training windows (joint mean{cv})")
     val = split.val if validate and len(split.val) else None
     result = train_local(model, split.train, cfg.train, val=val, progress=progress, on_epoch=on_epoch)
     return CentralRun(arm, model, split, result)

@@ -28,6 +28,7 @@ def add_config_flags(p: argparse.ArgumentParser, epochs_flag: str = "--epochs") 
     d("--rate", type=float, help="model rate in Hz; other rates are brought to it (default 100)")
     d("--val-fraction", type=float, help="validation block per trajectory (default 0.2)")
     d("--file-rate", type=float, help="rate of the files in Hz, when they record none")
+    d("--validation", help="validation data: blocks (a block of each file) or files (whole held-out files)")
     d("--ddq", help="acceleration estimator: auto (default per rate), savgol:ORDER:WINDOW_S, spline:..., "
       "central:CUTOFF_HZ (docs/prior.md)")
     r = p.add_argument_group("prior (the [prior] table)").add_argument
@@ -39,11 +40,17 @@ def add_config_flags(p: argparse.ArgumentParser, epochs_flag: str = "--epochs") 
     m("--model", help=f"model kind: {', '.join(MODEL_KINDS)} (default hybrid)")
     m("--hidden", type=int, help="GRU units (default 64)")
     m("--prior-feature", action="store_const", const=True, help="hybrid: the prior torque as extra inputs")
-    m("--residual-fraction", type=float, help="hybrid residual scale, fraction of the torque limits (default 0.2)")
+    m("--residual-fraction", type=float, help="hybrid without the linear stage: residual scale, fraction of the "
+      "torque limits (default 0.2)")
+    m("--linear-stage", dest="linear_stage", action="store_const", const=True,
+      help="hybrid: a ridge stage on window features between the prior and the network")
+    m("--no-linear-stage", dest="linear_stage", action="store_const", const=False, help="hybrid: no linear stage")
     t = p.add_argument_group("training (the [train] table)").add_argument
     t(epochs_flag, dest=epochs_flag.lstrip("-").replace("-", "_"), type=int, help="passes over the training "
       "windows" + (" per round" if "local" in epochs_flag else ""))
     t("--lr", type=float, help="Adam learning rate (default 1e-3)")
+    t("--loss", help="training loss: mse, huber or l1")
+    t("--patience", type=int, help="early stopping: epochs without a better validation MAE (0: off)")
     t("--batch-size", type=int, help="windows per batch (default 1024)")
     t("--seed", type=int, help="run seed: weights, shuffling, validation blocks (default 0)")
     t("--threads", type=int, help="torch CPU threads")

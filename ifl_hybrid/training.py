@@ -1,9 +1,12 @@
 """The one local training loop, and evaluation in N m.
 
 ``train_local(model, train, cfg)`` is what centralised training calls once and every
-federated client calls each round: Adam (``cfg.lr``, 1e-3), MSE on the model's
-scaled targets, batches of ``cfg.batch_size`` (1024) windows, ``cfg.epochs`` passes,
-shuffled by a generator seeded with ``cfg.seed``. With ``cfg.prox_mu > 0`` the
+federated client calls each round: Adam (``cfg.lr``, 1e-3), the loss ``cfg.loss`` (MSE,
+Huber with delta 1, or L1) on the model's scaled targets, batches of ``cfg.batch_size``
+(1024) windows, at most ``cfg.epochs`` passes, shuffled by a generator seeded with
+``cfg.seed``. With validation windows and ``cfg.patience`` > 0 it stops early: after
+``patience`` epochs without a lower validation MAE, and the model keeps the weights of its
+best validation epoch (``TrainResult.best_epoch``). With ``cfg.prox_mu > 0`` the
 FedProx proximal term ``mu / 2 * ||w - w_global||^2`` is added to the loss (autograd
 gives its gradient ``mu (w - w_global)``); ``w_global`` is ``global_weights``, or
 the model's weights when the call starts (the model the server sent). Adam starts
@@ -33,11 +36,22 @@ from ifl_hybrid.metrics import error_report
 from ifl_hybrid.models.brnn import gru_kernel
 from ifl_hybrid.models.hybrid import BRNNModel, EncodedWindows
 
+LOSSES = ("mse", "huber", "l1")
+"""Training losses on the scaled targets (Huber: delta 1, one residual RMS for the hybrid's stage scale)."""
+
+
+def loss_function(name: str) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
+    """The loss ``name`` (``LOSSES``) as a function (prediction, target) -> mean loss."""
+    if name == "huber":
+        return lambda a, b: F.huber_loss(a, b, delta=1.0)
+    return F.l1_loss if name == "l1" else F.mse_loss
+
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Local training settings: epochs, Adam learning rate, batch size, shuffling seed,
-    FedProx mu (0: plain), device (auto | cpu | cuda[:k]), torch CPU threads (None: as set)."""
+    """Local training settings: epochs (the most, with early stopping), Adam learning rate, batch size,
+    shuffling seed, FedProx mu (0: plain), device (auto | cpu | cuda[:k]), torch CPU threads (None: as
+    set), the loss (mse | huber | l1) and the early-stopping patience in epochs (0: off)."""
 
     epochs: int = 10
     lr: float = 1e-3
@@ -46,6 +60,8 @@ class TrainConfig:
     prox_mu: float = 0.0
     device: str = "auto"
     threads: int | None = None
+    loss: str = "mse"
+    patience: int = 0
 
     def __post_init__(self) -> None:
         if int(self.epochs) != self.epochs or self.epochs < 0:
@@ -60,6 +76,10 @@ class TrainConfig:
             raise ConfigError(f"threads must be an integer >= 1, got {self.threads}")
         if not (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:")):
             raise ConfigError(f"device must be auto, cpu or cuda[:k], got {self.device!r}")
+        if self.loss not in LOSSES:
+            raise ConfigError(f"train.loss must be one of {', '.join(LOSSES)}, got {self.loss!r}")
+        if isinstance(self.patience, bool) or int(self.patience) != self.patience or self.patience < 0:
+            raise ConfigError(f"train.patience (early-stopping epochs) must be an integer >= 0, got {self.patience}")
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain dict."""
@@ -89,8 +109,12 @@ class TrainResult:
     Attributes:
         epochs: epochs run; window_passes: windows trained on (epochs x windows).
         seconds: wall time of the epochs; windows_per_s: window_passes / seconds.
-        history: per epoch {"epoch", "train_loss" (scaled MSE), "window_passes", "val_mean_mae" (N m, if val)}.
-        validation: the last epoch's validation report (``evaluate``), or None.
+        history: per epoch {"epoch", "train_loss" (scaled, ``cfg.loss``), "window_passes", "val_mean_mae"
+            (N m, if val)}.
+        validation: the validation report (``evaluate``) of the weights the model holds at the end (the
+            best epoch's with early stopping, else the last), or None.
+        best_epoch: the epoch whose weights the model holds (0: the starting weights; the last epoch
+            without early stopping).
         gru_kernel: the GRU recurrence that ran: ``native`` (ifl_hybrid.native) or ``torch``.
         optimizer_state: Adam's state after the last step as numpy arrays (``adam_arrays``): pass it as
             ``train_local(optimizer_state=...)`` to carry the moments on; not in ``to_dict``.
@@ -103,6 +127,7 @@ class TrainResult:
     history: list[dict[str, float]] = field(default_factory=list)
     validation: dict[str, Any] | None = None
     gru_kernel: str = ""
+    best_epoch: int = 0
     optimizer_state: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -172,6 +197,10 @@ def _encode(model: BRNNModel, data: WindowSet | EncodedWindows, device: torch.de
     return enc
 
 
+def _weights_copy(model: BRNNModel) -> dict[str, torch.Tensor]:
+    return {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+
 def train_local(
     model: BRNNModel,
     train: WindowSet | EncodedWindows,
@@ -217,6 +246,14 @@ def train_local(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=cfg.epochs, unit="epoch", desc=f"train {model.kind}", leave=True)
+    loss_fn = loss_function(cfg.loss)
+    stopping = venc is not None and cfg.patience > 0
+    best: tuple[float, int, dict[str, torch.Tensor] | None] = (math.inf, 0, None)
+    if stopping:
+        assert venc is not None
+        start = evaluate(model, venc)
+        best = (float(start["mean_mae"]), 0, _weights_copy(model))
+        result.validation = start
     model.train()
     t0 = time.perf_counter()
     for epoch in range(cfg.epochs):
@@ -224,7 +261,7 @@ def train_local(
         total = torch.zeros((), device=device)
         for i in range(0, n, cfg.batch_size):
             xd, c = enc.gather(perm[i : i + cfg.batch_size])
-            loss = F.mse_loss(model(xd), enc.target[c])
+            loss = loss_fn(model(xd), enc.target[c])
             total += loss.detach() * c.shape[0]
             if ref:
                 loss = loss + proximal_term(params, ref, cfg.prox_mu)
@@ -233,15 +270,27 @@ def train_local(
             opt.step()
         result.epochs, result.window_passes = epoch + 1, result.window_passes + n
         rec = {"epoch": epoch + 1, "train_loss": float(total) / n, "window_passes": result.window_passes}
-        if venc is not None:
-            result.validation = evaluate(model, venc)
-            rec["val_mean_mae"] = float(result.validation["mean_mae"])
+        report = evaluate(model, venc) if venc is not None else None
+        if report is not None:
+            rec["val_mean_mae"] = float(report["mean_mae"])
         result.history.append(rec)
         if on_epoch:
             on_epoch(rec)
         if bar is not None:
             bar.set_postfix({k: f"{v:.4g}" for k, v in rec.items() if k in ("train_loss", "val_mean_mae")})
             bar.update()
+        if not stopping:
+            result.validation, result.best_epoch = report, epoch + 1
+            continue
+        assert report is not None
+        if rec["val_mean_mae"] < best[0]:
+            best = (rec["val_mean_mae"], epoch + 1, _weights_copy(model))
+            result.validation = report
+        elif epoch + 1 - best[1] >= cfg.patience:
+            break
+    if stopping and best[2] is not None:
+        model.load_state_dict(best[2])
+        result.best_epoch = best[1]
     result.seconds = time.perf_counter() - t0
     result.optimizer_state = adam_arrays(opt)
     result.windows_per_s = result.window_passes / result.seconds if result.seconds > 0 else 0.0

@@ -66,6 +66,10 @@ def _check_alike(models: Sequence[BRNNModel], cfgs: Sequence[TrainConfig]) -> No
                               f"from model 0 ({type(models[0]).__name__}); batched clients share one architecture")
         if not all(p.requires_grad for p in m.parameters()):
             raise ConfigError(f"train_batched: model {k} has frozen parameters (not supported batched)")
+    other = sorted({c.loss for c in cfgs} - {"mse"})
+    if other:
+        raise ConfigError(f"train_batched: train.loss {other[0]!r}; the batched trainer trains on MSE only "
+                          f"(use client-trainer = sequential)")
     devices = {c.device for c in cfgs}
     if len(devices) > 1:
         raise ConfigError(f"train_batched: the clients ask for different devices {sorted(devices)}")

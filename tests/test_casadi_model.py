@@ -12,7 +12,7 @@ from ifl_hybrid.control.casadi_model import model_function, prior_function, s1_s
 from ifl_hybrid.control.pinocchio_callbacks import AbaCallback, RneaCallback
 from ifl_hybrid.data.windows import PreparedTrajectory, make_windows
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
+from ifl_hybrid.models import HybridModel, ModelConfig, build_model, paper_scaling
 from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 
@@ -37,17 +37,34 @@ def _torch_float64(model, q, dq, ddq, prior):
         if model.config.prior_feature:
             x = np.concatenate([x, s.scale_torque(P)], -1)
     m = model.double()
+    base = None
+    if P is not None:
+        base = P[:, L // 2]
+        if model.config.linear_stage:  # the stage's features of each window, by hand (models/linear_stage.py)
+            c = L // 2
+            phi = np.concatenate([P[:, c], q[:, c], dq[:, c], np.tanh(dq[:, c] / 0.02), np.tanh(dq[:, c] / 0.2)]
+                                 + [dq[:, c + k] - dq[:, c] for k in range(-c, c + 1) if k != 0]
+                                 + [np.ones((q.shape[0], 1))], axis=1)
+            base = base + phi @ model.stage_coef.numpy()
     with torch.no_grad():
         out = m.net(torch.as_tensor(x))
-        return m.decode(out, None if P is None else torch.as_tensor(P[:, L // 2])).numpy()
+        return m.decode(out, None if base is None else torch.as_tensor(base)).numpy()
 
 
-@pytest.mark.parametrize("kind,prior_feature", [("brnn", False), ("hybrid", False), ("hybrid", True)])
-def test_casadi_model_equals_torch(left_arm, kind, prior_feature):
-    model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature), paper_scaling(left_arm), seed=3)
+@pytest.mark.parametrize("kind,prior_feature,stage", [("brnn", False, False), ("hybrid", False, False),
+                                                      ("hybrid", True, False), ("hybrid", False, True)])
+def test_casadi_model_equals_torch(left_arm, kind, prior_feature, stage):
+    model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature, linear_stage=stage),
+                        paper_scaling(left_arm), seed=3)
     with torch.no_grad():  # random weights of a useful size: the outputs span tens of N m
         for p in model.parameters():
             p.mul_(4.0)
+        model.net.head.weight.uniform_(-1.0, 1.0)  # the hybrid's head starts at zero: give it weights
+        if stage:  # a stage of random coefficients (its scale 0.5 N m)
+            assert isinstance(model, HybridModel)
+            g = torch.Generator().manual_seed(4)
+            model.stage_coef.copy_(0.05 * torch.randn(model.stage_coef.shape, generator=g, dtype=torch.float64))
+            model.stage_scale.fill_(0.5)
     prior = model.make_prior(left_arm)
     cm = model_function(model, prior)
     q, dq, ddq = _windows(left_arm)

@@ -16,6 +16,7 @@ from ifl_hybrid.federated.local import resolve_client
 from ifl_hybrid.federated.pools import POOL_NAMES, build_pool
 from ifl_hybrid.federated.runner import federated_config
 from ifl_hybrid.federated.setup import validate
+from ifl_hybrid.models import HybridModel
 
 ROBOTS = {"arm-b": 3, "arm-a": 2, "arm_c.lab2": 4}  # robot -> files; name order: arm-a, arm-b, arm_c.lab2
 ROWS = 1500  # 15 s of each recording: enough windows, a short federated run
@@ -137,16 +138,20 @@ def test_a_fleet_without_test_folder_needs_test_files(fleet, tmp_path):
 @pytest.mark.slow
 def test_federate_a_fleet_end_to_end(fleet, tmp_path, capfd):
     """The README's command on the fleet: round 0 identifies the rigid-body prior from the robots'
-    summed statistics (equal to the centralised fit on all their files), then 2 rounds of FedCubeNQ."""
+    summed statistics (equal to the centralised fit on all their files) and solves the linear stage
+    from their stage statistics, then 2 rounds of FedCubeNQ that leave the stage as round 0 fixed it."""
     run = tmp_path / "run"
     rc = main(["federate", "--data", str(fleet), "--pool", "robots", "--strategy", "fedcubenq", "--model", "hybrid",
                "--prior", "identified-rbd", "--rounds", "2", "--clients-per-round", "3", "--eval-every", "2",
                "--out", str(run), "--hidden", "4", "--local-epochs", "1", "--batch-size", "512", "--client-cpus", "1",
-               "--threads", "1"])
+               "--threads", "1", "--linear-stage"])
     out, err = capfd.readouterr()
     assert rc == 0, out
     assert "\x1b[" not in out + err and "task_manager" not in err and "terminate failed" not in err, err
     assert "done: 2 rounds" in out and "round 0: identified-rbd prior identified from 3 clients' statistics" in out
+    assert "round 0: linear stage from 3 clients' statistics" in out
+    stage = json.loads((run / "linear_stage.json").read_text())
+    assert len(stage["ridge"]) == 7 and all(np.isfinite(stage["cv_rms"]))  # 3 clients: leave-one-client-out CV
     from ifl_hybrid.checkpoint import load_checkpoint
     from ifl_hybrid.prior.choice import PriorConfig, fit_prior
     from ifl_hybrid.robot import load_arm
@@ -164,6 +169,9 @@ def test_federate_a_fleet_end_to_end(fleet, tmp_path, capfd):
     np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
     ck = load_checkpoint(run)  # the run folder reads as its model, with the identified prior inside
     assert ck.model.prior_config.kind == "identified-rbd" and ck.model.prior_fit == federated
+    assert isinstance(ck.model, HybridModel)
+    assert ck.model.stage_scale.tolist() == stage["residual_scale"]  # bitwise: two rounds never averaged it
+    assert float(ck.model.stage_coef.abs().max()) > 0
     summary = json.loads((run / "summary.json").read_text())
     assert summary["rounds"] == 2 and summary["pool"] == "robots" and summary["skipped_rounds"] == []
     assert summary["rejected"] == {} and summary["test"]["mean_mae"] > 0

@@ -171,3 +171,16 @@ def test_dp_clipping_and_noise():
     np.testing.assert_array_equal(n1.arrays["w"], n2.arrays["w"])
     with pytest.raises(ConfigError, match="dp-noise needs dp-clip"):
         aggregate("fedavg", big, reference=ref2, dp_noise=1.0)
+
+
+def test_frozen_arrays_are_kept_as_the_server_fixed_them():
+    """A hybrid's linear stage is fixed by the server: whatever clients send, it stays bitwise, unnoised."""
+    ref = {"w": np.zeros((2, 2), np.float32), "stage": np.array([0.1, 0.2, 0.3])}
+    ups = [ClientUpdate(f"c{i}", i, {"w": np.full((2, 2), float(i), np.float32),
+                                     "stage": ref["stage"] + (1e-3 if i == 1 else 0.0)}, 100, FOUR[i])
+           for i in range(3)]
+    agg = aggregate("fedavg", ups, reference=ref, frozen=["stage"], dp_clip=5.0, dp_noise=1.0, noise_seed=0)
+    np.testing.assert_array_equal(agg.arrays["stage"], ref["stage"])
+    assert not np.allclose(agg.arrays["w"], 1.0)  # the other arrays were averaged and noised
+    with pytest.raises(ConfigError, match="frozen array"):
+        aggregate("fedavg", ups, frozen=["stage"])

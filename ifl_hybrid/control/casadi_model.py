@@ -11,7 +11,8 @@ Every model here has one interface, a Function of one window of desired states:
   (``BRNN.gru_state_dicts``): inputs min-max scaled as in training, GRU "forward"
   over columns 0..h, GRU "backward" over columns L-1..h, torch.nn.GRU's equations
   (gates r, z, n), the linear head on [h_fwd; h_bwd], then the model's decode
-  (``tau_max`` un-scaling for ``brnn``, ``prior + r_max * out`` for ``hybrid``);
+  (``tau_max`` un-scaling for ``brnn``, ``prior + stage + scale * out`` for ``hybrid``, the
+  linear stage ``stage_expr`` and the residual scale as in models/hybrid.py);
 - the prior is symbolic too: RNEA as an SX expression of Pinocchio's model data
   (:func:`~ifl_hybrid.control.symbolic_rnea.rnea_function`) at the centre column (every
   column when the hybrid has ``prior_feature``), minus the s1 spring (a CasADi expression of
@@ -40,7 +41,8 @@ import pinocchio as pin
 from ifl_hybrid.control.symbolic_rnea import rnea_function
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN
-from ifl_hybrid.models.hybrid import BRNNModel
+from ifl_hybrid.models.hybrid import BRNNModel, HybridModel
+from ifl_hybrid.models.linear_stage import TANH_VELOCITIES
 from ifl_hybrid.prior.choice import QuasiStaticPrior
 from ifl_hybrid.prior.design import COULOMB_SMOOTHING
 from ifl_hybrid.prior.identified import IdentifiedPrior
@@ -205,12 +207,28 @@ def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: 
             P = ca.horzcat(*[p[k] for k in range(L)])
             X = ca.vertcat(X, (P + ca.repmat(tau_max, 1, L)) / ca.repmat(2 * tau_max, 1, L))
         tau_p = p[h]
-        residual = brnn_expr(model.net, X) * ca.DM(s.residual_max())
+        assert isinstance(model, HybridModel)
+        residual = stage_expr(model, q, dq, tau_p) + brnn_expr(model.net, X) * ca.DM(model.residual_scale())
     else:
         tau_p = ca.DM.zeros(n, 1)
         residual = brnn_expr(model.net, X) * (2 * tau_max) - tau_max
     fn = ca.Function(model.kind, [q, dq, ddq], [tau_p + residual, tau_p, residual], list(IN_NAMES), list(OUT_NAMES))
     return CasadiModel(fn, model.kind, L, rate_hz, callbacks)
+
+
+def stage_expr(model: HybridModel, q: Any, dq: Any, tau_prior: Any) -> Any:
+    """The hybrid's linear stage (models/linear_stage.py) at the window's centre as a CasADi expression
+    (n, 1), N m, of the windows q, dq (n, L) and the prior torque at the centre (n, 1); zero without a stage."""
+    n, L = model.scaling.n, model.window
+    if not model.config.linear_stage:
+        return ca.DM.zeros(n, 1)
+    h = L // 2
+    dqc = dq[:, h]
+    parts = [tau_prior, q[:, h], dqc] + [ca.tanh(dqc / v) for v in TANH_VELOCITIES]
+    parts += [dq[:, h + k] - dqc for k in range(-h, h + 1) if k != 0]
+    phi = ca.vertcat(*parts, ca.DM.ones(1, 1))
+    coef = ca.DM(model.stage_coef.detach().cpu().numpy())
+    return ca.mtimes(coef.T, phi)
 
 
 def prior_function(prior: TorqueModel, window: int = 25, rate_hz: float = 100.0,
@@ -226,4 +244,4 @@ def prior_function(prior: TorqueModel, window: int = 25, rate_hz: float = 100.0,
 
 
 __all__ = ["CasadiModel", "RneaFactory", "brnn_expr", "gru_last_state", "model_function", "prior_expr",
-           "prior_function", "prior_rnea", "s1_spring_expr"]
+           "prior_function", "prior_rnea", "s1_spring_expr", "stage_expr"]

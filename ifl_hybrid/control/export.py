@@ -45,7 +45,7 @@ import numpy as np
 from ifl_hybrid.control.casadi_model import CasadiModel, model_function
 from ifl_hybrid.data.derivatives import DdqEstimator, as_ddq
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.models.hybrid import BRNNModel
+from ifl_hybrid.models.hybrid import BRNNModel, HybridModel
 from ifl_hybrid.prior.choice import QuasiStaticPrior
 from ifl_hybrid.torque_model import TorqueModel
 
@@ -176,8 +176,9 @@ def export_c(run: str | os.PathLike[str], out: str | os.PathLike[str], compiler:
 
 def residual_module(model: BRNNModel) -> Any:
     """The BRNN residual as a plain torch module of torch.nn.GRU s (exportable): inputs q, dq [, prior with
-    ``prior_feature``], each (B, L, n) in rad, rad/s, N m; output (B, n), N m (the residual, or the pure
-    BRNN's torque). Float32, weights copied from ``model``."""
+    ``prior_feature``], each (B, L, n) in rad, rad/s, N m; output (B, n), N m (the network's residual, or
+    the pure BRNN's torque; a hybrid's linear stage is not in it: it is in the C export's ``idm``).
+    Float32, weights copied from ``model``."""
     import torch
     from torch import nn
 
@@ -197,8 +198,9 @@ def residual_module(model: BRNNModel) -> Any:
                 gru.load_state_dict(state)
             self.head = nn.Linear(2 * net.hidden, net.n_outputs)
             self.head.load_state_dict(net.head.state_dict())
+            r_max = model.residual_scale() if isinstance(model, HybridModel) else s.residual_max()
             for name, value in (("low", s.input_low()), ("span", s.input_range()), ("tau_max", s.tau_max),
-                                ("r_max", s.residual_max())):
+                                ("r_max", r_max)):
                 self.register_buffer(name, torch.as_tensor(np.asarray(value), dtype=torch.float32))
 
         def forward(self, q: torch.Tensor, dq: torch.Tensor, *prior: torch.Tensor) -> torch.Tensor:

@@ -16,11 +16,16 @@ all its trajectories in one contiguous (R, n) array per quantity and only the
 centre row of each window, shape (N,): a batch gathers its windows by index, so
 no window is ever stored 25 times. A window never crosses a trajectory boundary.
 
-Validation (``split_windows``): one contiguous block of ``val_fraction`` of each
-trajectory's samples, its start drawn uniformly from the run seed and the
-trajectory's name (the same block at every fit of the run, and on every client
+Validation (``split_windows``), ``validation = "blocks"``: one contiguous block of
+``val_fraction`` of each trajectory's samples, its start drawn uniformly from the run seed
+and the trajectory's name (the same block at every fit of the run, and on every client
 that holds the trajectory; it does not wrap round). Validation windows lie wholly
 inside the block, training windows wholly outside it: no window straddles an edge.
+``validation = "files"``: with at least ``MIN_FILES_FOR_FILE_VALIDATION`` trajectories,
+``round(val_fraction x count)`` (at least one) whole trajectories, drawn from the run seed,
+are the validation set and the others are trained on whole: a block inside a periodic
+motion repeats what the model trained on, so it flatters; held-out files do not. With
+fewer trajectories it falls back to blocks.
 """
 
 from __future__ import annotations
@@ -40,6 +45,11 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.robot import Arm
 from ifl_hybrid.torque_model import TorqueModel
 
+VALIDATION_KINDS = ("blocks", "files")
+"""How ``split_windows`` holds out validation data (module docstring)."""
+MIN_FILES_FOR_FILE_VALIDATION = 3
+"""Fewer trajectories than this are validated on blocks even with ``validation = "files"``."""
+
 
 @dataclass(frozen=True)
 class DataConfig:
@@ -53,6 +63,8 @@ class DataConfig:
         file_rate_hz: the rate of files that record none (no time column), Hz; None: from the files.
         ddq: the acceleration estimator spec (``auto``: the default for the file's rate; see
             ``data/derivatives.py``), used wherever a prior needs ddq.
+        validation: ``blocks`` (a block of each trajectory) or ``files`` (whole held-out trajectories
+            when there are enough; module docstring).
     """
 
     window: int = 25
@@ -61,6 +73,7 @@ class DataConfig:
     val_fraction: float = 0.2
     file_rate_hz: float | None = None
     ddq: str = "auto"
+    validation: str = "blocks"
 
     def __post_init__(self) -> None:
         if isinstance(self.window, bool) or int(self.window) != self.window or self.window < 3 or self.window % 2 == 0:
@@ -73,6 +86,8 @@ class DataConfig:
             raise ConfigError(f"data.val-fraction (validation fraction) must be in [0, 1), got {self.val_fraction}")
         if self.file_rate_hz is not None and not (self.file_rate_hz > 0 and np.isfinite(self.file_rate_hz)):
             raise ConfigError(f"data.file-rate-hz must be > 0 Hz (or absent), got {self.file_rate_hz}")
+        if self.validation not in VALIDATION_KINDS:
+            raise ConfigError(f"data.validation must be one of {', '.join(VALIDATION_KINDS)}, got {self.validation!r}")
         if not isinstance(self.ddq, str) or not self.ddq:
             raise ConfigError(f"data.ddq must be an estimator spec such as 'auto' or 'savgol:2:0.21', got {self.ddq!r}")
         if self.ddq != "auto":
@@ -296,6 +311,18 @@ def validation_block(n_rows: int, fraction: float, seed: int, name: str) -> tupl
     return (start, start + size)
 
 
+def validation_files(names: Sequence[str], fraction: float, seed: int) -> set[str] | None:
+    """The trajectories held out whole for validation (``validation = "files"``): round(fraction x count),
+    at least one, drawn from the seed and the sorted names; None (use blocks) with fewer than
+    ``MIN_FILES_FOR_FILE_VALIDATION`` trajectories or a zero fraction."""
+    if len(names) < MIN_FILES_FOR_FILE_VALIDATION or fraction <= 0:
+        return None
+    ordered = sorted(names)
+    k = min(max(1, round(fraction * len(ordered))), len(ordered) - 1)
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, zlib.crc32("\n".join(ordered).encode())])
+    return {ordered[i] for i in rng.choice(len(ordered), size=k, replace=False)}
+
+
 @dataclass(frozen=True, eq=False)
 class Split:
     """Training and validation windows, and each trajectory's validation block (rows, local)."""
@@ -312,8 +339,12 @@ def split_windows(trajs: Sequence[PreparedTrajectory], cfg: DataConfig = DataCon
     arrays, offsets = _stack(trajs, cfg.length)
     h = cfg.length // 2
     train, val, blocks = [], [], {}
+    held = validation_files([t.name for t in trajs], cfg.val_fraction, seed) if cfg.validation == "files" else None
     for t, o in zip(trajs, offsets, strict=False):
-        a, b = validation_block(len(t), cfg.val_fraction, seed, t.name)
+        if held is None:
+            a, b = validation_block(len(t), cfg.val_fraction, seed, t.name)
+        else:
+            a, b = (0, len(t)) if t.name in held else (0, 0)
         blocks[t.name] = (a, b)
         c = np.arange(h, len(t) - h)
         outside = (c + h < a) | (c - h >= b)

@@ -4,6 +4,9 @@
 - ``query.identify`` (round 0 of an identified prior): the least-squares statistics of the
   client's data (ArrayRecord ``stats``: A^T A, A^T b, b^T b; ConfigRecord ``identify``: their
   meta), never the data themselves;
+- ``query.stage`` (round 0 of a hybrid's linear stage, after the prior's): the stage's statistics of
+  the client's training windows (ArrayRecord ``stage``: Phi^T Phi, Phi^T r, r^T r, count; see
+  models/linear_stage.py);
 - ``train``: the global weights (ArrayRecord ``arrays``) and the round's task (JSON in the
   ConfigRecord ``config``) in; the trained weights (ArrayRecord ``arrays``), a MetricRecord
   ``metrics`` (``num-examples`` = training windows, train loss, seconds, wall-clock start and
@@ -31,6 +34,7 @@ from flwr.clientapp import ClientApp
 
 from ifl_hybrid.federated.local import (
     LocalTask,
+    client_stage_statistics,
     client_statistics,
     faults_allowed,
     resolve_client,
@@ -67,6 +71,16 @@ def identify(msg: Message, context: Context) -> Message:
     stats = client_statistics(task, spec)
     content = RecordDict({"stats": ArrayRecord(array_dict={k: Array(v) for k, v in stats.to_arrays().items()}),
                           "identify": ConfigRecord({"meta": json.dumps(stats.to_meta()), "name": spec.name})})
+    return Message(content, reply_to=msg)
+
+
+@app.query("stage")
+def stage(msg: Message, context: Context) -> Message:
+    """Round 0 of a hybrid's linear stage: the stage's statistics of this client's training windows, once."""
+    task = _task(msg)
+    spec, _ = _who(context, task)
+    stats = client_stage_statistics(task, spec)
+    content = RecordDict({"stage": ArrayRecord(array_dict={k: Array(v) for k, v in stats.to_arrays().items()})})
     return Message(content, reply_to=msg)
 
 

@@ -59,7 +59,8 @@ from ifl_hybrid.federated.strategies import (
 )
 from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
 from ifl_hybrid.io import write_json_atomic, write_text_atomic
-from ifl_hybrid.models.hybrid import build_model
+from ifl_hybrid.models.hybrid import HybridModel, build_model
+from ifl_hybrid.models.linear_stage import StageFit
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
 from ifl_hybrid.tracking import RUN_ID_FILE, TrackedRun, Tracking, report_metrics, start_run
@@ -67,6 +68,8 @@ from ifl_hybrid.training import evaluate, prior_report
 
 LEARNING_CURVE_FILE = "learning_curve.png"
 """RUN/learning_curve.png: the global model's validation and test MAE against the round."""
+STAGE_FIT_FILE = "linear_stage.json"
+"""RUN/linear_stage.json: the linear stage's ridge and residual figures per joint, solved in round 0."""
 PRIOR_FIT_FILE = "prior_fit.json"
 """RUN/prior_fit.json: an identified prior's parameters, solved in round 0 from the clients' statistics."""
 
@@ -160,7 +163,28 @@ class Coordinator:
         self.model.prior_config, self.model.prior_fit = self.cfg.prior, fit
         self._test = None
 
+    def needs_stage(self) -> bool:
+        """A hybrid whose linear stage is not fitted yet: round 0 collects the clients' stage statistics."""
+        return isinstance(self.model, HybridModel) and not self.model.stage_fitted
+
+    def set_stage(self, fit: StageFit) -> None:
+        """The linear stage solved from the summed statistics: fixed in the global weights the first round
+        sends (and so in every checkpoint); its figures in RUN/linear_stage.json."""
+        assert isinstance(self.model, HybridModel)
+        self.model.set_stage(fit)
+        self.state = replace(self.state, arrays=self.arrays())
+        write_json_atomic(self.out / STAGE_FIT_FILE, {
+            "ridge": fit.ridge.tolist(), "rms_before": fit.rms_before.tolist(),
+            "residual_scale": fit.residual_scale.tolist(), "cv_rms": fit.cv_rms.tolist(),
+            "joints": list(self.model.scaling.joint_names)})
+        self._test = None
+
     # ------------------------------------------------------------------ weights
+    def frozen_arrays(self) -> list[str]:
+        """The global arrays fixed by the server and never aggregated: the model's buffers (the linear stage)."""
+        names = set(self.model.state_dict())
+        return sorted(k for k, _ in self.model.named_buffers() if k in names)
+
     def arrays(self) -> dict[str, np.ndarray]:
         """Copies of the global model's weights, by state-dict name."""
         return {k: v.detach().cpu().numpy().copy() for k, v in self.model.state_dict().items()}
@@ -270,7 +294,8 @@ class Coordinator:
             return None
         agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
                         robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
-                        dp_noise=c.dp_noise, noise_seed=[self.cfg.seed & 0xFFFFFFFF, server_round, 0x4450])
+                        dp_noise=c.dp_noise, noise_seed=[self.cfg.seed & 0xFFFFFFFF, server_round, 0x4450],
+                        frozen=self.frozen_arrays())
         ups = sorted(valid, key=lambda u: (u.index, u.name))
         w = agg.weights
 

@@ -43,7 +43,7 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.faults import apply_fault
 from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
 from ifl_hybrid.federated.prepared_cache import prepared_files
-from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
+from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig, build_prior, uses_spring
 from ifl_hybrid.robot import Arm, RobotSpec
@@ -205,6 +205,16 @@ def client_statistics(task: LocalTask, spec: ClientSpec):
             if p.path == path:
                 trajs.append(whole.cut(p.parts)[p.index] if p.parts > 1 else whole)
     return identification_statistics(arm, trajs, prior.kind, spring=uses_spring(arm, prior))
+
+
+def client_stage_statistics(task: LocalTask, spec: ClientSpec):
+    """The linear stage's statistics of this client's training windows (one group), on the task's prior."""
+    _, data, prior, mcfg, _ = task.configs()
+    model = build_model(mcfg, paper_scaling(load_arm_cached(task.configs()[0]), mcfg.residual_fraction),
+                        window=data.window, prior=prior, prior_fit=task.prior_fit)
+    if not isinstance(model, HybridModel):
+        raise ConfigError(f"{spec.name}: the linear stage needs the hybrid model, the task's is {mcfg.kind!r}")
+    return model.stage_statistics(client_split(task, spec).train, by_segment=False)
 
 
 def online_stop(n_rows: int, used: int, segments: int) -> int:

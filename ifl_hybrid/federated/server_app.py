@@ -276,6 +276,25 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
           f"({samples} samples) in {time.perf_counter() - t0:.2f} s", flush=True)
 
 
+def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
+    """Round 0 of a hybrid with a linear stage (after the prior's identification): every client sends the
+    stage's statistics of its training windows once (``query.stage``), each client one group; the server
+    solves the ridge (chosen by leave-one-client-out CV) and fixes the stage in the global weights."""
+    from ifl_hybrid.models.linear_stage import StageStatistics, solve_stage
+
+    t0 = time.perf_counter()
+    replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.stage", "round 0 (the linear residual stage)",
+                        "clients", dict(zip(nodes, coord.names, strict=True)))
+    ordered = sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id))
+    stats = StageStatistics.concat([StageStatistics.from_arrays(from_arrayrecord(m.content.array_records["stage"]))
+                                    for m in ordered])
+    fit = solve_stage(stats)
+    coord.set_stage(fit)
+    print(f"round 0: linear stage from {stats.groups} clients' statistics ({int(stats.count.sum())} windows): "
+          f"residual RMS {np.mean(fit.rms_before):.4g} -> {np.mean(fit.residual_scale):.4g} N m "
+          f"in {time.perf_counter() - t0:.2f} s", flush=True)
+
+
 def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = None,
           tracking: Tracking | None = None) -> dict[str, Any]:
     """The whole server side of a run on a Grid (simulation or deployment); ``tracking``: log it to MLflow
@@ -287,6 +306,8 @@ def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = No
         nodes = identify_clients(grid, coord)
         if coord.needs_identification():
             identify_prior(grid, coord, nodes)
+        if coord.needs_stage():
+            fit_linear_stage(grid, coord, nodes)
         todo = cfg.fed.rounds - coord.state.round
         if todo > 0:
             strategy = IflStrategy(coord, nodes, offset=coord.state.round)

@@ -141,13 +141,14 @@ class Aggregate:
 def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PAPER_LOW,
               high: float = PAPER_HIGH, max_weight: float = 0.0, robust: str = "none", trim: float = 0.25,
               reference: Mapping[str, np.ndarray] | None = None, dp_clip: float = 0.0, dp_noise: float = 0.0,
-              noise_seed: Sequence[int] | int | None = None) -> Aggregate:
+              noise_seed: Sequence[int] | int | None = None, frozen: Sequence[str] = ()) -> Aggregate:
     """The global arrays of a round from its clients' updates (sorted by client index first,
     so the float summation order never depends on the order replies arrived in).
 
     ``max_weight`` (0: no cap), ``robust``, ``trim``, ``dp_clip`` and ``dp_noise`` as in the
     module docstring; ``reference``: the global arrays the round started from (needed by
-    ``dp_clip`` and reported update norms); ``noise_seed``: seeds the DP noise."""
+    ``dp_clip``, ``frozen`` and reported update norms); ``noise_seed``: seeds the DP noise; ``frozen``:
+    arrays the server fixed (a hybrid's linear stage), kept as in ``reference`` whatever the clients sent."""
     ups = sorted(updates, key=lambda u: (u.index, u.name))
     if not ups:
         raise ConfigError("no client updates to aggregate")
@@ -179,6 +180,10 @@ def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PA
         std = float(dp_noise * dp_clip * np.max(w))
         rng = np.random.default_rng(noise_seed)
         out = {k: (v.astype(np.float64) + rng.normal(0.0, std, v.shape)).astype(v.dtype) for k, v in out.items()}
+    for k in frozen:  # fixed by the server (a hybrid's linear stage): never averaged, clipped or noised
+        if reference is None or k not in reference:
+            raise ConfigError(f"frozen array {k!r} needs the round's global arrays (reference)")
+        out[k] = np.array(reference[k], copy=True)
     return Aggregate(out, w, tuple(names), std, norms)
 
 

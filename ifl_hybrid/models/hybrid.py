@@ -2,13 +2,17 @@
 
 - ``BRNNModel`` (kind ``brnn``, the paper's model): inputs [q, dq] min-max scaled,
   output the centre-sample torque min-max scaled; ``tau = unscale(out)``.
-- ``HybridModel`` (kind ``hybrid``): ``tau = tau_prior(centre) + r_max * out``, the
+- ``HybridModel`` (kind ``hybrid``): ``tau = tau_prior(centre) [+ stage] + scale * out``, the
   rigid-body prior (RNEA on the nominal URDF, plus Baxter's s1 spring) at the
-  window's centre sample plus a BRNN residual. The prior torque is computed once per
+  window's centre sample, with ``model.linear-stage`` a ridge stage on window features
+  (models/linear_stage.py, fitted from summed statistics before the network trains:
+  ``fit_stage``), plus a BRNN residual. The prior torque is computed once per
   sample when the data are prepared (``make_prior`` -> ``prepare_trajectory``), on the
   client; the network never sees the robot model. The residual target is
-  ``(tau - tau_prior) / r_max`` with the fixed scale ``r_max`` of
-  ``MinMaxScaling.residual_max`` (see models/scaling.py). With ``prior_feature`` the
+  ``(tau - base) / scale``: with the stage, ``scale`` is the RMS per joint of what the
+  stage leaves on the training data (``residual_scale``); without it the fixed
+  ``r_max`` of ``MinMaxScaling.residual_max`` (see models/scaling.py). The head starts at
+  zero, so an untrained hybrid is exactly its base (prior and stage). With ``prior_feature`` the
   prior torque at every window sample, min-max scaled, is an extra input (F = 3n).
   Which prior is the model's ``PriorConfig`` (prior/choice.py: nominal, nominal-no-accel,
   identified, identified-rbd; an identified one carries its fitted parameters).
@@ -31,6 +35,14 @@ from torch import nn
 from ifl_hybrid.data.windows import DataConfig, WindowSet
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN, HIDDEN
+from ifl_hybrid.models.linear_stage import (
+    StageFit,
+    StageStatistics,
+    n_stage_features,
+    solve_stage,
+    stage_features,
+    stage_statistics,
+)
 from ifl_hybrid.models.scaling import MinMaxScaling
 from ifl_hybrid.prior.choice import PriorConfig, QuasiStaticPrior, build_prior
 from ifl_hybrid.robot import Arm
@@ -45,13 +57,15 @@ MODEL_KINDS = ("brnn", "hybrid")
 @dataclass(frozen=True)
 class ModelConfig:
     """What network to build (the ``[model]`` table): kind (brnn | hybrid), GRU width, the prior torque
-    as extra inputs, the hybrid residual's scale (fraction of the torque limits). The window length
-    is the data's (``DataConfig.window``); the prior is its own choice (``PriorConfig``)."""
+    as extra inputs, the hybrid residual's scale (fraction of the torque limits; used without the linear
+    stage), the hybrid's linear residual stage (models/linear_stage.py). The window length is the data's
+    (``DataConfig.window``); the prior is its own choice (``PriorConfig``)."""
 
     kind: str = "brnn"
     hidden: int = HIDDEN
     prior_feature: bool = False
     residual_fraction: float = 0.2
+    linear_stage: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in MODEL_KINDS:
@@ -60,6 +74,8 @@ class ModelConfig:
             raise ConfigError(f"model.hidden (GRU units) must be an integer >= 1, got {self.hidden}")
         if self.prior_feature and self.kind != "hybrid":
             raise ConfigError("model.prior-feature needs the hybrid model (the pure BRNN has no prior)")
+        if not isinstance(self.linear_stage, bool):
+            raise ConfigError(f"model.linear-stage must be true or false, got {self.linear_stage!r}")
         r = self.residual_fraction
         if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r <= 10:
             raise ConfigError(f"model.residual-fraction must be in (0, 10], got {r!r}")
@@ -87,10 +103,12 @@ class EncodedWindows:
     Attributes:
         rows: scaled inputs of every row with a trailing ones column, shape (R, F + 1).
         target: the model's scaled target at every row, shape (R, n).
-        base: torque added to the decoded output at every row (the prior), shape (R, n), N m, or None.
+        base: torque added to the decoded output at every row (the prior, and the linear stage at the
+            window centres), shape (R, n), N m, or None.
         tau: measured torque of every row, shape (R, n), N m.
         centres: centre row of each window, shape (N,), int64.
         offsets: row offsets read by each GRU direction at each step, shape (2, h + 1), int64.
+        prior: the analytic prior alone at every row, shape (R, n), N m, or None (the pure model).
     """
 
     rows: torch.Tensor
@@ -99,6 +117,7 @@ class EncodedWindows:
     tau: torch.Tensor
     centres: torch.Tensor
     offsets: torch.Tensor
+    prior: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.centres.shape[0])
@@ -114,7 +133,7 @@ class EncodedWindows:
         if self.rows.device == dev:
             return self
         moved = [None if a is None else a.to(dev) for a in (
-            self.rows, self.target, self.base, self.tau, self.centres, self.offsets)]
+            self.rows, self.target, self.base, self.tau, self.centres, self.offsets, self.prior)]
         return EncodedWindows(*moved)  # type: ignore[arg-type]
 
     def gather(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -170,7 +189,7 @@ class BRNNModel(nn.Module):
     def _inputs(self, ws: WindowSet) -> np.ndarray:
         return self.scaling.scale_inputs(ws.q, ws.dq)
 
-    def _target(self, ws: WindowSet) -> np.ndarray:
+    def _target(self, ws: WindowSet, base: np.ndarray | None) -> np.ndarray:
         return self.scaling.scale_torque(ws.tau)
 
     def _base(self, ws: WindowSet) -> np.ndarray | None:
@@ -187,9 +206,9 @@ class BRNNModel(nn.Module):
             return torch.as_tensor(np.ascontiguousarray(a, dtype=np.float32), device=dev)
 
         base = self._base(ws)
-        return EncodedWindows(t(rows), t(self._target(ws)), None if base is None else t(base), t(ws.tau),
+        return EncodedWindows(t(rows), t(self._target(ws, base)), None if base is None else t(base), t(ws.tau),
                               torch.as_tensor(ws.centres, dtype=torch.int64, device=dev),
-                              self.net.direction_offsets().to(dev))
+                              self.net.direction_offsets().to(dev), None if ws.prior is None else t(ws.prior))
 
     # ------------------------------------------------------------------ model
     def forward(self, xd: torch.Tensor) -> torch.Tensor:
@@ -213,7 +232,7 @@ class BRNNModel(nn.Module):
                 xd, c = enc.gather(torch.arange(i, min(i + batch_size, len(enc)), device=enc.device))
                 base = None if enc.base is None else enc.base[c]
                 tot.append(self.decode(self(xd), base).double().cpu().numpy())
-                pri.append(np.zeros_like(tot[-1]) if base is None else base.double().cpu().numpy())
+                pri.append(np.zeros_like(tot[-1]) if enc.prior is None else enc.prior[c].double().cpu().numpy())
         finally:
             self.train(was_training)
         n = self.scaling.n
@@ -226,6 +245,71 @@ class HybridModel(BRNNModel):
     """Rigid-body prior at the centre sample + BRNN residual (kind ``hybrid``)."""
 
     kind = "hybrid"
+    stage_coef: torch.Tensor
+    """The linear stage's coefficients (p, n), float64 (a buffer; only with ``model.linear-stage``)."""
+    stage_scale: torch.Tensor
+    """The network output's scale per joint (n,), N m, float64 (a buffer; zero until the stage is fitted)."""
+
+    def __init__(self, config: ModelConfig, scaling: MinMaxScaling, window: int = 25,
+                 prior: PriorConfig | None = None, prior_fit: dict[str, Any] | None = None) -> None:
+        super().__init__(config, scaling, window, prior, prior_fit)
+        nn.init.zeros_(self.net.head.weight)  # an untrained hybrid is exactly its base (prior + stage)
+        nn.init.zeros_(self.net.head.bias)
+        if config.linear_stage:  # fitted from statistics (fit_stage), not by the optimizer; travel with the weights
+            n = scaling.n
+            self.register_buffer("stage_coef", torch.zeros(n_stage_features(n, self.window), n, dtype=torch.float64))
+            self.register_buffer("stage_scale", torch.zeros(n, dtype=torch.float64))
+
+    # ------------------------------------------------------------------ linear stage
+    @property
+    def stage_fitted(self) -> bool:
+        """True when the model has no linear stage or its stage has been fitted (``set_stage``)."""
+        return not self.config.linear_stage or bool(torch.any(self.stage_scale > 0))
+
+    def stage_statistics(self, ws: WindowSet, by_segment: bool = True) -> StageStatistics:
+        """The linear stage's statistics of ``ws``'s windows: one group per trajectory (``by_segment``,
+        the folds of the ridge's cross-validation) or one group for them all (a federated client's)."""
+        self._check(ws)
+        assert ws.prior is not None
+        if by_segment and ws.segments:
+            starts = np.asarray([s[1] for s in ws.segments])
+            groups = np.searchsorted(starts, ws.centres, side="right") - 1
+        else:
+            groups = np.zeros(len(ws), np.int64)
+        return stage_statistics(ws.q, ws.dq, ws.tau, ws.prior, ws.centres, groups, self.window)
+
+    def set_stage(self, fit: StageFit) -> None:
+        """Fix the stage's coefficients and the network's residual scale."""
+        if not self.config.linear_stage:
+            raise ConfigError("this hybrid has no linear stage (model.linear-stage = false)")
+        coef = torch.as_tensor(np.asarray(fit.coef, np.float64))
+        if coef.shape != self.stage_coef.shape:
+            raise ConfigError(f"linear stage coefficients of shape {tuple(coef.shape)}, the model needs "
+                              f"{tuple(self.stage_coef.shape)}")
+        self.stage_coef.copy_(coef)
+        self.stage_scale.copy_(torch.as_tensor(np.asarray(fit.residual_scale, np.float64)))
+
+    def fit_stage(self, ws: WindowSet) -> StageFit:
+        """Fit the linear stage on the training windows ``ws`` (ridge by leave-one-trajectory-out CV)."""
+        fit = solve_stage(self.stage_statistics(ws))
+        self.set_stage(fit)
+        return fit
+
+    def residual_scale(self) -> np.ndarray:
+        """The network output's scale per joint, N m: the stage's residual RMS, or r_max without a stage."""
+        if self.config.linear_stage:
+            return self.stage_scale.detach().cpu().numpy().astype(np.float64)
+        return self.scaling.residual_max()
+
+    def stage_torque(self, ws: WindowSet) -> np.ndarray:
+        """The linear stage's torque at ``ws``'s window centres, (N, n), N m (zero without a stage)."""
+        assert ws.prior is not None
+        if not self.config.linear_stage:
+            return np.zeros((len(ws), self.scaling.n))
+        coef = self.stage_coef.detach().cpu().numpy()
+        out = [stage_features(ws.q, ws.dq, ws.prior, ws.centres[i:i + 8192], self.window) @ coef
+               for i in range(0, len(ws), 8192)]
+        return np.concatenate(out) if out else np.zeros((0, self.scaling.n))
 
     def make_prior(self, arm: Arm) -> TorqueModel:
         """The analytic prior of the residual: the reference prior on ``arm``."""
@@ -244,18 +328,26 @@ class HybridModel(BRNNModel):
         assert ws.prior is not None
         return np.concatenate([x, self.scaling.scale_torque(ws.prior).astype(np.float32)], axis=1)
 
-    def _target(self, ws: WindowSet) -> np.ndarray:
-        assert ws.prior is not None
-        return self.scaling.scale_residual(ws.tau - ws.prior)
+    def _target(self, ws: WindowSet, base: np.ndarray | None) -> np.ndarray:
+        assert base is not None
+        return (np.asarray(ws.tau, np.float64) - base) / self.residual_scale()
 
     def _base(self, ws: WindowSet) -> np.ndarray | None:
-        return ws.prior
+        assert ws.prior is not None
+        if not self.config.linear_stage:
+            return ws.prior
+        if not self.stage_fitted:
+            raise ConfigError("the hybrid's linear stage is not fitted: call model.fit_stage(training windows) "
+                              "(or set_stage) before training or evaluating")
+        base = np.array(ws.prior, dtype=np.float64)
+        base[ws.centres] += self.stage_torque(ws)
+        return base
 
     def decode(self, out: torch.Tensor, base: torch.Tensor | None) -> torch.Tensor:
         """Torque, N m: the prior torque ``base`` plus the network's scaled residual ``out``."""
         if base is None:
             raise ConfigError("the hybrid model's decode needs the prior torque at the window centres")
-        r = torch.as_tensor(self.scaling.residual_max(), dtype=out.dtype, device=out.device)
+        r = torch.as_tensor(self.residual_scale(), dtype=out.dtype, device=out.device)
         return base + out * r
 
 
