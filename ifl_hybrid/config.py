@@ -48,9 +48,15 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
 }
 """Flat key (a flag's name, the first releases' config keys) -> (table, key)."""
 
+RUN_DEFAULTS: dict[str, dict[str, Any]] = {
+    "prior": {"kind": "identified-rbd"}, "model": {"kind": "hybrid", "linear_stage": True}}
+"""The validated choices every run starts from (``train``, ``federate``, study.toml, ``flwr run .``), where
+they differ from the tables' own defaults (which stay the plainest form for library use): the
+identified rigid-body prior and the hybrid with its linear stage. Chosen on the real recordings'
+training files (docs/learning.md, studies/residual_design)."""
 FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
-    "model": {"kind": "hybrid"}, "train": {"epochs": 10, "threads": 2, "device": "cpu"}, "federation": {}}
-"""Where a federated run's defaults differ from the tables' own: the hybrid, 10 local epochs, 2 threads, CPU."""
+    "train": {"epochs": 10, "threads": 2, "device": "cpu"}, "federation": {}}
+"""Where a federated run's defaults differ further: 10 local epochs a round, 2 threads, CPU."""
 
 
 class ConfigKeyDeprecated(FutureWarning):
@@ -173,8 +179,8 @@ class RunConfig:
     def from_mapping(cls, d: dict[str, Any], where: str = "config", *, federated: bool = False,
                      defaults: dict[str, dict[str, Any]] | None = None, legacy: str = "warn") -> RunConfig:
         """From nested tables, dotted keys or old flat keys (see ``nest``), over ``defaults``
-        (and, for a federated run, ``FEDERATED_DEFAULTS``)."""
-        base = merge(FEDERATED_DEFAULTS if federated else {}, defaults or {})
+        (and ``RUN_DEFAULTS``; for a federated run ``FEDERATED_DEFAULTS`` too)."""
+        base = merge(merge(RUN_DEFAULTS, FEDERATED_DEFAULTS if federated else {}), defaults or {})
         tables = merge(base, nest(d, where, legacy))
         if not federated and "federation" in tables and tables["federation"]:
             raise ConfigError(f"{where}: a [federation] table, but this is not a federated run")

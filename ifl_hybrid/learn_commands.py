@@ -31,9 +31,12 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.tracking import add_tracking_flag, resolve
 
-TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {"model": {"kind": "hybrid"},
-                                             "train": {"epochs": 50, "threads": os.cpu_count() or 1}}
-"""``ifl-hybrid train``'s defaults where they differ from the tables': the hybrid, 50 epochs, every core."""
+TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
+    "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 10, "threads": os.cpu_count() or 1}}
+"""``ifl-hybrid train``'s defaults beyond ``config.RUN_DEFAULTS``: validation on held-out whole files (blocks
+with fewer than 3 files), at most 100 epochs, stopped 10 epochs after the best validation MAE (the best
+epoch kept), every core. (A federated client trains a fixed number of local epochs a round; its
+validation blocks only report.)"""
 
 
 def register(sub: argparse._SubParsersAction) -> None:

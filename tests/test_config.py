@@ -168,3 +168,18 @@ def test_each_strategy_conf_file_is_a_valid_flower_run_config(strategy):
     # the same file is a --config file of ifl-hybrid federate, giving the same config
     args = build_parser().parse_args(["federate", "--config", str(conf)])
     assert config_from_flags(args, federated=True, extra=_federation_flags(args)) == cfg
+
+
+def test_flower_run_config_defaults_equal_federate_defaults():
+    """``flwr run .`` with no --run-config resolves to the same run as ``ifl-hybrid federate`` with no flags
+    (given the same run folder): pyproject's [tool.flwr.app.config] restates federate's defaults."""
+    from flwr.common.config import get_fused_config_from_dir
+
+    fused = dict(get_fused_config_from_dir(ROOT, {}))
+    for key in ("resume", "force", "tracking-uri"):
+        fused.pop(key, None)
+    flower = RunConfig.from_mapping(fused, "pyproject.toml", federated=True, legacy="refuse")
+    args = build_parser().parse_args(["federate", "--out", flower.fed.out])
+    federate = config_from_flags(args, federated=True, extra=_federation_flags(args))
+    assert flower == federate
+    assert flower.prior.kind == "identified-rbd" and flower.model.linear_stage and flower.model.kind == "hybrid"

@@ -1,0 +1,108 @@
+"""The hybrid's residual design, chosen on validation data of the real recordings (never the test files).
+
+Every variant trains `ifl_hybrid.centralised.train_on_files` on a real set's training files with
+validation on held-out whole training files (`data.validation = "files"`: 2 of Valencia's 9, 2 of
+Polydoros's 8, drawn from the seed), early stopping on them (the best validation epoch kept), and is
+scored on the validation files (the figure that chooses) and, after the choice, on the set's test files
+and, for Valencia, with the `Random` file held out (trained on the 8 sinusoids only): a motion
+family the training never saw; `--cv`: each fold of studies/real_sets.py's leave-files-out folds
+scored by a model trained on the other folds (its validation files drawn from those).
+
+    PYTHONPATH=$PWD python studies/residual_design/run.py [--sets valencia,polydoros] [--variants a,b]
+        [--random-heldout] [--out studies/residual_design/results]
+
+Writes `results/design.json` (every variant: tables, validation and test MAE per joint, epochs,
+learning curve, seconds, provenance) atomically after each variant; `--resume` skips finished ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from real_sets import DATA_ROOT, SETS, set_folds, training_files
+
+from ifl_hybrid.centralised import train_on_files
+from ifl_hybrid.config import RunConfig
+from ifl_hybrid.data.windows import make_windows, prepare_files
+from ifl_hybrid.io import write_json_atomic
+from ifl_hybrid.provenance import run_metadata
+from ifl_hybrid.training import evaluate, prior_report
+
+BASE = {"prior": {"kind": "identified-rbd"}, "model": {"kind": "hybrid", "linear_stage": True},
+        "data": {"validation": "files"}, "train": {"epochs": 60, "patience": 8, "lr": 1e-3}}
+VARIANTS: dict[str, dict[str, Any]] = {
+    "prior-only": {"model": {"linear_stage": False}, "train": {"epochs": 0}},
+    "prior+net (no stage)": {"model": {"linear_stage": False}},
+    "stage-only": {"train": {"epochs": 0}},
+    "stage+net mse lr1e-3": {},
+    "stage+net huber lr1e-3": {"train": {"loss": "huber"}},
+    "stage+net mse lr3e-3": {"train": {"lr": 3e-3}},
+    "stage+net mse lr3e-3 h32": {"train": {"lr": 3e-3}, "model": {"hidden": 32}},
+}
+
+
+def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    return {k: {**a.get(k, {}), **b.get(k, {})} for k in {*a, *b}}
+
+
+def run_variant(name: str, tables: dict[str, Any], files: list[Path], test: list[Path]) -> dict[str, Any]:
+    cfg = RunConfig.from_mapping(tables, name, legacy="refuse")
+    t0 = time.perf_counter()
+    run = train_on_files(cfg, files, progress=False)
+    prior = run.model.reference_prior(run.arm)
+    ws = make_windows(prepare_files(test, run.arm, cfg.data, prior), cfg.data.window, 1)
+    val = run.result.validation or evaluate(run.model, run.split.val)
+    return {"tables": tables, "seconds": round(time.perf_counter() - t0, 1), "epochs": run.result.epochs,
+            "best_epoch": run.result.best_epoch, "train_windows": len(run.split.train),
+            "val_files": sorted(n for n, (a, b) in run.split.blocks.items() if b > a),
+            "val": val, "test": evaluate(run.model, ws), "test_prior": prior_report(ws, run.arm.short_joint_names),
+            "curve": [h.get("val_mean_mae") for h in run.result.history]}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--sets", default="valencia")
+    p.add_argument("--variants", default=",".join(VARIANTS))
+    p.add_argument("--random-heldout", action="store_true", help="Valencia: also train without Random, test on it")
+    p.add_argument("--cv", action="store_true", help="also leave-files-out CV on the training files' folds")
+    p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
+    p.add_argument("--resume", action="store_true")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    path = args.out / "design.json"
+    done: dict[str, Any] = json.loads(path.read_text()) if args.resume and path.is_file() else {}
+    done["provenance"] = run_metadata()
+    for set_name in args.sets.split(","):
+        files = training_files(set_name)
+        modes = [("test", files, [DATA_ROOT / SETS[set_name][0] / f for f in SETS[set_name][2]])]
+        if args.random_heldout and set_name == "valencia":
+            modes.append(("random-heldout", [f for f in files if not f.name.startswith("Random")],
+                          [f for f in files if f.name.startswith("Random")]))
+        if args.cv:
+            folds = set_folds(set_name)
+            modes += [(f"cv-fold{k}", [f for j, fold in enumerate(folds) if j != k for f in fold], fold)
+                      for k, fold in enumerate(folds)]
+        for mode, train, test in modes:
+            for name in args.variants.split(","):
+                key = f"{set_name}/{mode}/{name}"
+                if key in done:
+                    continue
+                res = run_variant(name, merge(BASE, VARIANTS[name]), train, test)
+                done[key] = res
+                print(f"{key}: validation {res['val']['mean_mae']:.4f}, test {res['test']['mean_mae']:.4f} N m "
+                      f"(best epoch {res['best_epoch']} of {res['epochs']}, {res['seconds']:.0f} s)", flush=True)
+                write_json_atomic(path, done)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
