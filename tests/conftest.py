@@ -52,6 +52,25 @@ def polydoros_dir() -> Path:
 
 
 @pytest.fixture(scope="session")
+def plant(left_arm):
+    """The as-built left arm (masses, centres of mass and inertias perturbed): the identification tests' plant."""
+    from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path
+
+    return left_arm.with_urdf(asbuilt_urdf_path("left"))
+
+
+@pytest.fixture(scope="session")
+def valencia_training(valencia_dir):
+    """Six Valencia training files (never the real-data studies' test files), as trajectories at 100 Hz."""
+    from ifl_hybrid.data import load_trajectory
+
+    test = {"sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv", "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
+            "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv"}
+    files = sorted(p for p in valencia_dir.glob("*.csv") if p.name not in test)[:6]
+    return [load_trajectory(p, rate_hz=100.0) for p in files]
+
+
+@pytest.fixture(scope="session")
 def tiny_study_cache(tmp_path_factory) -> Path:
     """A study cache holding a reduced simulated left-arm dataset (all six workspaces, short
     trajectories) as the quick profile's ``sim-left-quick-seed0-default``: for tiny study runs."""

@@ -8,7 +8,6 @@ import warnings
 import numpy as np
 import pytest
 
-from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.prior import (
@@ -23,10 +22,7 @@ from ifl_hybrid.prior import (
     standard_parameters,
 )
 from ifl_hybrid.prior.design import COULOMB_SMOOTHING
-from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path
 
-VALENCIA_TEST = {"sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv", "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
-                 "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv"}
 FV = np.array([0.5, 0.8, 0.3, 0.4, 0.1, 0.1, 0.05])
 FC = np.array([0.6, 1.0, 0.4, 0.5, 0.15, 0.1, 0.08])
 BIAS = np.array([0.2, 0.0, -0.3, 0.1, 0.05, -0.02, 0.01])
@@ -56,17 +52,6 @@ def plant_torque(plant, q, dq, ddq):
 
 def traj_of(arm, q, dq, ddq, tau, source="synthetic"):
     return Trajectory(q, dq, tau, 100.0, arm.short_joint_names, ddq=ddq, source=source)
-
-
-@pytest.fixture(scope="module")
-def plant(left_arm):
-    return left_arm.with_urdf(asbuilt_urdf_path("left"))
-
-
-@pytest.fixture(scope="module")
-def valencia_training(valencia_dir):
-    files = sorted(p for p in valencia_dir.glob("*.csv") if p.name not in VALENCIA_TEST)[:6]
-    return [load_trajectory(p, rate_hz=100.0) for p in files]
 
 
 def test_rbd_recovers_a_perturbed_plant_exactly(left_arm, plant):

@@ -47,16 +47,35 @@ class QuasiStaticPrior(RigidBodyPrior):
 
 @dataclass(frozen=True)
 class PriorConfig:
-    """Which prior (``kind``, one of PRIOR_KINDS) and whether it has Baxter's s1 spring (arms with an s1 joint)."""
+    """Which prior (``kind``, one of PRIOR_KINDS), whether it has Baxter's s1 spring (arms with an s1 joint),
+    and how an identified one is fitted (``solve_identification``): ``weighting`` passes of per-joint
+    1/RMS reweighting, ``ridge_cv`` (the ridge by leave-one-file-out) and ``guard`` (per joint, the
+    nominal or friction-only model where the fit loses on those folds)."""
 
     kind: str = "nominal"
     spring: bool = True
+    weighting: int = 0
+    ridge_cv: bool = False
+    guard: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in PRIOR_KINDS:
             raise ConfigError(f"prior.kind: unknown prior {self.kind!r}; priors: {', '.join(PRIOR_KINDS)}")
-        if not isinstance(self.spring, bool):
-            raise ConfigError(f"prior.spring must be true or false, got {self.spring!r}")
+        for name in ("spring", "ridge_cv", "guard"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"prior.{name.replace('_', '-')} must be true or false, got {getattr(self, name)!r}")
+        if isinstance(self.weighting, bool) or not isinstance(self.weighting, int) or self.weighting < 0:
+            raise ConfigError(f"prior.weighting must be a whole number of passes >= 0, got {self.weighting!r}")
+
+    @property
+    def fit_options(self) -> dict[str, Any]:
+        """The identification options, as ``solve_identification`` / ``fit_identified_prior`` take them."""
+        return {"weighting": self.weighting, "ridge_cv": self.ridge_cv, "guard": self.guard}
+
+    @property
+    def needs_folds(self) -> bool:
+        """Whether the fit chooses on leave-one-file-out folds (each file's statistics sent separately)."""
+        return self.ridge_cv or self.guard
 
     @property
     def identified(self) -> bool:
@@ -115,4 +134,5 @@ def fit_prior(arm: Arm, cfg: PriorConfig, trajectories: Sequence[Trajectory]) ->
         return None
     from ifl_hybrid.prior.identified import fit_identified_prior
 
-    return fit_identified_prior(arm, trajectories, kind=cfg.kind, spring=uses_spring(arm, cfg)).to_dict()
+    return fit_identified_prior(arm, trajectories, kind=cfg.kind, spring=uses_spring(arm, cfg),
+                                **cfg.fit_options).to_dict()

@@ -16,9 +16,10 @@ a federated fit (statistics per robot, summed on the server) is the same computa
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -26,13 +27,19 @@ import numpy as np
 
 from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
-from ifl_hybrid.errors import ConfigError, DataFormatError
-from ifl_hybrid.prior.design import COULOMB_SMOOTHING, check_kind, identification_design
+from ifl_hybrid.errors import ConfigError, DataFormatError, UnknownJointError
+from ifl_hybrid.prior.design import COULOMB_SMOOTHING, IdentificationDesign, check_kind, identification_design
+from ifl_hybrid.prior.guard import check_folds, choose_ridge, fit_at_ridge, guard_choice, held_out_rms
 from ifl_hybrid.prior.regressor import arm_fingerprint, arm_with_parameters, standard_parameters
 from ifl_hybrid.prior.rnea import RigidBodyPrior
-from ifl_hybrid.prior.solve import UNEXCITED_RESOLUTION, solve_design
+from ifl_hybrid.prior.solve import UNEXCITED_RESOLUTION, nominal_coefficients, solve_weighted
 from ifl_hybrid.prior.spring import S1Spring
-from ifl_hybrid.prior.statistics import IdentificationStatistics, identification_statistics
+from ifl_hybrid.prior.statistics import (
+    IdentificationStatistics,
+    friction_statistics,
+    identification_statistics,
+    statistics_of_design,
+)
 from ifl_hybrid.robot import Arm
 
 __all__ = ["COULOMB_SMOOTHING", "DEFAULT_RIDGE", "IdentifiedPrior", "fit_identified_prior", "solve_identification"]
@@ -56,6 +63,8 @@ class IdentifiedPrior:
         inertial: ``identified-rbd``: the standard inertial parameters of the rigid body,
             shape (10 n,) (regressor.py), else None (the nominal URDF's).
         base: ``identified-rbd``: the fitted base parameters by name, for reports.
+        nominal_rigid: ``identified-rbd`` with the guard: the joints (short names) whose rigid-body
+            torque is the nominal URDF's (the guard kept the nominal or friction-only model there).
     """
 
     arm: Arm
@@ -67,10 +76,23 @@ class IdentifiedPrior:
     fit_info: dict[str, Any] = field(default_factory=dict)
     inertial: np.ndarray | None = None
     base: dict[str, float] | None = None
+    nominal_rigid: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         body = self.arm if self.inertial is None else arm_with_parameters(self.arm, self.inertial)
         self._rigid = RigidBodyPrior(body, self.spring, self.name)
+        self.nominal_rigid = tuple(self.nominal_rigid)
+        unknown = [j for j in self.nominal_rigid if j not in self.arm.short_joint_names]
+        if unknown:
+            raise UnknownJointError(f"identified prior: nominal_rigid names joint {unknown[0]!r}, not a joint of "
+                                    f"arm {self.arm.name} ({', '.join(self.arm.short_joint_names)})")
+        self._nominal_mask = np.isin(self.arm.short_joint_names, self.nominal_rigid)
+        self._nominal = RigidBodyPrior(self.arm, self.spring, self.name) if self.inertial is not None else None
+
+    @property
+    def nominal_mask(self) -> np.ndarray | None:
+        """Joints whose rigid-body torque is the nominal URDF's (bool, (n,)), or None when none is."""
+        return self._nominal_mask if self._nominal is not None and self._nominal_mask.any() else None
 
     @property
     def rigid(self) -> RigidBodyPrior:
@@ -81,6 +103,10 @@ class IdentifiedPrior:
     def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """Identified torque, shape (T, n), N m, for q, dq, ddq of shape (T, n)."""
         tau = self._rigid.torque(q, dq, ddq)
+        mask = self.nominal_mask
+        if mask is not None:
+            assert self._nominal is not None
+            tau[:, mask] = self._nominal.torque(q, dq, ddq)[:, mask]
         dq = np.asarray(dq, dtype=float)
         return tau + self.viscous * dq + self.coulomb * np.tanh(dq / COULOMB_SMOOTHING) + self.bias
 
@@ -116,6 +142,7 @@ class IdentifiedPrior:
             "spring": asdict(self.spring) if self.spring is not None else None,
             "inertial": self.inertial.tolist() if self.inertial is not None else None,
             "base": dict(self.base) if self.base is not None else None,
+            "nominal_rigid": list(self.nominal_rigid),
             "fit_info": self.fit_info,
         }
 
@@ -134,7 +161,8 @@ class IdentifiedPrior:
         inertial = np.array(d["inertial"], dtype=float) if d.get("inertial") is not None else None
         return cls(arm, np.array(d["viscous"], dtype=float), np.array(d["coulomb"], dtype=float),
                    np.array(d["bias"], dtype=float), spring, check_kind(str(d["kind"])),
-                   dict(d.get("fit_info", {})), inertial, dict(d["base"]) if d.get("base") is not None else None)
+                   dict(d.get("fit_info", {})), inertial, dict(d["base"]) if d.get("base") is not None else None,
+                   tuple(d.get("nominal_rigid", ())))
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -152,20 +180,15 @@ def _unexcited_warning(kind: str, names: list[str], base: tuple[str, ...], sampl
             f"{'it' if len(names) == 1 else 'them'} near the nominal value (data resolution < {UNEXCITED_RESOLUTION})")
 
 
-def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Arm, kind: str | None = None,
-                         ridge: float = DEFAULT_RIDGE) -> IdentifiedPrior:
-    """Solve the identification from summed statistics (one robot's, or many robots').
-
-    Args:
-        stats_list: statistics of one kind on this arm (``identification_statistics``).
-        arm: the nominal arm the statistics were computed with.
-        kind: expected kind (default: the statistics').
-        ridge: weight of the nominal values, in reference samples (>= 0; 0: plain least squares).
-    """
+def _checked_statistics(stats_list: Sequence[IdentificationStatistics], arm: Arm, kind: str | None,
+                        ridge: float, weighting: int) -> tuple[IdentificationStatistics, IdentificationDesign]:
+    """The summed statistics and their design, after checking the arguments."""
     if not stats_list:
         raise DataFormatError("identification needs the statistics of at least one training trajectory")
     if not (isinstance(ridge, int | float) and math.isfinite(ridge) and ridge >= 0):
         raise ConfigError(f"ridge must be a finite number >= 0, got {ridge!r}")
+    if isinstance(weighting, bool) or not isinstance(weighting, int) or weighting < 0:
+        raise ConfigError(f"weighting must be a whole number of reweighting passes >= 0, got {weighting!r}")
     stats = sum(stats_list[1:], stats_list[0])
     if kind is not None and check_kind(kind) != stats.kind:
         raise ConfigError(f"asked to solve a {kind} identification from {stats.kind} statistics")
@@ -177,16 +200,21 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
         raise ConfigError(f"{stats.identity()}: its columns differ from this toolkit's {stats.kind} design")
     if stats.samples == 0:
         raise DataFormatError("identification statistics hold no samples")
-    sol = solve_design(design, stats.gram.sum(axis=0), stats.moment.sum(axis=0), float(stats.energy.sum()),
-                       float(ridge))
+    return stats, design
+
+
+def _solved_prior(design: IdentificationDesign, stats: IdentificationStatistics, ridge: float, weighting: int,
+                  warn: bool = True) -> IdentifiedPrior:
+    """The prior of the (weighted) ridge solution on ``stats``, with its fit report."""
+    arm = design.arm
+    sol, weights = solve_weighted(design, stats, float(ridge), weighting)
     names = design.parameter_names
     values = dict(zip(names, sol.theta.tolist(), strict=True))
     unexcited = [n for n, r in zip(names, sol.resolution, strict=True) if r < UNEXCITED_RESOLUTION]
-    if unexcited:
+    if unexcited and warn:
         base_names = design.base.names if design.base is not None else ()
-        warnings.warn(_unexcited_warning(stats.kind, unexcited, base_names, stats.samples, len(names)), stacklevel=2)
-    c = sol.coefficients
-    sq = np.einsum("p,jpq,q->j", c, stats.gram, c) - 2 * stats.moment @ c + stats.energy
+        warnings.warn(_unexcited_warning(stats.kind, unexcited, base_names, stats.samples, len(names)), stacklevel=3)
+    sq = stats.squared_residuals(sol.coefficients)
     joints = arm.short_joint_names
     viscous, coulomb, bias = (np.array([values.get(f"{j}.{w}", 0.0) for j in joints])
                               for w in ("viscous", "coulomb", "bias"))
@@ -203,18 +231,116 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
         "condition_number_regularised": _finite_or_none(sol.condition_regularised),
         "unexcited_parameters": unexcited,
         "unexcited_joints": sorted({u.split(".", 1)[0] for u in unexcited}, key=joints.index),
-        "rms_residual_Nm": {j: float(np.sqrt(max(sq[i], 0.0) / stats.samples)) for i, j in enumerate(joints)},
+        "rms_residual_Nm": {j: float(np.sqrt(sq[i] / stats.samples)) for i, j in enumerate(joints)},
     }
+    if weighting:
+        info["weighting_passes"] = int(weighting)
+        info["joint_weights"] = dict(zip(joints, weights.tolist(), strict=True))
     if design.spring:
         info["spring_offset_at_bound"] = sol.offset_at_bound
-        if sol.offset_at_bound:
+        if sol.offset_at_bound and warn:
             warnings.warn(f"{stats.kind}: the s1 spring offset {values['s1.spring_offset']:+.2f} rad lies on the "
-                          "bound of the fitted range", stacklevel=2)
+                          "bound of the fitted range", stacklevel=3)
     return IdentifiedPrior(arm, viscous, coulomb, bias, spring, stats.kind, info, inertial, base)
 
 
+def _candidate_fits(design: IdentificationDesign, weighting: int) -> dict[str, Callable[..., np.ndarray]]:
+    """The guard's candidates (guard.CANDIDATES) as ``fit(train_stats, ridge) -> c`` in ``design``'s columns."""
+    def full(s: IdentificationStatistics, r: float) -> np.ndarray:
+        return solve_weighted(design, s, r, weighting)[0].coefficients
+
+    nominal = nominal_coefficients(design)
+    fits: dict[str, Callable[..., np.ndarray]] = {"nominal": lambda s, r: nominal, design.kind: full}
+    if design.base is not None:
+        friction = identification_design(design.arm, "identified", design.spring)
+        beta = design.nominal[: len(design.base.names)]
+
+        def friction_only(s: IdentificationStatistics, r: float) -> np.ndarray:
+            c = solve_weighted(friction, friction_statistics(s, beta), r, weighting)[0].coefficients
+            return np.concatenate([beta, c])
+
+        fits["identified"] = friction_only
+    return fits
+
+
+def _guarded(full: IdentifiedPrior, friction: IdentifiedPrior | None, choice: list[str]) -> IdentifiedPrior:
+    """``full`` with, per joint, the friction, bias (s1: spring) and rigid body of the chosen candidate."""
+    viscous, coulomb, bias = full.viscous.copy(), full.coulomb.copy(), full.bias.copy()
+    spring = full.spring
+    joints = full.arm.short_joint_names
+    for j, c in enumerate(choice):
+        if c == full.name:
+            continue
+        src = friction if c == "identified" and friction is not None else full
+        nominal = c == "nominal"
+        viscous[j], coulomb[j], bias[j] = (0.0, 0.0, 0.0) if nominal else (src.viscous[j], src.coulomb[j], src.bias[j])
+        if spring is not None and joints[j] == "s1":
+            spring = S1Spring() if nominal else src.spring
+    rigid_nominal = tuple(j for j, c in zip(joints, choice, strict=True) if c != full.name) \
+        if full.inertial is not None else ()
+    return IdentifiedPrior(full.arm, viscous, coulomb, bias, spring, full.name, dict(full.fit_info), full.inertial,
+                           full.base, rigid_nominal)
+
+
+def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Arm, kind: str | None = None,
+                         ridge: float = DEFAULT_RIDGE, *, weighting: int = 0, ridge_cv: bool = False,
+                         guard: bool = False) -> IdentifiedPrior:
+    """Solve the identification from summed statistics (one robot's, or many robots').
+
+    Args:
+        stats_list: statistics of one kind on this arm (``identification_statistics``); with ``ridge_cv``
+            or ``guard`` each element is one cross-validation fold (a file's, a client's files').
+        arm: the nominal arm the statistics were computed with.
+        kind: expected kind (default: the statistics').
+        ridge: weight of the nominal values, in reference samples (>= 0; 0: plain least squares).
+        weighting: passes of per-joint reweighting by the inverse mean squared residual (0: every
+            joint's rows weigh the same; solve.py).
+        ridge_cv: choose the ridge of guard.RIDGE_GRID by leave-one-fold-out (``ridge`` is then unused).
+        guard: per joint, keep the nominal or friction-only model where the fit loses to it on the
+            leave-one-fold-out folds (guard.py), with a warning naming the joint.
+    """
+    stats, design = _checked_statistics(stats_list, arm, kind, ridge, weighting)
+    folds = list(stats_list)
+    if ridge_cv or guard:
+        check_folds(folds, f"{stats.kind} {'guard' if guard else 'ridge by cross-validation'}")
+    fits = _candidate_fits(design, weighting) if guard else {stats.kind: _candidate_fits(design, weighting)[stats.kind]}
+    ridges = {name: float(ridge) for name in fits}
+    scores: dict[str, dict[str, float]] = {}
+    if ridge_cv:
+        for name in fits:
+            if name != "nominal":
+                ridges[name], scores[name] = choose_ridge(folds, fits[name])
+    prior = _solved_prior(design, stats, ridges[stats.kind], weighting)
+    if ridge_cv:
+        prior.fit_info["ridge_cv_mean_rms_Nm"] = scores[stats.kind]
+    if not guard:
+        return prior
+    rms = {name: held_out_rms(folds, functools.partial(fit_at_ridge, fit, ridges[name])) for name, fit in fits.items()}
+    choice = guard_choice(rms)
+    joints = arm.short_joint_names
+    friction = None
+    if design.base is not None and "identified" in choice:
+        beta = design.nominal[: len(design.base.names)]
+        friction = _solved_prior(identification_design(arm, "identified", design.spring),
+                                 friction_statistics(stats, beta), ridges["identified"], weighting, warn=False)
+    kept = [(j, c) for j, c in zip(joints, choice, strict=True) if c != stats.kind]
+    if kept:
+        parts = [f"joint {j} keeps the {c} model (held-out RMS {rms[c][i]:.3f} N m against "
+                 f"{rms[stats.kind][i]:.3f} for the fit)" for i, (j, c) in enumerate(zip(joints, choice, strict=True))
+                 if c != stats.kind]
+        warnings.warn(f"{stats.kind}: on {len(folds)} leave-one-fold-out folds the fit is worse than a simpler "
+                      f"model at {len(kept)} joint(s): {'; '.join(parts)}", stacklevel=2)
+        prior = _guarded(prior, friction, choice)
+    prior.fit_info["guard"] = {
+        "folds": len(folds), "choice": dict(zip(joints, choice, strict=True)),
+        "held_out_rms_Nm": {name: dict(zip(joints, v.tolist(), strict=True)) for name, v in rms.items()},
+        "ridges": ridges}
+    return prior
+
+
 def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str = "identified",
-                         spring: bool | None = None, ridge: float = DEFAULT_RIDGE) -> IdentifiedPrior:
+                         spring: bool | None = None, ridge: float = DEFAULT_RIDGE, *, weighting: int = 0,
+                         ridge_cv: bool = False, guard: bool = False) -> IdentifiedPrior:
     """Fit an identified prior on training trajectories (their ddq is derived from dq when absent).
 
     Args:
@@ -224,6 +350,16 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
             (plus the base inertial parameters).
         spring: fit the s1 spring term (default: for a registry Baxter arm).
         ridge: weight of the nominal values, in reference samples (solve.py).
+        weighting: passes of per-joint reweighting (``solve_identification``).
+        ridge_cv: choose the ridge by leave-one-fold-out; each trajectory is one fold (leave-one-file-out),
+            as each file of a federated client is.
+        guard: per joint, keep a simpler model where the fit loses on those folds (``solve_identification``).
     """
-    stats = identification_statistics(arm, trajectories, kind, spring)
-    return solve_identification([stats], arm, kind, ridge)
+    if ridge_cv or guard:
+        design = identification_design(arm, kind, spring)
+        stats_list = [statistics_of_design(design, [t]) for t in trajectories]
+        if not stats_list:
+            raise DataFormatError("identification needs at least one training trajectory (--fit-on)")
+    else:
+        stats_list = [identification_statistics(arm, trajectories, kind, spring)]
+    return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard)

@@ -19,6 +19,13 @@ information ``I`` is 1 for a parameter the data fix and 0 for one they do not to
 at its nominal value). Near-collinear parameters the data fix only in sum (identified-rbd:
 the s1 spring and the s1 body's first moments) are *not* flagged; the condition number is
 the sign of them (docs/prior.md).
+
+*Per-joint weighting* (``solve_weighted``, ``passes`` > 0): the joints' rows are weighted by
+``w_j``, so ``G = sum_j w_j G_j`` (likewise h, b^T b), with ``w_j`` the inverse of joint j's
+mean squared residual under the previous pass's fit, ``c^T G_j c - 2 c^T h_j + e_j`` over the
+sample count (statistics alone: no pass over the data), normalised so that the weighted residual
+energy equals the unweighted one (the ridge keeps its meaning). Unweighted, a joint with large
+residuals (Baxter's s1) dictates the shared base parameters and the wrists' get bent to serve it.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ import numpy as np
 
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.prior.design import SPRING_OFFSET_RANGE, IdentificationDesign
+from ifl_hybrid.prior.statistics import IdentificationStatistics
 
 SINGULAR_TOLERANCE = 1e-12
 """ridge = 0: the scaled information is singular when its smallest eigenvalue is below this x its largest."""
@@ -36,6 +44,9 @@ UNEXCITED_RESOLUTION = 0.5
 """A parameter whose data resolution is below this is reported (and warned about) as unexcited."""
 OFFSET_GRID = 49
 """Grid points of the spring offset over +-SPRING_OFFSET_RANGE before the root refinement."""
+WEIGHT_FLOOR = 1e-6
+"""Per-joint weighting: a joint's mean squared residual counts as at least this x the joints' mean
+(a joint fitted exactly, e.g. noise-free data, would otherwise get an infinite weight)."""
 
 
 @dataclass(frozen=True)
@@ -152,3 +163,34 @@ def solve_design(design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb:
     regularised = float((w[-1] + ridge) / (w[0] + ridge)) if w[0] + ridge > 0 else float("inf")
     resolution = np.diag(np.linalg.solve(info + ridge * np.eye(len(info)), info)) if ridge > 0 else np.ones(len(info))
     return Solution(theta, problem.transform(delta) @ phi, condition, regularised, resolution, at_bound)
+
+
+def nominal_coefficients(design: IdentificationDesign) -> np.ndarray:
+    """The column weights c (p,) of the design's nominal parameters: the URDF's base parameters,
+    no friction or bias, the Rethink spring; what the ``nominal`` prior predicts in these columns."""
+    p = len(design.columns)
+    problem = _Problem(design, np.zeros((p, p)), np.zeros(p), 0.0, 0.0)
+    return problem.transform(design.spring_nominal[1]) @ problem.phi0
+
+
+def joint_weights(squared: np.ndarray) -> np.ndarray:
+    """Row weights w_j (n,) from each joint's squared residual sum r (n,): ``mean(r) / r_j``, r_j floored at
+    WEIGHT_FLOOR x mean(r), so that ``sum_j w_j r_j = sum_j r_j`` (no joint floored); ones when r is 0."""
+    r = np.asarray(squared, dtype=float)
+    mean = float(np.mean(r))
+    if not mean > 0:
+        return np.ones_like(r)
+    return mean / np.maximum(r, WEIGHT_FLOOR * mean)
+
+
+def solve_weighted(design: IdentificationDesign, stats: IdentificationStatistics, ridge: float,
+                   passes: int = 0) -> tuple[Solution, np.ndarray]:
+    """``solve_design`` on the per-joint statistics, reweighted ``passes`` times by each joint's inverse
+    mean squared residual (module docstring); returns the last solution and the weights it used (n,)."""
+    w = np.ones(stats.gram.shape[0])
+    for k in range(passes + 1):
+        sol = solve_design(design, np.einsum("j,jpq->pq", w, stats.gram), w @ stats.moment,
+                           float(w @ stats.energy), ridge)
+        if k < passes:
+            w = joint_weights(stats.squared_residuals(sol.coefficients))
+    return sol, w

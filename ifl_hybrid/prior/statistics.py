@@ -91,6 +91,13 @@ class IdentificationStatistics:
             return self
         return NotImplemented
 
+    def squared_residuals(self, coefficients: np.ndarray) -> np.ndarray:
+        """Per joint, |A_j c - b_j|^2 of the column weights ``c`` (p,) on these data, shape (n,), N^2 m^2:
+        ``c^T G_j c - 2 c^T h_j + e_j`` from the statistics alone (clipped at 0 against rounding)."""
+        c = np.asarray(coefficients, dtype=float)
+        sq = np.einsum("p,jpq,q->j", c, self.gram, c) - 2 * self.moment @ c + self.energy
+        return np.maximum(sq, 0.0)
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The numbers, as plain float64 arrays: ``gram`` (n, p, p), ``moment`` (n, p), ``energy`` (n,)."""
         return {"gram": np.array(self.gram), "moment": np.array(self.moment), "energy": np.array(self.energy)}
@@ -129,6 +136,24 @@ def empty_statistics(design: IdentificationDesign) -> IdentificationStatistics:
     return IdentificationStatistics(design.kind, arm.name, tuple(arm.joint_names), arm_fingerprint(arm),
                                     design.columns, np.zeros((arm.n, p, p)), np.zeros((arm.n, p)),
                                     np.zeros(arm.n), 0)
+
+
+def friction_statistics(stats: IdentificationStatistics, base_nominal: np.ndarray) -> IdentificationStatistics:
+    """The ``identified`` statistics implied by ``identified-rbd`` ones: the base parameters held at
+    their nominal values ``base_nominal`` (B,) (the URDF's, so ``Y_b beta = RNEA``), the target becomes
+    ``tau - Y_b beta``: G_rr, h_r - G_rb beta, e - 2 beta^T h_b + beta^T G_bb beta. Exact up to rounding,
+    so a friction-only model is fitted and scored from the rigid-body statistics, federated or not."""
+    if stats.kind != "identified-rbd":
+        raise ConfigError(f"friction statistics come from identified-rbd statistics, not {stats.kind}")
+    beta = np.asarray(base_nominal, dtype=float)
+    nb = len(beta)
+    G_rb = stats.gram[:, nb:, :nb]
+    moment = stats.moment[:, nb:] - G_rb @ beta
+    energy = (stats.energy - 2 * stats.moment[:, :nb] @ beta
+              + np.einsum("p,jpq,q->j", beta, stats.gram[:, :nb, :nb], beta))
+    return IdentificationStatistics("identified", stats.arm_name, stats.joint_names, stats.arm_fingerprint,
+                                    stats.columns[nb:], np.array(stats.gram[:, nb:, nb:]), moment, energy,
+                                    stats.samples, stats.files)
 
 
 def _states(arm: Arm, traj: Trajectory) -> tuple[np.ndarray, ...]:

@@ -1,0 +1,178 @@
+"""Identification never worse than its start: per-joint weighting, ridge by CV, the per-joint guard."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from test_identification import FC, FV, _vector, sines, traj_of
+
+from ifl_hybrid.control.casadi_model import prior_function
+from ifl_hybrid.control.pinocchio_callbacks import RneaCallback
+from ifl_hybrid.control.symbolic_rnea import rnea_function
+from ifl_hybrid.errors import ConfigError, UnknownJointError
+from ifl_hybrid.prior import (
+    IdentificationStatistics,
+    IdentifiedPrior,
+    RigidBodyPrior,
+    S1Spring,
+    fit_identified_prior,
+    identification_statistics,
+    solve_identification,
+)
+from ifl_hybrid.prior.design import COULOMB_SMOOTHING, identification_design
+from ifl_hybrid.prior.solve import solve_weighted
+from ifl_hybrid.prior.statistics import friction_statistics
+
+NOISE = np.array([1.0, 2.0, 0.5, 0.5, 0.05, 0.05, 0.02])
+"""Per-joint noise (N m), as unequal as the real arm's residuals (s1 large, wrists small)."""
+
+
+def nominal_torque(arm, q, dq, ddq):
+    """The nominal prior (URDF RNEA, Rethink spring) plus known friction, (T, n) N m."""
+    return RigidBodyPrior(arm, S1Spring()).torque(q, dq, ddq) + FV * dq + FC * np.tanh(dq / COULOMB_SMOOTHING)
+
+
+def test_weighted_solve_equals_lstsq_on_weighted_rows(left_arm, plant):
+    # No spring: the problem is linear, so numpy's lstsq on the stacked, weighted rows (and the ridge's
+    # rows) is an independent computation of each pass.
+    rng = np.random.default_rng(11)
+    q, dq, ddq = sines(left_arm, 800, seed=12)
+    tau = RigidBodyPrior(plant).torque(q, dq, ddq) + FV * dq + rng.normal(size=q.shape) * NOISE
+    traj = traj_of(left_arm, q, dq, ddq, tau)
+    design = identification_design(left_arm, "identified-rbd", spring=False)
+    stats = identification_statistics(left_arm, [traj], "identified-rbd", spring=False)
+    A, b = design.design_matrix(q, dq, ddq), design.target(q, dq, ddq, tau)  # (T, n, p), (T, n)
+    ridge = 0.1
+    prior_rows = np.sqrt(ridge) * np.diag(design.scales)
+    w = np.ones(left_arm.n)
+    for passes in range(3):
+        rows = np.concatenate([np.sqrt(w[j]) * A[:, j] for j in range(left_arm.n)] + [prior_rows])
+        rhs = np.concatenate([np.sqrt(w[j]) * b[:, j] for j in range(left_arm.n)] + [prior_rows @ design.nominal])
+        c = np.linalg.lstsq(rows, rhs, rcond=None)[0]
+        sol, weights = solve_weighted(design, stats, ridge, passes)
+        np.testing.assert_allclose(weights, w, rtol=1e-9)
+        # measured: 2e-10 of the largest coefficient (normal equations against QR, condition ~1e5)
+        np.testing.assert_allclose(sol.coefficients, c, rtol=0, atol=1e-7 * np.abs(c).max())
+        r = np.sum((np.einsum("tjp,p->tj", A, c) - b) ** 2, axis=0)
+        w = r.mean() / r
+    assert weights.max() / weights.min() > 100  # the noise's spread, so the test weighs something
+
+
+def test_weighting_helps_the_small_joints(left_arm, plant):
+    # Unweighted, s1's large noise sets the shared base parameters; weighted, the wrists' rows count.
+    rng = np.random.default_rng(13)
+    q, dq, ddq = sines(left_arm, 1500, seed=14)
+    truth = RigidBodyPrior(plant, S1Spring()).torque(q, dq, ddq) + FV * dq + FC * np.tanh(dq / COULOMB_SMOOTHING)
+    traj = traj_of(left_arm, q, dq, ddq, truth + rng.normal(size=q.shape) * NOISE * 4)
+    qh, dqh, ddqh = sines(left_arm, 1000, seed=15)
+    held = RigidBodyPrior(plant, S1Spring()).torque(qh, dqh, ddqh) + FV * dqh + FC * np.tanh(dqh / COULOMB_SMOOTHING)
+    err = {}
+    for passes in (0, 2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = fit_identified_prior(left_arm, [traj], "identified-rbd", weighting=passes)
+        err[passes] = np.sqrt(np.mean((fit.torque(qh, dqh, ddqh) - held) ** 2, axis=0))
+        assert (fit.fit_info.get("weighting_passes", 0)) == passes
+    wrists = slice(4, 7)
+    assert err[2][wrists].mean() < 0.8 * err[0][wrists].mean(), err
+
+
+def test_friction_statistics_equal_the_friction_kinds(left_arm, valencia_training):
+    rbd = identification_statistics(left_arm, valencia_training[:2], "identified-rbd")
+    direct = identification_statistics(left_arm, valencia_training[:2], "identified")
+    design = identification_design(left_arm, "identified-rbd")
+    derived = friction_statistics(rbd, design.nominal[: len(design.base.names)])  # type: ignore[union-attr]
+    assert derived.columns == direct.columns and derived.kind == "identified"
+    # the same columns summed in other blocks: measured 1.8e-13 relative (AVX-512)
+    np.testing.assert_allclose(derived.gram, direct.gram, rtol=1e-11, atol=0)
+    # Y_b beta_nominal against Pinocchio's RNEA, and e - 2 beta h + beta G beta against e: measured below
+    diff_h = np.abs(derived.moment - direct.moment).max() / np.abs(direct.moment).max()
+    diff_e = np.abs(derived.energy / direct.energy - 1).max()
+    assert diff_h < 1e-9 and diff_e < 1e-9, (diff_h, diff_e)
+
+
+def file_bias_data(arm, w2_bias, seed):
+    """Files whose torque is the nominal prior plus friction and, at w2, a bias that differs per file
+    (mean 0): a bias fitted on the other files is worse on the held-out one than none."""
+    rng = np.random.default_rng(seed)
+    trajs = []
+    for i, bias in enumerate(w2_bias):
+        q, dq, ddq = sines(arm, 600, seed=seed + i)
+        tau = nominal_torque(arm, q, dq, ddq) + rng.normal(size=q.shape) * NOISE * 0.1
+        tau[:, 6] += bias
+        trajs.append(traj_of(arm, q, dq, ddq, tau, source=f"file{i}.csv"))
+    return trajs
+
+
+@pytest.mark.parametrize("kind", ["identified", "identified-rbd"])
+def test_guard_keeps_nominal_where_the_fit_is_worse(left_arm, kind):
+    trajs = file_bias_data(left_arm, [1.0, 1.0, -2.0], seed=20)
+    with pytest.warns(UserWarning, match=r"joint w2 keeps the nominal model") as caught:
+        guarded = fit_identified_prior(left_arm, trajs, kind, guard=True)
+    assert not any("joint s0 keeps the nominal" in str(w.message) for w in caught)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = fit_identified_prior(left_arm, trajs, kind)
+    g = guarded.fit_info["guard"]
+    assert g["choice"]["w2"] == "nominal" and g["choice"]["s0"] != "nominal" and g["folds"] == 3
+    # independent of the statistics: leave-one-file-out by refitting on the files themselves
+    held = {"fit": 0.0, "nominal": 0.0}
+    for k, t in enumerate(trajs):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = fit_identified_prior(left_arm, [x for i, x in enumerate(trajs) if i != k], kind)
+        nominal = RigidBodyPrior(left_arm, S1Spring()).torque(t.q, t.dq, t.ddq)
+        held["fit"] += float(np.sum((fit.torque(t.q, t.dq, t.ddq)[:, 6] - t.tau[:, 6]) ** 2))
+        held["nominal"] += float(np.sum((nominal[:, 6] - t.tau[:, 6]) ** 2))
+    samples = sum(len(t.q) for t in trajs)
+    for name, key in (("fit", kind), ("nominal", "nominal")):
+        np.testing.assert_allclose(g["held_out_rms_Nm"][key]["w2"], np.sqrt(held[name] / samples), rtol=1e-6)
+    q, dq, ddq = sines(left_arm, 200, seed=30)
+    tau_g, tau_p = guarded.torque(q, dq, ddq), plain.torque(q, dq, ddq)
+    nominal = RigidBodyPrior(left_arm, S1Spring()).torque(q, dq, ddq)
+    np.testing.assert_allclose(tau_g[:, 6], nominal[:, 6], rtol=0, atol=1e-9)  # w2: the nominal prior's torque
+    np.testing.assert_array_equal(tau_g[:, 0], tau_p[:, 0])  # s0: the fit's
+    again = IdentifiedPrior.from_dict(left_arm, json.loads(json.dumps(guarded.to_dict())))
+    np.testing.assert_array_equal(again.torque(q, dq, ddq), tau_g)
+    assert again.nominal_rigid == (("w2",) if kind == "identified-rbd" else ())
+    # the CasADi form (symbolic RNEA, and Pinocchio's as a callback) is the same guarded prior
+    qw, dqw, ddqw = (np.repeat(x[:8, None, :], 25, axis=1) for x in (q, dq, ddq))  # (8, 25, n) windows
+    for rnea in (rnea_function, RneaCallback):
+        out = prior_function(guarded, rnea=rnea).evaluate(qw, dqw, ddqw)
+        np.testing.assert_allclose(out["tau"], tau_g[:8], rtol=0, atol=1e-9)
+
+
+def test_federated_equals_centralised_with_every_option(left_arm, valencia_training):
+    # Each file is a fold centrally; federated, each client sends one set of statistics per file.
+    kind, opts = "identified-rbd", {"weighting": 2, "ridge_cv": True, "guard": True}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        central = fit_identified_prior(left_arm, valencia_training, kind, **opts)
+        wire = [IdentificationStatistics.from_arrays(s.to_arrays(), json.loads(json.dumps(s.to_meta())))
+                for s in (identification_statistics(left_arm, [t], kind) for t in valencia_training)]
+        federated = solve_identification(wire, left_arm, kind, **opts)
+    assert federated.fit_info["guard"]["choice"] == central.fit_info["guard"]["choice"]
+    assert federated.fit_info["ridge"] == central.fit_info["ridge"]
+    assert federated.nominal_rigid == central.nominal_rigid
+    for fed, cen in zip(_vector(federated), _vector(central), strict=True):
+        np.testing.assert_allclose(fed, cen, rtol=1e-9, atol=1e-9 * np.abs(cen).max())
+    tau = central.torque_trajectory(valencia_training[0])
+    np.testing.assert_allclose(federated.torque_trajectory(valencia_training[0]), tau, rtol=0,
+                               atol=1e-9 * np.abs(tau).max())
+
+
+def test_bad_options_are_named(left_arm, valencia_training):
+    stats = identification_statistics(left_arm, valencia_training[:1], "identified")
+    with pytest.raises(ConfigError, match="at least 2 folds"):
+        solve_identification([stats], left_arm, guard=True)
+    with pytest.raises(ConfigError, match="at least 2 folds"):
+        solve_identification([stats], left_arm, ridge_cv=True)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ConfigError, match="weighting"):
+            solve_identification([stats], left_arm, weighting=bad)  # type: ignore[arg-type]
+    p = solve_identification([stats], left_arm)
+    with pytest.raises(UnknownJointError, match="nominal_rigid names joint 'x9'"):
+        IdentifiedPrior(left_arm, p.viscous, p.coulomb, p.bias, p.spring, nominal_rigid=("x9",))
