@@ -100,9 +100,22 @@ def brnn_expr(net: BRNN, X: ca.MX) -> ca.MX:
 
 def prior_rnea(prior: TorqueModel, rnea: RneaFactory = rnea_function) -> ca.Function:
     """The RNEA Function ``prior_expr`` calls: on the nominal arm for the nominal priors, on the identified
-    prior's own body (its fitted inertial parameters for ``identified-rbd``) for an identified one."""
+    prior's own body (its fitted inertial parameters for ``identified-rbd``) for an identified one; where
+    the identification's guard kept the nominal rigid body at some joints (``IdentifiedPrior.nominal_mask``),
+    those rows come from the nominal arm's RNEA (both Functions kept alive on the composed one)."""
     rigid = _rigid_part(prior)
-    return rnea(rigid.arm.model)
+    fitted = rnea(rigid.arm.model)
+    mask = prior.nominal_mask if isinstance(prior, IdentifiedPrior) else None
+    if mask is None:
+        return fitted
+    nominal = rnea(prior.arm.model)  # type: ignore[attr-defined]
+    n = len(mask)
+    q, v, a = (ca.MX.sym(k, n) for k in ("q", "v", "a"))
+    m = ca.DM(mask.astype(float))
+    fn = ca.Function("rnea_guarded", [q, v, a], [(1 - m) * fitted(q, v, a) + m * nominal(q, v, a)],
+                     ["q", "v", "a"], ["tau"])
+    setattr(fn, "_parts", (fitted, nominal))  # noqa: B010 - a Callback must outlive every Function calling it
+    return fn
 
 
 def _rigid_part(prior: TorqueModel) -> RigidBodyPrior:

@@ -2,8 +2,9 @@
 
 - ``query``: replies which client this node is (``{"client": {"name", "index", "pieces"}}``);
 - ``query.identify`` (round 0 of an identified prior): the least-squares statistics of the
-  client's data (ArrayRecord ``stats``: A^T A, A^T b, b^T b; ConfigRecord ``identify``: their
-  meta), never the data themselves;
+  client's data (ArrayRecords ``stats.0``, ``stats.1``, ...: A^T A, A^T b, b^T b, one in all or,
+  when the fit chooses on leave-one-file-out folds, one per file; ConfigRecord ``identify``: the
+  JSON list of their meta), never the data themselves;
 - ``train``: the global weights (ArrayRecord ``arrays``) and the round's task (JSON in the
   ConfigRecord ``config``) in; the trained weights (ArrayRecord ``arrays``), a MetricRecord
   ``metrics`` (``num-examples`` = training windows, train loss, seconds, wall-clock start and
@@ -64,9 +65,10 @@ def identify(msg: Message, context: Context) -> Message:
     """Round 0 of an identified prior: the least-squares statistics of this client's data, once."""
     task = _task(msg)
     spec, _ = _who(context, task)
-    stats = client_statistics(task, spec)
-    content = RecordDict({"stats": ArrayRecord(array_dict={k: Array(v) for k, v in stats.to_arrays().items()}),
-                          "identify": ConfigRecord({"meta": json.dumps(stats.to_meta()), "name": spec.name})})
+    stats = client_statistics(task, spec)  # one, or one per file when the fit chooses on folds
+    content = RecordDict({f"stats.{i}": ArrayRecord(array_dict={k: Array(v) for k, v in s.to_arrays().items()})
+                          for i, s in enumerate(stats)})
+    content["identify"] = ConfigRecord({"meta": json.dumps([s.to_meta() for s in stats]), "name": spec.name})
     return Message(content, reply_to=msg)
 
 

@@ -189,9 +189,10 @@ def client_split(task: LocalTask, spec: ClientSpec) -> Split:
     return split_windows(list(trajs), data, seed=train.seed)
 
 
-def client_statistics(task: LocalTask, spec: ClientSpec):
+def client_statistics(task: LocalTask, spec: ClientSpec) -> list:
     """The identification statistics of this client's pieces (its whole data, ddq by the run's estimator at
-    the files' own rate): what it sends in round 0 of an identified prior."""
+    the files' own rate): what it sends in round 0 of an identified prior. One set of statistics in all,
+    or, when the fit chooses on leave-one-file-out folds (``prior.needs_folds``), one per piece."""
     from ifl_hybrid.data import load_trajectory
     from ifl_hybrid.data.windows import with_ddq
     from ifl_hybrid.prior import identification_statistics
@@ -204,7 +205,9 @@ def client_statistics(task: LocalTask, spec: ClientSpec):
         for p in spec.pieces:
             if p.path == path:
                 trajs.append(whole.cut(p.parts)[p.index] if p.parts > 1 else whole)
-    return identification_statistics(arm, trajs, prior.kind, spring=uses_spring(arm, prior))
+    spring = uses_spring(arm, prior)
+    groups = [[t] for t in trajs] if prior.needs_folds else [trajs]
+    return [identification_statistics(arm, g, prior.kind, spring=spring) for g in groups]
 
 
 def online_stop(n_rows: int, used: int, segments: int) -> int:

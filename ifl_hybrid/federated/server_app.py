@@ -18,7 +18,9 @@ replies with their MAE on its validation block (``client_app.evaluate``); their 
 is the round's ``global_val_mae`` (metrics.csv).
 
 With an identified prior, round 0 (``identify_prior``) asks every client once for the
-least-squares statistics of its data and solves the summed problem on the server.
+least-squares statistics of its data and solves the summed problem on the server (with the
+``[prior]`` table's ``weighting``, ``ridge-cv`` and ``guard``; the last two need one set of
+statistics per file, the folds, which the clients then send).
 
 ``app`` (for ``flwr run .``) reads the run config (``[tool.flwr.app.config]``: the tables of
 ``config.RunConfig``, which Flower passes as dotted keys, plus ``resume = true``); ``make_server_app(cfg)``
@@ -267,9 +269,10 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
                         dict(zip(nodes, coord.names, strict=True)))
     stats = []
     for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
-        meta = json.loads(str(m.content.config_records["identify"]["meta"]))
-        stats.append(IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records["stats"]), meta))
-    prior = solve_identification(stats, coord.arm, coord.cfg.prior.kind)
+        metas = json.loads(str(m.content.config_records["identify"]["meta"]))
+        stats += [IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records[f"stats.{i}"]), meta)
+                  for i, meta in enumerate(metas)]
+    prior = solve_identification(stats, coord.arm, coord.cfg.prior.kind, **coord.cfg.prior.fit_options)
     coord.set_prior_fit(prior.to_dict())
     samples = sum(int(s.samples) for s in stats)
     print(f"round 0: {coord.cfg.prior.kind} prior identified from {len(stats)} clients' statistics "
