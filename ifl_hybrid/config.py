@@ -49,10 +49,12 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
 """Flat key (a flag's name, the first releases' config keys) -> (table, key)."""
 
 RUN_DEFAULTS: dict[str, dict[str, Any]] = {
-    "prior": {"kind": "identified-rbd"}, "model": {"kind": "hybrid", "linear_stage": True}}
+    "prior": {"kind": "identified-rbd", "weighting": 2, "ridge_cv": True, "guard": True},
+    "model": {"kind": "hybrid", "linear_stage": True}}
 """The validated choices every run starts from (``train``, ``federate``, study.toml, ``flwr run .``), where
 they differ from the tables' own defaults (which stay the plainest form for library use): the
-identified rigid-body prior and the hybrid with its linear stage. Chosen on the real recordings'
+identified rigid-body prior (two passes of per-joint 1/RMS weighting, its ridge by leave-one-file-out
+CV, the per-joint guard) and the hybrid with its linear stage. Chosen on the real recordings'
 training files (docs/learning.md, studies/residual_design)."""
 FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
     "train": {"epochs": 10, "threads": 2, "device": "cpu"}, "federation": {}}

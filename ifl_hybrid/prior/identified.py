@@ -301,6 +301,11 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
     """
     stats, design = _checked_statistics(stats_list, arm, kind, ridge, weighting)
     folds = list(stats_list)
+    if (ridge_cv or guard) and len(folds) < 2:  # one file or one client: nothing to cross-validate on
+        warnings.warn(f"{stats.kind}: the guard and the ridge by cross-validation need at least 2 files (or "
+                      f"clients); with {len(folds)} the full fit is kept at the default ridge", UserWarning,
+                      stacklevel=2)
+        ridge_cv = guard = False
     if ridge_cv or guard:
         check_folds(folds, f"{stats.kind} {'guard' if guard else 'ridge by cross-validation'}")
     fits = _candidate_fits(design, weighting) if guard else {stats.kind: _candidate_fits(design, weighting)[stats.kind]}
