@@ -176,12 +176,20 @@ def _window_symbols(n: int, L: int) -> list[ca.MX]:
     return [ca.MX.sym(k, n, L) for k in IN_NAMES]
 
 
+Network = Callable[[BRNN, ca.MX], ca.MX]
+"""The network of a model as an expression: ``(net, X) -> out``, X the features (F, L) ``net`` reads per window,
+out its raw output (n_out, 1): ``brnn_expr`` (MX operations) or a compiled kernel (control/gru_kernel.py)."""
+
+
 def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: float = 100.0,
-                   rnea: RneaFactory = rnea_function) -> CasadiModel:
+                   rnea: RneaFactory = rnea_function, network: Network = brnn_expr,
+                   keep: tuple = ()) -> CasadiModel:
     """The CasADi form of a trained ``BRNNModel`` (kind brnn) or ``HybridModel`` (kind hybrid).
 
     ``prior`` (the hybrid's ``model.make_prior(arm)`` on the nominal arm) is required for the hybrid;
-    ``rnea`` builds its rigid-body part (default: symbolic).
+    ``rnea`` builds its rigid-body part (default: symbolic); ``network`` the BRNN from its input features
+    (default: MX expressions; ``keep``: objects the result must hold alive, e.g. a compiled kernel's folder).
+    The features X are built here, once, for every network form.
     """
     s, cfg = model.scaling, model.config
     n, L, h = s.n, model.window, model.window // 2
@@ -205,12 +213,12 @@ def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: 
             P = ca.horzcat(*[p[k] for k in range(L)])
             X = ca.vertcat(X, (P + ca.repmat(tau_max, 1, L)) / ca.repmat(2 * tau_max, 1, L))
         tau_p = p[h]
-        residual = brnn_expr(model.net, X) * ca.DM(s.residual_max())
+        residual = network(model.net, X) * ca.DM(s.residual_max())
     else:
         tau_p = ca.DM.zeros(n, 1)
-        residual = brnn_expr(model.net, X) * (2 * tau_max) - tau_max
+        residual = network(model.net, X) * (2 * tau_max) - tau_max
     fn = ca.Function(model.kind, [q, dq, ddq], [tau_p + residual, tau_p, residual], list(IN_NAMES), list(OUT_NAMES))
-    return CasadiModel(fn, model.kind, L, rate_hz, callbacks)
+    return CasadiModel(fn, model.kind, L, rate_hz, callbacks + tuple(keep))
 
 
 def prior_function(prior: TorqueModel, window: int = 25, rate_hz: float = 100.0,
@@ -225,5 +233,5 @@ def prior_function(prior: TorqueModel, window: int = 25, rate_hz: float = 100.0,
     return CasadiModel(fn, "prior", window, rate_hz, (rnea_fn,))
 
 
-__all__ = ["CasadiModel", "RneaFactory", "brnn_expr", "gru_last_state", "model_function", "prior_expr",
+__all__ = ["CasadiModel", "Network", "RneaFactory", "brnn_expr", "gru_last_state", "model_function", "prior_expr",
            "prior_function", "prior_rnea", "s1_spring_expr"]

@@ -35,14 +35,15 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import subprocess
 from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from ifl_hybrid.control.casadi_model import CasadiModel, model_function
+from ifl_hybrid.control.c_build import compile_c
+from ifl_hybrid.control.casadi_model import CasadiModel, Network, brnn_expr, model_function
+from ifl_hybrid.control.gru_kernel import KERNEL_CFLAGS, KERNEL_NAME, CompiledKernel, compiled_kernel
 from ifl_hybrid.data.derivatives import DdqEstimator, as_ddq
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.hybrid import BRNNModel
@@ -95,13 +96,17 @@ def ddq_filter(estimator: DdqEstimator, rate_hz: float, window: int) -> np.ndarr
 
 
 def idm_function(model: BRNNModel, prior: TorqueModel | None, ddq: DdqEstimator | str | None = None,
-                 rate_hz: float = 100.0, expand: bool = False) -> ca.Function:
+                 rate_hz: float = 100.0, expand: bool = False, network: Network = brnn_expr) -> ca.Function:
     """``idm(q_window, dq_window) -> tau`` of a trained model (module docstring); ``ddq``: the run's
-    ``data.ddq`` (None or ``auto``: the default at ``rate_hz``). ``expand``: as one SX Function."""
+    ``data.ddq`` (None or ``auto``: the default at ``rate_hz``). ``expand``: as one SX Function (not with a
+    compiled kernel). ``network``: the BRNN as MX operations (default) or a ``CompiledKernel`` (gru_kernel.py),
+    which the Function then calls (and must outlive it)."""
     if model.config.prior_feature:
         raise ConfigError("model.prior-feature: the prior at every window column needs ddq beyond the window; "
                           "idm serves models without it (use model_function's q, dq, ddq form)")
-    cm: CasadiModel = model_function(model, prior, rate_hz)
+    if expand and network is not brnn_expr:
+        raise ConfigError("idm_function: expand=True needs the MX network (a compiled kernel has no SX form)")
+    cm: CasadiModel = model_function(model, prior, rate_hz, network=network)
     n, L = cm.n, cm.window
     q, dq = ca.MX.sym("q_window", n, L), ca.MX.sym("dq_window", n, L)
     if prior is None or isinstance(prior, QuasiStaticPrior):
@@ -115,20 +120,28 @@ def idm_function(model: BRNNModel, prior: TorqueModel | None, ddq: DdqEstimator 
     return f.expand() if expand else f
 
 
-def _checkpoint_idm(run: str | os.PathLike[str], expand: bool = False) -> tuple[ca.Function, dict[str, Any], Any]:
+def _checkpoint_idm(run: str | os.PathLike[str], expand: bool = False, kernel: bool = False,
+                    double: bool = False) -> tuple[ca.Function, dict[str, Any], Any, CompiledKernel | None]:
+    """The checkpoint's idm, its metadata, the checkpoint and (``kernel``) the compiled kernel idm calls
+    (``double``: its float64 build)."""
     from ifl_hybrid.checkpoint import load_checkpoint
 
     ckpt = load_checkpoint(run)
     arm = ckpt.load_arm()
     model = ckpt.model
     prior = model.make_prior(arm)
-    f = idm_function(model, prior, ckpt.data.ddq, ckpt.data.rate_hz, expand)
+    k = compiled_kernel(model.net, double=double) if kernel else None
+    f = idm_function(model, prior, ckpt.data.ddq, ckpt.data.rate_hz, expand, brnn_expr if k is None else k)
     meta = {"checkpoint": str(ckpt.path), "model": model.kind, "prior": model.prior_config.to_dict(),
             "joints": list(arm.joint_names), "window": model.window, "rate_hz": ckpt.data.rate_hz,
             "ddq": str(as_ddq(None if ckpt.data.ddq == "auto" else ckpt.data.ddq, ckpt.data.rate_hz)),
             "inputs": {"q_window": [arm.n, model.window], "dq_window": [arm.n, model.window]},
             "outputs": {"tau": [arm.n, 1]}, "units": {"q": "rad", "dq": "rad/s", "tau": "N m"}}
-    return f, meta, ckpt
+    if k is not None:
+        meta["kernel"] = {"name": KERNEL_NAME, "jacobian": f"jac_{KERNEL_NAME}", "source": k.source.name,
+                          "precision": "float64" if double else "float32", "features": list(k.shape),
+                          "hidden": model.net.hidden, "outputs": model.net.n_outputs}
+    return f, meta, ckpt, k
 
 
 def generate_c(f: ca.Function, out: str | os.PathLike[str], name: str) -> tuple[Path, Path]:
@@ -144,32 +157,27 @@ def generate_c(f: ca.Function, out: str | os.PathLike[str], name: str) -> tuple[
     return c, d / f"{name}.h"
 
 
-def compile_c(sources: list[tuple[Path, tuple[str, ...]]], library: Path, compiler: str = "gcc") -> list[str]:
-    """Compile generated C (each source with its flags) into one shared library with the system compiler,
-    in the library's folder; returns the commands it ran (relative names)."""
-    if shutil.which(compiler) is None:
-        raise ConfigError(f"export --format c: no C compiler {compiler!r} on PATH (the .c and .h are written)")
-    d = library.parent
-    cmds = [[compiler, *flags, "-fPIC", "-c", src.name, "-o", f"{src.stem}.o"] for src, flags in sources]
-    cmds.append([compiler, "-shared", "-o", library.name, *(f"{src.stem}.o" for src, _ in sources), "-lm"])
-    for cmd in cmds:
-        res = subprocess.run(cmd, cwd=d, capture_output=True, text=True, check=False)
-        if res.returncode != 0:
-            raise ConfigError(f"{d}: {' '.join(cmd)} failed ({res.stderr.strip()[:500]})")
-    for src, _ in sources:
-        (d / f"{src.stem}.o").unlink()
-    return [" ".join(c) for c in cmds]
-
-
 def export_c(run: str | os.PathLike[str], out: str | os.PathLike[str], compiler: str = "gcc",
-             cflags: tuple[str, ...] | None = None) -> dict[str, Any]:
-    """The checkpoint ``run`` as generated C, headers and shared library in folder ``out``; returns idm.json."""
-    f, meta, _ = _checkpoint_idm(run)
+             cflags: tuple[str, ...] | None = None, kernel: bool = True, double: bool = False) -> dict[str, Any]:
+    """The checkpoint ``run`` as generated C, headers and shared library in folder ``out``; returns idm.json.
+
+    ``kernel``: the BRNN as the generated kernel (``ifl_hybrid_gru.c``, float32; ``double``: float64),
+    which idm and jac_idm call; False: as CasADi's generated code (float64, slower)."""
+    if double and not kernel:
+        raise ConfigError("export: double (the kernel's float64 build) needs the kernel")
+    f, meta, _, k = _checkpoint_idm(run, kernel=kernel, double=double)
     c, h = generate_c(f, out, C_NAME)
     cj, hj = generate_c(f.jacobian(), out, f"{C_NAME}_jac")
     lib = Path(out) / f"lib{C_NAME}.so"
-    cmds = compile_c([(c, cflags or IDM_CFLAGS), (cj, cflags or JAC_CFLAGS)], lib, compiler)
-    meta.update({"functions": ["idm", "jac_idm"], "files": [p.name for p in (c, h, cj, hj, lib)], "compile": cmds})
+    sources = [(c, cflags or IDM_CFLAGS), (cj, cflags or JAC_CFLAGS)]
+    files = [c, h, cj, hj]
+    if k is not None:
+        ck = Path(out) / k.source.name
+        shutil.copyfile(k.source, ck)
+        sources.append((ck, (*(cflags or KERNEL_CFLAGS), *(("-DIFL_GRU_DOUBLE",) if double else ()))))
+        files.append(ck)
+    cmds = compile_c(sources, lib, compiler)
+    meta.update({"functions": ["idm", "jac_idm"], "files": [p.name for p in (*files, lib)], "compile": cmds})
     (Path(out) / "idm.json").write_text(json.dumps(meta, indent=2) + "\n")
     return meta
 
