@@ -23,6 +23,7 @@ from ifl_hybrid.control.export import (
     idm_function,
     residual_module,
 )
+from ifl_hybrid.control.gru_kernel import KERNEL_NAME
 from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.derivatives import parse_ddq
 from ifl_hybrid.data.windows import DataConfig, prepare_trajectory
@@ -103,7 +104,7 @@ def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm
     run = _run(tmp_path, left_arm)
     out = tmp_path / "export"
     assert main(["export", str(run), "--format", "c", "--out", str(out), "--cflags=-O0"]) == 0
-    sources = [f"{C_NAME}.c", f"{C_NAME}.h", f"{C_NAME}_jac.c", f"{C_NAME}_jac.h"]
+    sources = [f"{C_NAME}.c", f"{C_NAME}.h", f"{C_NAME}_jac.c", f"{C_NAME}_jac.h", f"{KERNEL_NAME}.c"]
     assert {p.name for p in out.iterdir()} == {*sources, f"lib{C_NAME}.so", "idm.json"}
     clean = tmp_path / "clean"                       # only the C sources and headers: no toolkit, no casadi
     clean.mkdir()
@@ -111,29 +112,37 @@ def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm
         shutil.copy(out / name, clean)
     cc = shutil.which("gcc")
     assert cc is not None, "the system compiler gcc is needed"
-    subprocess.run([cc, "-O0", "-fPIC", "-shared", "-o", "libidm.so", f"{C_NAME}.c", f"{C_NAME}_jac.c", "-lm"],
-                   cwd=clean, check=True, env={"PATH": "/usr/bin:/bin"})
+    subprocess.run([cc, "-O0", "-fPIC", "-shared", "-o", "libidm.so", f"{C_NAME}.c", f"{C_NAME}_jac.c",
+                    f"{KERNEL_NAME}.c", "-lm"], cwd=clean, check=True, env={"PATH": "/usr/bin:/bin"})
     ckpt = load_checkpoint(run)
     q, dq, _, ref = _real_windows(left_arm, valencia_dir, ckpt.model)
     for lib in (clean / "libidm.so", out / f"lib{C_NAME}.so"):
         idm = ca.external("idm", str(lib))
-        assert np.abs(_evaluate(idm, q, dq) - ref).max() < 1e-5
-    # the Jacobian jac_idm against central differences of the compiled idm, on one real window
+        err = np.abs(_evaluate(idm, q, dq) - ref).max()
+        print(f"exported idm (float32 kernel) vs torch float64: {err:.1e} N m")
+        assert err < 2e-5          # measured 3.5e-6 N m (the network's float32 rounding)
+    # the Jacobian jac_idm against central differences of the compiled idm (steps of 1e-3: the float32 kernel's
+    # rounding, ~1e-6 N m, would swamp smaller ones) and the float64 MX model's exact Jacobian, on one real window
     idm = ca.external("idm", str(clean / "libidm.so"))
     jac = ca.external("jac_idm", str(clean / "libidm.so"))
     Q, DQ = q[40].T, dq[40].T
     blocks = [np.asarray(J) for J in jac(Q, DQ, 0)]
+    exact = [np.asarray(J) for J in idm_function(ckpt.model, ckpt.model.make_prior(left_arm), ckpt.data.ddq,
+                                                 100.0).jacobian()(Q, DQ, 0)]
     for k, J in enumerate(blocks):
+        err = np.abs(J - exact[k]).max() / np.abs(exact[k]).max()
+        print(f"jac_idm block {k} vs the float64 MX Jacobian: {err:.1e} of its largest entry")
+        assert err < 1e-5                                                 # measured 6e-9, 7e-8
         for col in (12 * 7 + 1, 10 * 7 + 3, 20 * 7 + 5):                   # vec(window) columns, column-major
             step = np.zeros(7 * L)
-            step[col] = 1e-6
+            step[col] = 1e-3
             args = [Q.reshape(-1, order="F"), DQ.reshape(-1, order="F")]
             hi, lo = list(args), list(args)
             hi[k], lo[k] = args[k] + step, args[k] - step
             fd = (np.asarray(idm(*(a.reshape((7, L), order="F") for a in hi)))
-                  - np.asarray(idm(*(a.reshape((7, L), order="F") for a in lo)))).ravel() / 2e-6
+                  - np.asarray(idm(*(a.reshape((7, L), order="F") for a in lo)))).ravel() / 2e-3
             assert np.abs(fd).max() > 1e-3
-            np.testing.assert_allclose(J[:, col], fd, atol=1e-4 * max(1.0, np.abs(fd).max()))
+            np.testing.assert_allclose(J[:, col], fd, atol=2e-3 * max(1.0, np.abs(fd).max()))
 
 
 def test_onnx_residual_equals_torch(tmp_path, left_arm, valencia_dir):
