@@ -1,30 +1,32 @@
-"""Exported model speed: microseconds per call of the compiled ``idm`` against the torch model and the Callback form.
+"""Exported model speed against this core's arithmetic floor, side by side in one run (issue 23).
 
-Goal (issue 16): the compiled Baxter hybrid (nominal prior + s1 spring, 64-unit BRNN) takes <= 100 us per
-call on this CPU, so a 1 kHz controller keeps 90 % of its cycle.
+Goal: with the default export flags, ``idm`` (the Baxter hybrid: nominal prior + s1 spring, 64-unit BRNN,
+its BRNN the generated float32 kernel) <= 2.0x the floor (goal 1.5x), ``jac_idm`` <= 10x ``idm``.
 
-One window per call (a controller's use), all on one thread, the same random window each time;
-weights are random (the cost does not depend on them). Each figure is the median of ``--repeats``
-repeats of ``--calls`` calls; CPU time of this process (``time.process_time``; C: ``clock()``), since
-wall time on a shared machine counts other people's work too; wall medians are printed beside.
+- the model's work per call, counted from its sizes: each GRU direction runs h + 1 steps (13 of the 25-sample
+  window), input products (h + 1) 3H F, recurrent h 3H H (the first step has h = 0), and the head 2H n
+  multiply-adds; FLOP = 2 x multiply-adds;
+- this core's float32 FMA peak, measured here: a register-only loop of independent vector FMAs, the widest
+  vectors the CPU has (the kernel's own dispatch: AVX-512, AVX2 + FMA or 128-bit); floor = FLOP / peak;
+- the rate at which this core reads the recurrent weights from L2 (they are 2 x 48 KB at H = 64, more than
+  L1 holds, and every step reads one direction's all): the time the recurrent steps take to read them once;
+- C loops (no Python): thread CPU time (``CLOCK_THREAD_CPUTIME_ID``) per call, median of ``--repeats``, of
+  the exported ``idm`` and ``jac_idm`` (default flags), the kernel alone, and today's CasADi-only export
+  (``export_c(kernel=False)``: the BRNN as CasADi's generated code, ``-O2``; its ``idm`` only: its
+  Jacobian's C takes minutes to compile);
+- from Python, process CPU time per call: the exported ``idm`` through ``casadi.external``, onnxruntime
+  (one thread, the residual only: ``export --format onnx``), the torch model (net float32 + the Pinocchio
+  prior on the centre sample).
 
-- compiled, C loop: ``idm`` in the shared library as exported (-O2), called from a small C program (no Python
-  at all); beside it the same at -O3 -march=native, and with CasADi's own dense product loop (before
-  ``generate_c`` reordered it);
-- compiled, casadi.external: the same library called from Python (adds CasADi's argument handling);
-- torch model (the reference): the window scaled, ``model.net`` (float32), the prior by Pinocchio on the
-  centre sample, decode, as ``HybridModel`` serves it but for one window;
-- Callback form: the same hybrid as a CasADi Function whose RNEA is ``RneaCallback`` (Pinocchio's C++
-  RNEA through Python), evaluated by CasADi's virtual machine (today's tracking feedforward before this
-  change);
-- symbolic form, not compiled: the symbolic Function in CasADi's virtual machine.
+Weights are random (the cost does not depend on them); the same window every call.
 
-    python benchmarks/bench_export.py [--repeats 7] [--calls 200] [--hidden 64] [--out DIR]
+    python benchmarks/bench_export.py [--repeats 7] [--calls 2000] [--hidden 64] [--out DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import platform
 import statistics
 import subprocess
 import tempfile
@@ -36,156 +38,248 @@ import casadi as ca
 import numpy as np
 import torch
 
-from ifl_hybrid.control.casadi_model import model_function
-from ifl_hybrid.control.export import (
-    C_NAME,
-    DENSE_LOOP,
-    DENSE_LOOP_REORDERED,
-    IDM_CFLAGS,
-    compile_c,
-    generate_c,
-    idm_function,
-)
-from ifl_hybrid.control.pinocchio_callbacks import RneaCallback
+from ifl_hybrid.checkpoint import save_checkpoint
+from ifl_hybrid.control.c_build import compile_c
+from ifl_hybrid.control.export import C_NAME, export_c, export_onnx, generate_c, idm_function
+from ifl_hybrid.control.gru_kernel import KERNEL_NAME
+from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
-from ifl_hybrid.robot import load_arm
+from ifl_hybrid.robot import RobotSpec, load_arm
 
-GOAL_US = 100.0
 C_LOOP = r"""
+#include <dlfcn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
-#include "ifl_hybrid_idm.h"
-int main(int argc, char** argv) {
-  int calls = atoi(argv[1]), repeats = atoi(argv[2]);
-  casadi_int na, nr, niw, nw;
-  idm_work(&na, &nr, &niw, &nw);
-  const casadi_real** arg = malloc(sizeof(casadi_real*) * na);
-  casadi_real** res = malloc(sizeof(casadi_real*) * nr);
-  casadi_int* iw = malloc(sizeof(casadi_int) * (niw + 1));
-  casadi_real* w = malloc(sizeof(casadi_real) * (nw + 1));
-  casadi_real q[NQ], dq[NQ], tau[NJ];
-  for (int i = 0; i < NQ; ++i) { q[i] = 0.01 * (i % 13) - 0.05; dq[i] = 0.02 * (i % 7) - 0.06; }
-  arg[0] = q; arg[1] = dq; res[0] = tau;
+typedef long long ci;
+typedef int (*fn_t)(const double**, double**, ci*, double*, int);
+static double now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+int main(int argc, char** argv) {   /* LIB NAME CALLS REPEATS: us per call of NAME, one line a repeat */
+  void* lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+  if (!lib) { fprintf(stderr, "%s\n", dlerror()); return 1; }
+  char s[256];
+  fn_t f = (fn_t)dlsym(lib, argv[2]);
+  snprintf(s, sizeof s, "%s_work", argv[2]);
+  int (*work)(ci*, ci*, ci*, ci*) = (int (*)(ci*, ci*, ci*, ci*))dlsym(lib, s);
+  ci na = 8, nr = 8, niw = 0, nw = 0;
+  if (work) work(&na, &nr, &niw, &nw);
+  int calls = atoi(argv[3]), repeats = atoi(argv[4]);
+  const double** arg = calloc(na + 8, sizeof(double*));
+  double** res = calloc(nr + 8, sizeof(double*));
+  ci* iw = calloc(niw + 1, sizeof(ci));
+  double* w = calloc(nw + 1, sizeof(double));
+  for (int i = 0; i < 8; ++i) {
+    double* a = malloc(100000 * sizeof(double));
+    for (int k = 0; k < 100000; ++k) a[k] = 0.01 * (k % 13) - 0.05 + 0.002 * i;
+    arg[i] = a;
+    res[i] = malloc(100000 * sizeof(double));
+  }
+  for (int k = 0; k < calls / 10 + 1; ++k) f(arg, res, iw, w, 0);
   for (int r = 0; r < repeats; ++r) {
-    clock_t t0 = clock();
-    for (int k = 0; k < calls; ++k) idm(arg, res, iw, w, 0);
-    printf("%.3f\n", 1e6 * (double)(clock() - t0) / CLOCKS_PER_SEC / calls);
+    double t0 = now();
+    for (int k = 0; k < calls; ++k) f(arg, res, iw, w, 0);
+    printf("%.4f\n", 1e6 * (now() - t0) / calls);
+  }
+  return 0;
+}
+"""
+
+C_PEAK = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+static double now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+/* float32 FMA peak: 16 independent accumulators of LANES floats, a * c + b in registers */
+#define PEAK(NAME, LANES, ATTR) \
+  typedef float v_##NAME __attribute__((vector_size(LANES * 4))); \
+  ATTR __attribute__((noinline)) static double NAME(long n) { \
+    v_##NAME a[16], b = (v_##NAME){0} + 1e-3f, c = (v_##NAME){0} + 0.999f; \
+    for (int i = 0; i < 16; ++i) a[i] = (v_##NAME){0} + i * 1e-3f; \
+    double t0 = now(); \
+    for (long k = 0; k < n; ++k) { _Pragma("GCC unroll 16") for (int i = 0; i < 16; ++i) a[i] = a[i] * c + b; } \
+    double t = now() - t0; \
+    volatile float sink = 0; for (int i = 0; i < 16; ++i) sink += a[i][0]; \
+    return 2.0 * 16 * LANES * n / t / 1e9; }
+/* read rate of a working set of `bytes` (the recurrent weights), vector loads summed into 8 accumulators */
+#define STREAM(NAME, T, LANES, ATTR) \
+  ATTR __attribute__((noinline)) static double NAME(const float* x, long nf, long reps) { \
+    v_##T s[8]; for (int i = 0; i < 8; ++i) s[i] = (v_##T){0}; \
+    double t0 = now(); \
+    for (long r = 0; r < reps; ++r) for (long k = 0; k < nf; k += 8 * LANES) { \
+      _Pragma("GCC unroll 8") for (int i = 0; i < 8; ++i) s[i] += *(const v_##T*)(x + k + i * LANES); } \
+    double t = now() - t0; \
+    volatile float sink = 0; for (int i = 0; i < 8; ++i) sink += s[i][0]; \
+    return 4.0 * nf * reps / t / 1e9; }
+#if defined(__x86_64__)
+PEAK(peak16, 16, __attribute__((target("avx512f"))))
+PEAK(peak8, 8, __attribute__((target("avx2,fma"))))
+STREAM(peak16s, peak16, 16, __attribute__((target("avx512f"))))
+STREAM(peak8s, peak8, 8, __attribute__((target("avx2,fma"))))
+#endif
+PEAK(peak4, 4, )
+STREAM(peak4s, peak4, 4, )
+int main(int argc, char** argv) {   /* BYTES REPEATS: lanes, then per repeat GFLOP/s and GB/s */
+  long nf = atol(argv[1]) / 4; int repeats = atoi(argv[2]);
+  float* x = aligned_alloc(64, (nf + 256) * 4);
+  for (long k = 0; k < nf + 256; ++k) x[k] = 1e-3f * (k % 7);
+  int lanes = 4;
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  lanes = __builtin_cpu_supports("avx512f") ? 16
+          : (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) ? 8 : 4;
+#endif
+  printf("%d\n", lanes);
+  for (int r = 0; r < repeats; ++r) {
+    double p, s;
+#if defined(__x86_64__)
+    if (lanes == 16) { p = peak16(20000000); s = peak16s(x, nf, 3000000000L / nf / 4); }
+    else if (lanes == 8) { p = peak8(40000000); s = peak8s(x, nf, 3000000000L / nf / 4); }
+    else
+#endif
+    { p = peak4(80000000); s = peak4s(x, nf, 3000000000L / nf / 4); }
+    printf("%.2f %.2f\n", p, s);
   }
   return 0;
 }
 """
 
 
-def per_call(fn: Callable[[], object], calls: int, repeats: int) -> tuple[float, float]:
-    """(median CPU us, median wall us) per call of ``fn``."""
-    cpu, wall = [], []
+def per_call(fn: Callable[[], object], calls: int, repeats: int) -> float:
+    """Median process CPU us per call of ``fn``."""
+    cpu = []
     for _ in range(repeats):
-        c0, w0 = time.process_time(), time.perf_counter()
+        c0 = time.process_time()
         for _ in range(calls):
             fn()
         cpu.append((time.process_time() - c0) / calls * 1e6)
-        wall.append((time.perf_counter() - w0) / calls * 1e6)
-    return statistics.median(cpu), statistics.median(wall)
+    return statistics.median(cpu)
+
+
+def c_loop(loop: Path, lib: Path, name: str, calls: int, repeats: int) -> float:
+    """Median thread CPU us per call of ``name`` in ``lib``, from the C loop."""
+    out = subprocess.run([str(loop), str(lib), name, str(calls), str(repeats)], check=True, capture_output=True,
+                         text=True).stdout.split()
+    return statistics.median(float(x) for x in out)
+
+
+def work(net) -> tuple[int, int]:
+    """(multiply-adds, gate transcendentals) of one call of the network (module docstring)."""
+    F, H, n, S = net.n_features, net.hidden, net.n_outputs, net.half_window + 1
+    macs = 2 * (S * 3 * H * F + (S - 1) * 3 * H * H) + 2 * H * n
+    return macs, 2 * S * 3 * H
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--calls", type=int, default=200)
+    ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--hidden", type=int, default=64)
-    ap.add_argument("--out", help="folder for the generated C (default: a temporary folder)")
+    ap.add_argument("--out", help="folder for the exports (default: a temporary folder)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     arm = load_arm("baxter", side="left")
     model = build_model(ModelConfig("hybrid", hidden=args.hidden), paper_scaling(arm), seed=0).eval()
     prior = model.make_prior(arm)
     assert prior is not None
-    n, L = arm.n, model.window
+    n, L, h, net = arm.n, model.window, model.window // 2, model.net
     rng = np.random.default_rng(0)
     Q = rng.uniform(arm.q_lower, arm.q_upper, (L, n)) * 0.5
     DQ = rng.normal(size=(L, n)) * 0.5
+    macs, gates = work(net)
+    calls, reps = args.calls, args.repeats
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(args.out or tmp)
-        f = idm_function(model, prior, None, 100.0)
+        run = save_checkpoint(out / "run", model, robot=RobotSpec(), data=DataConfig())
         t0 = time.perf_counter()
-        c, _ = generate_c(f, out, C_NAME)
-        lib = out / f"lib{C_NAME}.so"
-        compile_c([(c, IDM_CFLAGS)], lib)
-        compile_s = time.perf_counter() - t0
+        export_c(run, out / "kernel")
+        export_s = time.perf_counter() - t0
+        export_c(run, out / "native", cflags=("-O3", "-march=native"))
+        t0 = time.perf_counter()
+        cg = out / "casadi"
+        f_mx = idm_function(model, prior, None, 100.0)
+        c, _ = generate_c(f_mx, cg, C_NAME)
+        compile_c([(c, ("-O2",))], cg / f"lib{C_NAME}.so")
+        casadi_s = time.perf_counter() - t0
         (out / "loop.c").write_text(C_LOOP)
-        subprocess.run(["gcc", "-O2", f"-DNQ={n * L}", f"-DNJ={n}", "-o", "loop", "loop.c", lib.name,
-                        f"-Wl,-rpath,{out}"], cwd=out, check=True)
-        lines = subprocess.run([str(out / "loop"), str(args.calls * 5), str(args.repeats)], cwd=out, check=True,
-                               capture_output=True, text=True).stdout.split()
-        c_loop = statistics.median(float(x) for x in lines)
-        # the same C with CasADi's own dense product loop (generate_c reorders it), and -O3 -march=native
-        text = c.read_text()
-        variants = {"casadi": text.replace(DENSE_LOOP_REORDERED, DENSE_LOOP), "native": text}
-        loop_us, tau_v = {}, {}
-        for v, src in variants.items():
-            (out / f"{v}.c").write_text(src)
-            flags = ["-O3", "-march=native"] if v == "native" else list(IDM_CFLAGS)
-            subprocess.run(["gcc", *flags, "-fPIC", "-shared", "-o", f"lib{v}.so", f"{v}.c", "-lm"], cwd=out,
-                           check=True)
-            subprocess.run(["gcc", "-O2", f"-DNQ={n * L}", f"-DNJ={n}", "-o", f"loop_{v}", "loop.c", f"lib{v}.so",
-                            f"-Wl,-rpath,{out}"], cwd=out, check=True)
-            lines = subprocess.run([str(out / f"loop_{v}"), str(args.calls * 5), str(args.repeats)], cwd=out,
-                                   check=True, capture_output=True, text=True).stdout.split()
-            loop_us[v] = statistics.median(float(x) for x in lines)
-            tau_v[v] = np.asarray(ca.external("idm", str(out / f"lib{v}.so"))(Q.T, DQ.T)).ravel()
+        (out / "peak.c").write_text(C_PEAK)
+        for prog in ("loop", "peak"):
+            subprocess.run(["gcc", "-O2", "-o", prog, f"{prog}.c", "-ldl"], cwd=out, check=True)
+        lib = out / "kernel" / f"lib{C_NAME}.so"
+        rec_bytes = 2 * args.hidden * 3 * (-(-args.hidden // 16) * 16) * 4   # both directions' W_hh, padded
+        peak_out = subprocess.run([str(out / "peak"), str(rec_bytes), str(reps)], check=True, capture_output=True,
+                                  text=True).stdout.split()
+        lanes = int(peak_out[0])
+        peak = statistics.median(float(x) for x in peak_out[1::2])
+        stream = statistics.median(float(x) for x in peak_out[2::2])
+        us = {"idm": c_loop(out / "loop", lib, "idm", calls, reps),
+              "jac_idm": c_loop(out / "loop", lib, "jac_idm", max(1, calls // 10), reps),
+              "kernel": c_loop(out / "loop", lib, KERNEL_NAME, calls, reps),
+              "jac_kernel": c_loop(out / "loop", lib, f"jac_{KERNEL_NAME}", max(1, calls // 10), reps),
+              "native": c_loop(out / "loop", out / "native" / f"lib{C_NAME}.so", "idm", calls, reps),
+              "casadi": c_loop(out / "loop", cg / f"lib{C_NAME}.so", "idm", max(1, calls // 10), reps)}
         ext = ca.external("idm", str(lib))
-        ext_cpu, ext_wall = per_call(lambda: ext(Q.T, DQ.T), args.calls, args.repeats)
-        tau_c = np.asarray(ext(Q.T, DQ.T)).ravel()
+        ext_us = per_call(lambda: ext(Q.T, DQ.T), calls // 4, reps)
+        tau_k = np.asarray(ext(Q.T, DQ.T)).ravel()
+        tau_mx = np.asarray(f_mx(Q.T, DQ.T)).ravel()
+        try:
+            import onnxruntime as ort
+
+            export_onnx(run, out / "onnx")
+            opts = ort.SessionOptions()
+            opts.intra_op_num_threads = opts.inter_op_num_threads = 1
+            sess = ort.InferenceSession(str(out / "onnx" / "residual.onnx"), opts, providers=["CPUExecutionProvider"])
+            feed = {"q": Q[None].astype(np.float32), "dq": DQ[None].astype(np.float32)}
+            onnx_us = per_call(lambda: sess.run(None, feed), calls // 4, reps)
+        except ImportError:
+            onnx_us = float("nan")
 
     s = model.scaling
-    h = L // 2
     ddq = np.zeros((1, n))       # the torch path's prior needs ddq: the estimate's cost is not counted there
     r_max = torch.as_tensor(s.residual_max(), dtype=torch.float32)
 
     def torch_call() -> np.ndarray:
         x = torch.as_tensor(s.scale_inputs(Q, DQ)[None])
         with torch.no_grad():
-            out = model.net(x)[0] * r_max
-        return prior.torque(Q[h:h + 1], DQ[h:h + 1], ddq)[0] + out.double().numpy()
+            o = model.net(x)[0] * r_max
+        return prior.torque(Q[h:h + 1], DQ[h:h + 1], ddq)[0] + o.double().numpy()
 
-    torch_cpu, torch_wall = per_call(torch_call, args.calls, args.repeats)
-    x1 = torch.as_tensor(s.scale_inputs(Q, DQ)[None])
+    torch_us = per_call(torch_call, max(1, calls // 20), reps)
+    floor = 2 * macs / (peak * 1e3)                                  # us
+    stream_us = (net.half_window) * rec_bytes / (stream * 1e3)     # every recurrent step reads its weights once
 
-    def net_call() -> None:
-        with torch.no_grad():
-            model.net(x1)
-
-    net_cpu, net_wall = per_call(net_call, args.calls, args.repeats)
-    prior_cpu, prior_wall = per_call(lambda: prior.torque(Q[h:h + 1], DQ[h:h + 1], ddq), args.calls, args.repeats)
-    cb_model = model_function(model, prior, rnea=RneaCallback)   # holds the callback: keep it alive
-    cb = cb_model.function
-    zeros = np.zeros((n, L))
-    cb_cpu, cb_wall = per_call(lambda: cb(Q.T, DQ.T, zeros), max(1, args.calls // 4), args.repeats)
-    sym = model_function(model, prior).function
-    sym_cpu, sym_wall = per_call(lambda: sym(Q.T, DQ.T, zeros), max(1, args.calls // 4), args.repeats)
-    tau_sym = np.asarray(f(Q.T, DQ.T)).ravel()
-
-    print(f"Baxter hybrid (nominal prior + s1 spring, {args.hidden}-unit BRNN), one {L}-sample window per call, "
-          f"median of {args.repeats} x {args.calls} calls")
-    print(f"{'measurement':<62} {'CPU us':>9} {'wall us':>9} {'vs torch':>9}")
-    rows = [("compiled idm as exported (-O2), C loop", c_loop, float("nan")),
-            ("  the same, -O3 -march=native", loop_us["native"], float("nan")),
-            ("  CasADi's own dense product loop, -O2", loop_us["casadi"], float("nan")),
-            ("compiled idm, casadi.external from Python", ext_cpu, ext_wall),
-            ("torch model (reference: net float32 + Pinocchio prior)", torch_cpu, torch_wall),
-            ("  of which torch net alone (one window)", net_cpu, net_wall),
-            ("  of which prior alone (RigidBodyPrior.torque, one sample)", prior_cpu, prior_wall),
-            ("Callback form (RneaCallback), CasADi VM", cb_cpu, cb_wall),
-            ("symbolic form, CasADi VM (not compiled)", sym_cpu, sym_wall)]
-    for name, cpu, wall in rows:
-        print(f"{name:<62} {cpu:>9.1f} {wall:>9.1f} {cpu / torch_cpu:>9.2f}")
-    print(f"{'goal for the compiled idm':<62} {GOAL_US:>9.1f}")
-    print(f"{'C compile of idm (s, wall)':<62} {compile_s:>9.1f}")
-    print(f"{'max |compiled - symbolic| (N m)':<62} {np.abs(tau_c - tau_sym).max():>9.1e}")
-    for v in ("native", "casadi"):
-        print(f"{f'max |compiled ({v}) - symbolic| (N m)':<62} {np.abs(tau_v[v] - tau_sym).max():>9.1e}")
+    print(f"Baxter hybrid (nominal prior + s1 spring, {args.hidden}-unit BRNN), one {L}-sample window per call; "
+          f"{platform.processor() or platform.machine()}, {lanes} float32 lanes; median of {reps} repeats")
+    print(f"model work per call: {macs:,} multiply-adds = {2 * macs / 1e6:.3f} MFLOP, {gates:,} gate "
+          "transcendentals (+ RNEA, ddq filter)")
+    print(f"float32 FMA peak measured here: {peak:.1f} GFLOP/s -> floor {floor:.1f} us per call")
+    print(f"recurrent weights ({rec_bytes // 1024} KB) read at {stream:.0f} GB/s -> {stream_us:.1f} us per call "
+          "for the recurrent steps to read them once")
+    print(f"{'one call of':<64} {'CPU us':>9} {'/ floor':>8}")
+    rows = [("idm as exported (default flags, float32 kernel), C loop", us["idm"]),
+            ("jac_idm as exported, C loop", us["jac_idm"]),
+            ("  the kernel alone (the network), C loop", us["kernel"]),
+            ("  its Jacobian jac_ifl_hybrid_gru, C loop", us["jac_kernel"]),
+            ("  idm exported with --cflags '-O3 -march=native', C loop", us["native"]),
+            ("idm through casadi.external from Python", ext_us),
+            ("today's CasADi-only idm (export --no-kernel, -O2), C loop", us["casadi"]),
+            ("onnxruntime, one thread (the residual only)", onnx_us),
+            ("torch model (net float32 + Pinocchio prior)", torch_us)]
+    for name, v in rows:
+        print(f"{name:<64} {v:>9.1f} {v / floor:>8.2f}")
+    print(f"{'jac_idm / idm':<64} {us['jac_idm'] / us['idm']:>9.2f}")
+    print(f"{'CasADi-only idm / idm':<64} {us['casadi'] / us['idm']:>9.2f}")
+    print(f"{'export --format c (s, wall, both idm and jac_idm compiled)':<64} {export_s:>9.1f}")
+    print(f"{'CasADi-only idm generate + compile (s, wall)':<64} {casadi_s:>9.1f}")
+    print(f"{'max |idm (float32 kernel) - idm (float64 MX)| (N m)':<64} {np.abs(tau_k - tau_mx).max():>9.1e}")
 
 
 if __name__ == "__main__":

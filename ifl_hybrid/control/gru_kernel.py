@@ -70,7 +70,7 @@ class Isa:
 
 ISAS = (
     Isa("generic", 1, 4, 8, 4, "", "1"),
-    Isa("avx2", 2, 8, 12, 4, '__attribute__((target("avx2,fma")))', "IFL_GRU_X86"),
+    Isa("avx2", 2, 8, 8, 4, '__attribute__((target("avx2,fma")))', "IFL_GRU_X86"),
     Isa("avx512", 3, 16, 24, 8, '__attribute__((target("avx512f,avx2,fma")))', "IFL_GRU_X86"),
 )
 
@@ -99,15 +99,15 @@ def _array(name: str, a: np.ndarray) -> str:
 
 
 def _tile_fn(isa: Isa, na: int, nb: int, rev: bool = False) -> str:
-    """C[o][a] += sum_k A[k][a] B[o][k] for ``na`` vectors a and ``nb`` columns o, all in registers;
+    """C[o][a] = C0[o][a] + sum_k A[k][a] B[o][k] for ``na`` vectors a and ``nb`` columns o, in registers;
     ``rev``: k from K - 1 down to 0 (the recurrent product's every other step, see ``_product``)."""
     s = isa.suffix
     acc = [[f"c{a}_{o}" for o in range(nb)] for a in range(na)]
     lines = [f"static inline {isa.target} void tile_{s}_{na}_{nb}{'r' if rev else ''}(const kreal* A, long lda, "
-             "const kreal* B, long ldb, long K, kreal* C, long ldc) {"]
+             "const kreal* B, long ldb, long K, const kreal* C0, kreal* C, long ldc) {"]
     for a in range(na):
         for o in range(nb):
-            lines.append(f"  v_{s} {acc[a][o]} = *(const v_{s}*)(C + {o} * ldc + {a * isa.lanes});")
+            lines.append(f"  v_{s} {acc[a][o]} = *(const v_{s}*)(C0 + {o} * ldc + {a * isa.lanes});")
     lines.append("  for (long k = K - 1; k >= 0; --k) {" if rev else "  for (long k = 0; k < K; ++k) {")
     lines.append("    const kreal* ak = A + k * lda;")
     for a in range(na):
@@ -124,8 +124,9 @@ def _tile_fn(isa: Isa, na: int, nb: int, rev: bool = False) -> str:
 
 
 def _product(isa: Isa, fns: set[tuple[int, int, bool]], rows: int, nb: int, a: str, lda: str, b: str, ldb: str,
-             k: str, c: str, ldc: str, indent: str = "  ", rev: bool = False) -> str:
-    """Calls of tile functions for C[o][0:rows] += A^T B over ``nb`` columns (rows: a multiple of lanes).
+             k: str, c: str, ldc: str, indent: str = "  ", rev: bool = False, c0: str | None = None) -> str:
+    """Calls of tile functions for C[o][0:rows] = C0 + A^T B over ``nb`` columns (rows: a multiple of lanes;
+    C0: ``c0``, default C itself).
 
     ``rev``: the tiles in reverse order, each over k backwards: the weights read last by the forward order
     are read first, while they are still in L1 (the recurrent weights, 48 KB a direction at H = 64, are
@@ -137,7 +138,8 @@ def _product(isa: Isa, fns: set[tuple[int, int, bool]], rows: int, nb: int, a: s
             fns.add((nv, ob, rev))
             e = v0 * isa.lanes
             out.append(f"{indent}tile_{isa.suffix}_{nv}_{ob}{'r' if rev else ''}({a} + {e}, {lda}, "
-                       f"{b} + {o0} * ({ldb}), {ldb}, {k}, {c} + {o0} * ({ldc}) + {e}, {ldc});")
+                       f"{b} + {o0} * ({ldb}), {ldb}, {k}, {c0 or c} + {o0} * ({ldc}) + {e}, "
+                       f"{c} + {o0} * ({ldc}) + {e}, {ldc});")
     return "\n".join(out) + "\n"
 
 
@@ -160,6 +162,7 @@ static inline @T v_@S exp_@S(v_@S x) {
   vi_@S ni = (vi_@S)t - (vi_@S)magic;
   v_@S r = x - n * (kreal)LN2_HI - n * (kreal)LN2_LO;
   v_@S p = (v_@S){0} + (kreal)EXP_C[0];
+#pragma GCC unroll 16
   for (int i = 1; i <= EXP_DEGREE; ++i) p = p * r + (kreal)EXP_C[i];
   vi_@S e = (ni + EXP_BIAS) << EXP_SHIFT;
   return p * (v_@S)e;
@@ -168,16 +171,16 @@ static inline @T v_@S exp_@S(v_@S x) {
 /* Per step: the recurrent product acc = [0; 0; b_hn] + W_hh h (skipped at h = 0), then the gates
    r, z, n and h' = n + z (h - n); ``keep`` (5 HP: h, r, z, n, W_hn h + b_hn) for the reverse sweep. */
 static inline @T void step_@S(int d, const kreal* gi, kreal* h, int t, kreal* keep) {
-  kreal acc[GP] __attribute__((aligned(64)));
-  memcpy(acc, ACC0[d], sizeof(acc));
+  kreal accb[GP] __attribute__((aligned(64)));
+  const kreal* acc = t ? accb : ACC0[d];
   if (t % 2) {
 @REC  } else if (t) {
 @RREC  }
   for (int i = 0; i < HP; i += @L) {
     v_@S hv = *(v_@S*)(h + i);
-    v_@S r = 1 / (1 + exp_@S(-(*(const v_@S*)(gi + i) + *(v_@S*)(acc + i))));
-    v_@S z = 1 / (1 + exp_@S(-(*(const v_@S*)(gi + HP + i) + *(v_@S*)(acc + HP + i))));
-    v_@S ghn = *(v_@S*)(acc + 2 * HP + i);
+    v_@S r = 1 / (1 + exp_@S(-(*(const v_@S*)(gi + i) + *(const v_@S*)(acc + i))));
+    v_@S z = 1 / (1 + exp_@S(-(*(const v_@S*)(gi + HP + i) + *(const v_@S*)(acc + HP + i))));
+    v_@S ghn = *(const v_@S*)(acc + 2 * HP + i);
     v_@S n = 2 / (1 + exp_@S(-2 * (*(const v_@S*)(gi + 2 * HP + i) + r * ghn))) - 1;
     if (keep) {
       *(v_@S*)(keep + i) = hv; *(v_@S*)(keep + HP + i) = r; *(v_@S*)(keep + 2 * HP + i) = z;
@@ -200,11 +203,10 @@ static @T void net_@S(const casadi_real* X, kreal* hcat, kreal* out, kreal* keep
     }
   for (int d = 0; d < 2; ++d)
     for (int t = 0; t < S; ++t) {
-      memcpy(gi[d][t], BI[d], sizeof(gi[d][t]));
 @INP    }
   memset(hcat, 0, 2 * HP * sizeof(kreal));
-  for (int t = 0; t < S; ++t)
-    for (int d = 0; d < 2; ++d)
+  for (int d = 0; d < 2; ++d)       /* one direction, then the other: its weights stay the ones in L1 */
+    for (int t = 0; t < S; ++t)
       step_@S(d, gi[d][t], hcat + d * HP, t, keep ? keep + (d * S + t) * 5 * HP : 0);
   kreal o[2][NOP] __attribute__((aligned(64)));
   memset(o, 0, sizeof(o));
@@ -291,11 +293,12 @@ def kernel_source(net: BRNN, name: str = KERNEL_NAME) -> str:
         parts.append(_array(nm, a))
     for isa in ISAS:
         fns: set[tuple[int, int, bool]] = set()
-        body = (_ISA_BODY.replace("@REC", _product(isa, fns, GP, 1, "WH[d][0]", "GP", "h", "0", "H", "acc", "0",
-                                                   "    "))
-                .replace("@RREC", _product(isa, fns, GP, 1, "WH[d][0]", "GP", "h", "0", "H", "acc", "0", "    ", True))
+        body = (_ISA_BODY.replace("@REC", _product(isa, fns, GP, 1, "WH[d][0]", "GP", "h", "0", "H", "accb", "0",
+                                                   "    ", c0="ACC0[d]"))
+                .replace("@RREC", _product(isa, fns, GP, 1, "WH[d][0]", "GP", "h", "0", "H", "accb", "0", "    ", True,
+                                           "ACC0[d]"))
                 .replace("@INP", _product(isa, fns, GP, 1, "WI[d][0]", "GP", "xs[d][t]", "0", "F", "gi[d][t]",
-                                          "0", "      "))
+                                          "0", "      ", c0="BI[d]"))
                 .replace("@HEAD", "".join(_product(isa, fns, NOP, 1, f"WOT[{d * HP}]", "NOP", f"hcat + {d * HP}",
                                                    "0", "H", f"o[{d}]", "0") for d in range(2)))
                 .replace("@DX", _product(isa, fns, FP, NO, "WIT[d][0]", "FP", "dgi[0]", "GP", "GP", "dx[0]", "FP",
