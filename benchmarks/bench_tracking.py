@@ -10,9 +10,10 @@ four ABA callback calls per tick) runs at >= 5 simulated s per wall s on this ma
   states of both are compared (they must agree to rounding).
 - parts: ``pin.aba`` alone (4 calls per tick) and the feedforward precomputation of the prior and of
   a 64-unit BRNN (random weights: the cost does not depend on them) over the whole run.
-- symbolic vs Callback (issue 16): the feedforward of a 64-unit hybrid (nominal prior + spring) with its
-  RNEA symbolic (today's ``model_function``) and through ``RneaCallback`` (before), median of the
-  repeats, and the whole run's real-time factor, simulated s / (feedforward + rollout wall s), of each.
+- symbolic vs Callback (issue 16) vs kernel (issue 23): the feedforward of a 64-unit hybrid (nominal prior +
+  spring) with its RNEA symbolic and its GRUs as MX operations (before), through ``RneaCallback``, and with
+  the GRUs as the compiled float32 kernel (``load_model``'s default now), median of the repeats, and the
+  whole run's real-time factor, simulated s / (feedforward + rollout wall s), of each.
 
     python benchmarks/bench_tracking.py [--repeats 5] [--ref-seconds 2]
 """
@@ -28,6 +29,7 @@ import pinocchio as pin
 
 from ifl_hybrid.control.casadi_model import model_function, prior_function
 from ifl_hybrid.control.experiment import plan_motion
+from ifl_hybrid.control.gru_kernel import compiled_kernel
 from ifl_hybrid.control.pinocchio_callbacks import RneaCallback
 from ifl_hybrid.control.plant_casadi import CasadiPlant
 from ifl_hybrid.control.tracking import PDGains, TrackingLoop, tick_times, window_feedforward
@@ -104,11 +106,16 @@ def main() -> None:
     ff_brnn = window_feedforward(brnn, motion, ticks, dt)
     hybrid = build_model(ModelConfig("hybrid"), paper_scaling(arm), seed=0)
     hp = hybrid.make_prior(arm)
-    ff_s: dict[str, list[float]] = {"symbolic": [], "callback": []}
+    kernel = compiled_kernel(hybrid.net)
+    forms = {"symbolic": model_function(hybrid, hp), "callback": model_function(hybrid, hp, rnea=RneaCallback),
+             "kernel": model_function(hybrid, hp, network=kernel)}
+    ff_s: dict[str, list[float]] = {k: [] for k in forms}
+    tau_ff = {}
     for _ in range(args.repeats):
-        for name, rnea in (("symbolic", None), ("callback", RneaCallback)):
-            cm = model_function(hybrid, hp) if rnea is None else model_function(hybrid, hp, rnea=rnea)
-            ff_s[name].append(window_feedforward(cm, motion, ticks, dt).seconds)
+        for name, cm in forms.items():
+            ff_k = window_feedforward(cm, motion, ticks, dt)
+            ff_s[name].append(ff_k.seconds)
+            tau_ff[name] = ff_k.tau
     ff_med = {k: statistics.median(v) for k, v in ff_s.items()}
     roll_s = sim_s / statistics.median(rtf)
 
@@ -124,10 +131,14 @@ def main() -> None:
     print(f"{'casadi rollout, wall s per simulated s':<58} {1 / statistics.median(rtf):>12.4f}")
     print(f"{'feedforward precompute, prior (s)':<58} {ff.seconds:>12.3f}")
     print(f"{'feedforward precompute, BRNN 64 units (s)':<58} {ff_brnn.seconds:>12.3f}")
-    for name in ("symbolic", "callback"):
-        print(f"{f'feedforward precompute, hybrid 64 units, {name} RNEA (s)':<58} {ff_med[name]:>12.3f}")
-    for name in ("symbolic", "callback"):
-        print(f"{f'whole run RTF, hybrid feedforward {name} + rollout':<58} {sim_s / (ff_med[name] + roll_s):>12.1f}")
+    labels = {"symbolic": "symbolic RNEA, MX GRUs", "callback": "RneaCallback, MX GRUs",
+              "kernel": "symbolic RNEA, GRU kernel"}
+    for name, label in labels.items():
+        print(f"{f'feedforward precompute, hybrid 64 units, {label} (s)':<70} {ff_med[name]:>12.3f}")
+    for name, label in labels.items():
+        print(f"{f'whole run RTF, hybrid ({label}) + rollout':<70} {sim_s / (ff_med[name] + roll_s):>12.1f}")
+    du = np.abs(tau_ff["kernel"] - tau_ff["symbolic"]).max()
+    print(f"{'max |u_ff kernel - u_ff symbolic| (N m)':<58} {du:>12.1e}")
 
 
 if __name__ == "__main__":

@@ -3,13 +3,14 @@ run as feedforward on the simulated as-built arm; the core of ``ifl-hybrid track
 
 - ``plan_motion``: a square or circle in a workspace, planned as the dataset generator plans it;
 - ``file_motion``: a trajectory file's q, dq as the desired motion;
-- ``load_model``: a checkpoint folder's CasADi form, checked against the arm;
+- ``load_model``: a checkpoint folder's CasADi form (its BRNN the compiled kernel), checked against the arm;
 - ``run_names``: the models' table names;
 - ``track``: every model (pd, prior, plant or a checkpoint) on one motion: metrics and rollouts.
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from ifl_hybrid.checkpoint import load_checkpoint
 from ifl_hybrid.control.casadi_model import CasadiModel, model_function, prior_function
+from ifl_hybrid.control.gru_kernel import compiled_kernel
 from ifl_hybrid.control.plant_casadi import CasadiPlant
 from ifl_hybrid.control.rigid_casadi import RigidCasadiPlant, rigid_oracle_feedforward, rigid_pd_gains
 from ifl_hybrid.control.tracking import (
@@ -43,6 +45,7 @@ from ifl_hybrid.sim.plant import SEAPlant, asbuilt_params
 from ifl_hybrid.sim.rigid_plant import RigidPlant, asbuilt_rigid_params
 from ifl_hybrid.sim.workspaces import PAPER_CENTRES, Workspace, check_side
 
+log = logging.getLogger(__name__)
 BUILTIN = ("pd", "prior", "plant")
 
 
@@ -83,9 +86,11 @@ def file_motion(path: str | Path, arm: Arm) -> Motion:
     return SampledMotion(np.arange(len(traj)) / traj.rate_hz, traj.q[:, cols], traj.dq[:, cols], traj.ddq[:, cols])
 
 
-def load_model(run: str | Path, nominal: Arm, robot: RobotSpec | None = None) -> CasadiModel:
+def load_model(run: str | Path, nominal: Arm, robot: RobotSpec | None = None, compiled: bool = True) -> CasadiModel:
     """A checkpoint's CasADi form; ConfigError for a model of another arm or joint count (``robot``:
-    the URDF arm tracked, None for Baxter's)."""
+    the URDF arm tracked, None for Baxter's). ``compiled``: its BRNN as the generated float32 kernel
+    (control/gru_kernel.py, ~30x faster than CasADi's virtual machine on the GRUs; MX operations, with a
+    warning, when there is no C compiler); False: as MX operations in float64."""
     ckpt = load_checkpoint(run)
     n = ckpt.model.scaling.n
     if n != nominal.n:
@@ -100,7 +105,16 @@ def load_model(run: str | Path, nominal: Arm, robot: RobotSpec | None = None) ->
                           f"{nominal.side} arm (--arm {ckpt.robot.side} or a {nominal.side}-arm model)")
     ckpt.check_arm(nominal)
     m = ckpt.model.double()
-    return model_function(m, m.reference_prior(nominal) if m.kind == "hybrid" else None, rate_hz=ckpt.data.rate_hz)
+    prior = m.reference_prior(nominal) if m.kind == "hybrid" else None
+    kernel = None
+    if compiled:
+        try:
+            kernel = compiled_kernel(m.net)
+        except ConfigError as e:
+            log.warning("%s: the BRNN runs as MX operations (%s)", run, e)
+    if kernel is None:
+        return model_function(m, prior, rate_hz=ckpt.data.rate_hz)
+    return model_function(m, prior, rate_hz=ckpt.data.rate_hz, network=kernel, keep=(kernel,))
 
 
 def run_names(specs: list[str]) -> list[str]:
