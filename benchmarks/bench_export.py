@@ -20,7 +20,7 @@ its BRNN the generated float32 kernel) <= 2.0x the floor (goal 1.5x), ``jac_idm`
 
 Weights are random (the cost does not depend on them); the same window every call.
 
-    python benchmarks/bench_export.py [--repeats 7] [--calls 2000] [--hidden 64] [--out DIR]
+    python benchmarks/bench_export.py [--repeats 7] [--calls 2000] [--hidden 64] [--out DIR] [--isa 1|2|3]
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ import torch
 
 from ifl_hybrid.checkpoint import save_checkpoint
 from ifl_hybrid.control.c_build import compile_c
-from ifl_hybrid.control.export import C_NAME, export_c, export_onnx, generate_c, idm_function
-from ifl_hybrid.control.gru_kernel import KERNEL_NAME
+from ifl_hybrid.control.export import C_NAME, IDM_CFLAGS, JAC_CFLAGS, export_c, export_onnx, generate_c, idm_function
+from ifl_hybrid.control.gru_kernel import KERNEL_CFLAGS, KERNEL_NAME
 from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
 from ifl_hybrid.robot import RobotSpec, load_arm
@@ -126,15 +126,18 @@ STREAM(peak8s, peak8, 8, __attribute__((target("avx2,fma"))))
 #endif
 PEAK(peak4, 4, )
 STREAM(peak4s, peak4, 4, )
-int main(int argc, char** argv) {   /* BYTES REPEATS: lanes, then per repeat GFLOP/s and GB/s */
+int main(int argc, char** argv) {   /* BYTES REPEATS [LANES]: lanes, then per repeat GFLOP/s and GB/s */
   long nf = atol(argv[1]) / 4; int repeats = atoi(argv[2]);
   float* x = aligned_alloc(64, (nf + 256) * 4);
   for (long k = 0; k < nf + 256; ++k) x[k] = 1e-3f * (k % 7);
-  int lanes = 4;
+  int lanes = argc > 3 ? atoi(argv[3]) : 0;   /* forced, or the widest the CPU has */
 #if defined(__x86_64__)
   __builtin_cpu_init();
+  if (!lanes)
   lanes = __builtin_cpu_supports("avx512f") ? 16
           : (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) ? 8 : 4;
+#else
+  lanes = 4;
 #endif
   printf("%d\n", lanes);
   for (int r = 0; r < repeats; ++r) {
@@ -183,6 +186,8 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=2000)
     ap.add_argument("--hidden", type=int, default=64)
     ap.add_argument("--out", help="folder for the exports (default: a temporary folder)")
+    ap.add_argument("--isa", type=int, choices=(1, 2, 3), help="force the kernel's vector path (1 generic, 2 AVX2, "
+                    "3 AVX-512; built with -DIFL_GRU_ISA) and the peak's vector width with it (default: the CPU's)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     arm = load_arm("baxter", side="left")
@@ -200,8 +205,14 @@ def main() -> None:
         out = Path(args.out or tmp)
         run = save_checkpoint(out / "run", model, robot=RobotSpec(), data=DataConfig())
         t0 = time.perf_counter()
-        export_c(run, out / "kernel")
+        meta = export_c(run, out / "kernel")
         export_s = time.perf_counter() - t0
+        if args.isa:        # the exported sources again, the kernel's path forced
+            d = out / "kernel"
+            compile_c([(d / f"{C_NAME}.c", IDM_CFLAGS), (d / f"{C_NAME}_jac.c", JAC_CFLAGS),
+                       (d / f"{KERNEL_NAME}.c", (*KERNEL_CFLAGS, f"-DIFL_GRU_ISA={args.isa}"))],
+                      d / f"lib{C_NAME}.so")
+            assert meta["kernel"]["name"] == KERNEL_NAME
         export_c(run, out / "native", cflags=("-O3", "-march=native"))
         t0 = time.perf_counter()
         cg = out / "casadi"
@@ -215,8 +226,9 @@ def main() -> None:
             subprocess.run(["gcc", "-O2", "-o", prog, f"{prog}.c", "-ldl"], cwd=out, check=True)
         lib = out / "kernel" / f"lib{C_NAME}.so"
         rec_bytes = 2 * args.hidden * 3 * (-(-args.hidden // 16) * 16) * 4   # both directions' W_hh, padded
-        peak_out = subprocess.run([str(out / "peak"), str(rec_bytes), str(reps)], check=True, capture_output=True,
-                                  text=True).stdout.split()
+        lanes_arg = [str({1: 4, 2: 8, 3: 16}[args.isa])] if args.isa else []
+        peak_out = subprocess.run([str(out / "peak"), str(rec_bytes), str(reps), *lanes_arg], check=True,
+                                  capture_output=True, text=True).stdout.split()
         lanes = int(peak_out[0])
         peak = statistics.median(float(x) for x in peak_out[1::2])
         stream = statistics.median(float(x) for x in peak_out[2::2])

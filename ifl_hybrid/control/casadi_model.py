@@ -7,7 +7,9 @@ Every model here has one interface, a Function of one window of desired states:
     outputs  tau: torque at the centre, shape (n, 1), N m;
              prior: its rigid-body part (zero for the pure BRNN), residual = tau - prior
 
-- the BRNN (models/brnn.py) becomes MX expressions built from the torch weights
+- the BRNN (models/brnn.py) reads the features X (F, L) built here once (for every form of the
+  network: ``model_function``'s ``network``, MX expressions by default, or the compiled kernel of
+  control/gru_kernel.py, which takes the same X); as MX expressions built from the torch weights
   (``BRNN.gru_state_dicts``): inputs min-max scaled as in training, GRU "forward"
   over columns 0..h, GRU "backward" over columns L-1..h, torch.nn.GRU's equations
   (gates r, z, n), the linear head on [h_fwd; h_bwd], then the model's decode
@@ -138,7 +140,8 @@ class CasadiModel:
     Attributes:
         function: inputs q, dq, ddq (n, L); outputs tau, prior, residual (n, 1), N m.
         name: ``brnn``, ``hybrid`` or ``prior``; window: L samples; rate_hz: sample rate of a window.
-        callbacks: the RNEA Functions it calls (kept alive with it: CasADi does not own a Python callback).
+        callbacks: the RNEA Functions it calls and a compiled kernel (kept alive with it: CasADi does not own a
+            Python callback, nor the folder of a kernel's library).
     """
 
     function: ca.Function

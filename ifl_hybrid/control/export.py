@@ -20,12 +20,19 @@ at every column, whose filters leave the window) is refused with a ConfigError: 
 ``export_c(run, out)`` writes, with CasADi's code generator, ``ifl_hybrid_idm.c`` and ``.h`` (the
 function ``idm``) and ``ifl_hybrid_idm_jac.c`` and ``.h`` (its Jacobian ``jac_idm``: inputs q_window,
 dq_window, tau (the nominal output, not read); outputs d tau / d q_window and d tau / d dq_window,
-each (n, n L), columns in ``vec`` order of the window, column-major), the shared library
-``libifl_hybrid_idm.so`` of both, compiled with the system's ``gcc`` (the C needs only libm), and
-``idm.json`` (joints, window, rate, estimator, the compile commands). Two sources because the
-Jacobian's code is large (the RNEA's reverse sweep in 7 directions, ~16,000 lines for Baxter) and
-``gcc -O2`` spends minutes on it: ``idm`` is compiled ``-O2`` (``IDM_CFLAGS``), ``jac_idm`` ``-O1``
-(``JAC_CFLAGS``); ``cflags`` replaces both. ``export_onnx(run, out)`` writes the BRNN residual as ``residual.onnx``
+each (n, n L), columns in ``vec`` order of the window, column-major), ``ifl_hybrid_gru.c``: the BRNN
+as a generated float32 kernel (control/gru_kernel.py: the network's input features (F, L) -> its raw
+output, with its own reverse-mode Jacobian ``jac_ifl_hybrid_gru``), which ``idm`` and ``jac_idm`` call
+as a CasADi external (the features, the prior, the spring, the ddq filter and the decode stay CasADi
+code: ``model_function`` builds them around the kernel), the shared library ``libifl_hybrid_idm.so``
+of all three, compiled with the system's ``gcc`` (the C needs only libm), and ``idm.json`` (joints,
+window, rate, estimator, the kernel, the compile commands). Two CasADi sources because the Jacobian's
+code is large (the RNEA's reverse sweep in 7 directions, ~16,000 lines for Baxter) and ``gcc -O2``
+spends minutes on it: ``idm`` is compiled ``-O2`` (``IDM_CFLAGS``), ``jac_idm`` ``-O1``
+(``JAC_CFLAGS``), the kernel ``-O2`` (``KERNEL_CFLAGS``: it picks its AVX-512 / AVX2 / generic
+code at run time); ``cflags`` replaces all three. ``kernel=False`` writes the BRNN as CasADi code
+instead (float64, ~25x slower), ``double=True`` builds the kernel in float64.
+``export_onnx(run, out)`` writes the BRNN residual as ``residual.onnx``
 (inputs q, dq [, prior] of shape (B, L, n); output the residual in N m, or the torque for a pure
 BRNN), the network as torch.nn.GRU modules exported by ``torch.onnx.export``.
 """

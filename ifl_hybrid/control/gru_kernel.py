@@ -16,7 +16,11 @@ for the products (forward: W[k][3 HP], one contiguous column per input; the Jaco
 W^T[j][HP]); every product is a register tile of explicit vectors (GCC/Clang vector extensions, the
 tiles written out here so that the accumulators stay in registers): the input projections of all
 steps, then per step the recurrent product and the gates (a vectorised polynomial exp: no libm).
-The step with h = 0 skips its recurrent product.
+The step with h = 0 skips its recurrent product. One direction runs all its steps, then the other,
+and the recurrent product runs over the weights forwards and backwards on alternate steps: at H = 64
+a direction's recurrent weights (48 KB) are more than L1, so every step reads them from L2 (the
+bound on this kernel's speed on an AVX-512 core, docs/export.md), the alternation re-reading first
+what the previous step left in L1.
 
 ``jac_name`` runs the forward pass keeping every step's gates, then one reverse sweep for all n_out
 outputs together (small matrix products, outputs in chunks), exact to rounding.
