@@ -118,8 +118,8 @@ def test_kernel_jacobian_equals_autograd(tmp_path, isa):
         scale = np.abs(jac_ref).max()
         print(f"ISA {isa} {flags}: |y - torch| {np.abs(y - y_ref).max():.1e}, |J - autograd| "
               f"{np.abs(J - jac_ref).max():.1e} (|J| {scale:.2f})")
-        assert np.abs(y - y_ref).max() < tol         # measured 6e-8 (float32), 2e-16 (float64)
-        assert np.abs(J - jac_ref).max() < tol * scale  # measured 3e-8, 4e-17
+        assert np.abs(y - y_ref).max() < tol         # measured 4e-8 - 7e-8 (float32), 8e-17 (float64)
+        assert np.abs(J - jac_ref).max() < tol * scale  # measured 1.5e-8, 3e-17 (|J| up to 0.1)
     # central differences of the float64 build, a few columns
     for col in (0, 3 * 21 + 4, 6 * 21 + 20):
         e = np.zeros(7 * 21)

@@ -313,8 +313,9 @@ def kernel_source(net: BRNN, name: str = KERNEL_NAME) -> str:
         tiles = "".join(_tile_fn(isa, na, nb, rev) for na, nb, rev in sorted(fns))
         types = _ISA_TYPES.replace("@S", isa.suffix).replace("@L", str(isa.lanes))
         parts.append(f"#if {isa.guard}\n{types}{tiles}{body}#endif\n")
-    parts.append(_INTERFACE.replace("@NO", str(NO)).replace("@FL", str(F * L)).replace("@F", str(F))
-                 .replace("@L", str(L)).replace("@N", name))
+    entries = "".join(_ENTRY.replace("@E", e).replace("@K", k) for e, k in ((name, "fwd"), (f"jac_{name}", "jac")))
+    parts.append(_INTERFACE.replace("@ENTRIES", entries).replace("@NO", str(NO)).replace("@FL", str(F * L))
+                 .replace("@F", str(F)).replace("@L", str(L)).replace("@N", name))
     return "".join(parts)
 
 
@@ -360,6 +361,23 @@ static const double EXP_C_ALL[14] = {1.0 / 6227020800.0, 1.0 / 479001600.0, 1.0 
 #define EXP_C (EXP_C_ALL + 13 - EXP_DEGREE)
 """
 
+_ENTRY = r"""IFL_GRU_EXPORT int @E(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w,
+                   int mem) {
+  (void)iw; (void)w; (void)mem;
+  const casadi_real* x = arg[0] ? arg[0] : x_zero;
+  if (!res[0]) return 0;
+  switch (ifl_gru_isa()) {
+#if IFL_GRU_X86
+  case 3: @K_avx512(x, res[0]); break;
+  case 2: @K_avx2(x, res[0]); break;
+#endif
+  default: @K_generic(x, res[0]);
+  }
+  return 0;
+}
+"""
+"""One entry point (the kernel @E = name, or jac_name) calling the variant @K (fwd or jac) the CPU runs."""
+
 _INTERFACE = r"""
 static int ifl_gru_isa(void) {
 #if defined(IFL_GRU_ISA)
@@ -387,33 +405,7 @@ static const casadi_int sp_x[3] = {@F, @L, 1}, sp_y[3] = {@NO, 1, 1}, sp_y0[4] =
 static const casadi_int sp_j[3] = {@NO, @FL, 1};
 static const casadi_real x_zero[@FL];  /* a NULL argument is zeros (CasADi's convention) */
 
-IFL_GRU_EXPORT int @N(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  (void)iw; (void)w; (void)mem;
-  const casadi_real* x = arg[0] ? arg[0] : x_zero;
-  if (!res[0]) return 0;
-  switch (ifl_gru_isa()) {
-#if IFL_GRU_X86
-  case 3: fwd_avx512(x, res[0]); break;
-  case 2: fwd_avx2(x, res[0]); break;
-#endif
-  default: fwd_generic(x, res[0]);
-  }
-  return 0;
-}
-IFL_GRU_EXPORT int jac_@N(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  (void)iw; (void)w; (void)mem;
-  const casadi_real* x = arg[0] ? arg[0] : x_zero;
-  if (!res[0]) return 0;
-  switch (ifl_gru_isa()) {
-#if IFL_GRU_X86
-  case 3: jac_avx512(x, res[0]); break;
-  case 2: jac_avx2(x, res[0]); break;
-#endif
-  default: jac_generic(x, res[0]);
-  }
-  return 0;
-}
-IFL_GRU_EXPORT int @N_isa(void) { return ifl_gru_isa(); }
+@ENTRIESIFL_GRU_EXPORT int @N_isa(void) { return ifl_gru_isa(); }
 IFL_GRU_EXPORT casadi_int @N_n_in(void) { return 1; }
 IFL_GRU_EXPORT casadi_int @N_n_out(void) { return 1; }
 IFL_GRU_EXPORT const casadi_int* @N_sparsity_in(casadi_int i) { return i == 0 ? sp_x : 0; }
