@@ -7,7 +7,9 @@ Every model here has one interface, a Function of one window of desired states:
     outputs  tau: torque at the centre, shape (n, 1), N m;
              prior: its rigid-body part (zero for the pure BRNN), residual = tau - prior
 
-- the BRNN (models/brnn.py) becomes MX expressions built from the torch weights
+- the BRNN (models/brnn.py) reads the features X (F, L) built here once (for every form of the
+  network: ``model_function``'s ``network``, MX expressions by default, or the compiled kernel of
+  control/gru_kernel.py, which takes the same X); as MX expressions built from the torch weights
   (``BRNN.gru_state_dicts``): inputs min-max scaled as in training, GRU "forward"
   over columns 0..h, GRU "backward" over columns L-1..h, torch.nn.GRU's equations
   (gates r, z, n), the linear head on [h_fwd; h_bwd], then the model's decode
@@ -153,7 +155,8 @@ class CasadiModel:
     Attributes:
         function: inputs q, dq, ddq (n, L); outputs tau, prior, residual (n, 1), N m.
         name: ``brnn``, ``hybrid`` or ``prior``; window: L samples; rate_hz: sample rate of a window.
-        callbacks: the RNEA Functions it calls (kept alive with it: CasADi does not own a Python callback).
+        callbacks: the RNEA Functions it calls and a compiled kernel (kept alive with it: CasADi does not own a
+            Python callback, nor the folder of a kernel's library).
     """
 
     function: ca.Function
@@ -191,12 +194,20 @@ def _window_symbols(n: int, L: int) -> list[ca.MX]:
     return [ca.MX.sym(k, n, L) for k in IN_NAMES]
 
 
+Network = Callable[[BRNN, ca.MX], ca.MX]
+"""The network of a model as an expression: ``(net, X) -> out``, X the features (F, L) ``net`` reads per window,
+out its raw output (n_out, 1): ``brnn_expr`` (MX operations) or a compiled kernel (control/gru_kernel.py)."""
+
+
 def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: float = 100.0,
-                   rnea: RneaFactory = rnea_function) -> CasadiModel:
+                   rnea: RneaFactory = rnea_function, network: Network = brnn_expr,
+                   keep: tuple = ()) -> CasadiModel:
     """The CasADi form of a trained ``BRNNModel`` (kind brnn) or ``HybridModel`` (kind hybrid).
 
     ``prior`` (the hybrid's ``model.make_prior(arm)`` on the nominal arm) is required for the hybrid;
-    ``rnea`` builds its rigid-body part (default: symbolic).
+    ``rnea`` builds its rigid-body part (default: symbolic); ``network`` the BRNN from its input features
+    (default: MX expressions; ``keep``: objects the result must hold alive, e.g. a compiled kernel's folder).
+    The features X are built here, once, for every network form.
     """
     s, cfg = model.scaling, model.config
     n, L, h = s.n, model.window, model.window // 2
@@ -221,12 +232,12 @@ def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: 
             X = ca.vertcat(X, (P + ca.repmat(tau_max, 1, L)) / ca.repmat(2 * tau_max, 1, L))
         tau_p = p[h]
         assert isinstance(model, HybridModel)
-        residual = stage_expr(model, q, dq, tau_p) + brnn_expr(model.net, X) * ca.DM(model.residual_scale())
+        residual = stage_expr(model, q, dq, tau_p) + network(model.net, X) * ca.DM(model.residual_scale())
     else:
         tau_p = ca.DM.zeros(n, 1)
-        residual = brnn_expr(model.net, X) * (2 * tau_max) - tau_max
+        residual = network(model.net, X) * (2 * tau_max) - tau_max
     fn = ca.Function(model.kind, [q, dq, ddq], [tau_p + residual, tau_p, residual], list(IN_NAMES), list(OUT_NAMES))
-    return CasadiModel(fn, model.kind, L, rate_hz, callbacks)
+    return CasadiModel(fn, model.kind, L, rate_hz, callbacks + tuple(keep))
 
 
 def stage_expr(model: HybridModel, q: Any, dq: Any, tau_prior: Any) -> Any:
@@ -256,5 +267,5 @@ def prior_function(prior: TorqueModel, window: int = 25, rate_hz: float = 100.0,
     return CasadiModel(fn, "prior", window, rate_hz, (rnea_fn,))
 
 
-__all__ = ["CasadiModel", "RneaFactory", "brnn_expr", "gru_last_state", "model_function", "prior_expr",
+__all__ = ["CasadiModel", "Network", "RneaFactory", "brnn_expr", "gru_last_state", "model_function", "prior_expr",
            "prior_function", "prior_rnea", "s1_spring_expr", "stage_expr"]
