@@ -26,22 +26,29 @@ from ifl_hybrid.control.export import (
 from ifl_hybrid.control.gru_kernel import KERNEL_NAME
 from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.derivatives import parse_ddq
-from ifl_hybrid.data.windows import DataConfig, prepare_trajectory
+from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_trajectory
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
+from ifl_hybrid.models import HybridModel, ModelConfig, build_model, paper_scaling
 from ifl_hybrid.robot import RobotSpec
 
 H, L, ROWS = 8, 25, 400   # a narrow GRU keeps the generated C small: the compile dominates the test time
 
 
-def _run(tmp: Path, left_arm, prior_feature: bool = False, seed: int = 3) -> Path:
-    """A hybrid checkpoint (nominal prior + spring) whose random weights give residuals of up to ~10 N m."""
-    model = build_model(ModelConfig("hybrid", hidden=H, prior_feature=prior_feature), paper_scaling(left_arm),
-                        seed=seed)
+def _run(tmp: Path, left_arm, prior_feature: bool = False, seed: int = 3, stage_on: Path | None = None) -> Path:
+    """A hybrid checkpoint (nominal prior + spring) whose random weights give residuals of up to ~10 N m;
+    ``stage_on``: a recording the linear stage is fitted on (its first ROWS rows)."""
+    model = build_model(ModelConfig("hybrid", hidden=H, prior_feature=prior_feature, linear_stage=stage_on is not None),
+                        paper_scaling(left_arm), seed=seed)
     with torch.no_grad():
         for p in model.parameters():
             p.mul_(2.0)
-    return save_checkpoint(tmp / f"run-{int(prior_feature)}", model, robot=RobotSpec(), data=DataConfig())
+        model.net.head.weight.uniform_(-0.5, 0.5)  # the hybrid's head starts at zero: give it weights
+    if stage_on is not None:
+        assert isinstance(model, HybridModel)
+        traj = load_trajectory(stage_on).slice(0, ROWS)
+        model.fit_stage(make_windows([prepare_trajectory(traj, left_arm, 100.0, model.make_prior(left_arm))], L))
+    return save_checkpoint(tmp / f"run-{int(prior_feature)}-{int(stage_on is not None)}", model, robot=RobotSpec(),
+                           data=DataConfig())
 
 
 def _real_windows(left_arm, valencia_dir, model):
@@ -60,7 +67,14 @@ def _real_windows(left_arm, valencia_dir, model):
     with torch.no_grad():
         out = model.double().net(torch.as_tensor(x)).numpy()
     model.float()
-    return q, dq, prior, prior[:, h] + out * s.residual_max()
+    base = prior[:, h]
+    if isinstance(model, HybridModel) and model.config.linear_stage:  # the stage's features, by hand
+        dqc = dq[:, h]
+        phi = np.concatenate([prior[:, h], q[:, h], dqc, np.tanh(dqc / 0.02), np.tanh(dqc / 0.2)]
+                             + [dq[:, h + k] - dqc for k in range(-h, h + 1) if k != 0] + [np.ones((len(q), 1))], 1)
+        base = base + phi @ model.stage_coef.double().numpy()
+    scale = model.residual_scale() if isinstance(model, HybridModel) else s.residual_max()
+    return q, dq, prior, base + out * scale
 
 
 def _evaluate(f, q, dq) -> np.ndarray:
@@ -70,8 +84,10 @@ def _evaluate(f, q, dq) -> np.ndarray:
     return np.asarray(f.map(N)(*args)).T
 
 
-def test_idm_equals_torch_on_real_windows(tmp_path, left_arm, valencia_dir):
-    ckpt = load_checkpoint(_run(tmp_path, left_arm))
+@pytest.mark.parametrize("stage", [False, True], ids=["prior", "prior+stage"])
+def test_idm_equals_torch_on_real_windows(tmp_path, left_arm, valencia_dir, stage):
+    recording = valencia_dir / "Random_ang_vel_torq.csv"
+    ckpt = load_checkpoint(_run(tmp_path, left_arm, stage_on=recording if stage else None))
     q, dq, prior, ref = _real_windows(left_arm, valencia_dir, ckpt.model)
     f = idm_function(ckpt.model, ckpt.model.make_prior(left_arm), ckpt.data.ddq, 100.0)
     assert f.name_in() == ["q_window", "dq_window"] and f.size_in(0) == (7, L) and f.size_out(0) == (7, 1)
