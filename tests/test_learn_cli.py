@@ -35,15 +35,18 @@ def _train(args, capsys):
 def test_train_then_evaluate_matches_the_baseline_json(small_data, tmp_path, capsys):
     train, _ = small_data
     run = tmp_path / "run"
-    code, out, _ = _train(["--data", str(train), "--model", "hybrid", "--epochs", "2", "--seed", "3",
+    code, out, _ = _train(["--data", str(train), "--epochs", "2", "--seed", "3", "--patience", "0",
                            "--out", str(run), "--batch-size", "256"], capsys)
     assert code == 0, out
-    assert "validation blocks" in out and "hybrid MAE" in out and "prior+spring MAE" in out
+    # the defaults: the hybrid with its linear stage on the identified rigid-body prior; two files are too
+    # few to hold one out, so each keeps a validation block
+    assert "validation blocks" in out and "hybrid MAE" in out and "identified-rbd MAE" in out
     metrics = json.loads((run / "metrics.json").read_text())
     assert len(metrics["train"]["history"]) == 2 and set(metrics["validation"]["blocks"]) == {
         "Random_ang_vel_torq", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq"}
     config = json.loads((run / "config.json").read_text())
     assert config["model"]["kind"] == "hybrid" and config["train"]["seed"] == 3
+    assert config["model"]["linear_stage"] and config["prior"]["config"]["kind"] == "identified-rbd"
     assert config["robot"]["robot"] == "baxter" and config["data"]["rate_hz"] == 100.0
 
     files = sorted(str(p) for p in train.iterdir())
@@ -52,7 +55,7 @@ def test_train_then_evaluate_matches_the_baseline_json(small_data, tmp_path, cap
     printed = capsys.readouterr().out
     assert "hybrid MAE" in printed and "mean/pooled" in printed
     res = json.loads(ev.read_text())
-    assert set(res["models"]) == {"hybrid", "prior+spring"} and res["files"] == files
+    assert set(res["models"]) == {"hybrid", "identified-rbd"} and res["files"] == files
     assert res["samples"] == 2 * (400 - 24) and res["provenance"]["version"]
 
     base = tmp_path / "base.json"
@@ -93,8 +96,8 @@ def test_short_file_and_missing_checkpoint_are_clear_errors(small_data, tmp_path
     _, short = small_data
     code, _, err = _train(["--data", str(short), "--epochs", "1", "--out", str(tmp_path / "r")], capsys)
     assert code == 2 and "short.csv: 20 rows is fewer than the 21-sample derivative window at 100 Hz" in err
-    code, _, err = _train(["--data", str(short), "--epochs", "1", "--model", "brnn", "--out", str(tmp_path / "r")],
-                          capsys)  # the pure BRNN needs no accelerations: the window is what is too long
+    code, _, err = _train(["--data", str(short), "--epochs", "1", "--model", "brnn", "--prior", "nominal", "--out",
+                           str(tmp_path / "r")], capsys)  # no prior to fit, no accelerations: the window is too long
     assert code == 2 and "short: 20 samples at 100 Hz, fewer than one 25-sample window" in err
     assert main(["evaluate", str(tmp_path / "nothing"), str(short)]) == 2
     assert "no such checkpoint folder" in capsys.readouterr().err
