@@ -68,6 +68,8 @@ def real_features(left_arm, valencia_dir):
     with torch.no_grad():
         for p in model.parameters():
             p.mul_(2.0)
+        model.net.head.weight.uniform_(-0.25, 0.25)  # the hybrid's head starts at zero: give it weights
+        model.net.head.bias.uniform_(-0.25, 0.25)
     traj = load_trajectory(valencia_dir / "Random_ang_vel_torq.csv")
     ws = make_windows([prepare_trajectory(traj, left_arm, 100.0, model.make_prior(left_arm))], model.window)
     enc = model.encode(ws)
