@@ -50,8 +50,49 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+TRAIN_DEFAULTS_VARIANT = "train-defaults"
+"""What ``ifl-hybrid train --data FILES`` runs with no other flag (config.RUN_DEFAULTS + TRAIN_DEFAULTS)."""
+
+
 def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     return {k: {**a.get(k, {}), **b.get(k, {})} for k in {*a, *b}}
+
+
+def variant_tables(name: str) -> dict[str, Any]:
+    if name == TRAIN_DEFAULTS_VARIANT:
+        from ifl_hybrid.learn_commands import TRAIN_DEFAULTS
+
+        return json.loads(json.dumps(TRAIN_DEFAULTS))
+    return merge(BASE, VARIANTS[name])
+
+
+def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: int, out: Path) -> dict[str, Any]:
+    """FedAvg and FedCubeNQ on the defaults, each training file a client (pool ``files``), every client
+    every round, 2 local epochs; the final global model on the test files."""
+    from ifl_hybrid.cli import main as cli
+
+    fleet = out / f"fleet-{set_name}"
+    for sub, group in (("train", files), ("test", test)):
+        (fleet / sub).mkdir(parents=True, exist_ok=True)
+        for f in group:
+            link = fleet / sub / f.name
+            if not link.exists():
+                link.symlink_to(f.resolve())
+    res: dict[str, Any] = {}
+    for strategy in ("fedavg", "fedcubenq"):
+        run = out / f"fed-{set_name}-{strategy}"
+        args = ["federate", "--data", str(fleet), "--pool", "files", "--strategy", strategy, "--rounds", str(rounds),
+                "--clients-per-round", str(len(files)), "--local-epochs", "2", "--eval-every", str(rounds),
+                "--out", str(run), "--force"]
+        t0 = time.perf_counter()
+        if cli(args) != 0:
+            raise SystemExit(f"federate failed: {' '.join(args)}")
+        summary = json.loads((run / "summary.json").read_text())
+        res[strategy] = {"args": args, "test": summary["test"], "prior_test": summary["prior_test"],
+                         "rounds": summary["rounds"], "seconds": round(time.perf_counter() - t0, 1)}
+        print(f"{set_name}/federated/{strategy}: test {summary['test']['mean_mae']:.4f} N m "
+              f"(prior {summary['prior_test']['mean_mae']:.4f}), {rounds} rounds", flush=True)
+    return res
 
 
 def run_variant(name: str, tables: dict[str, Any], files: list[Path], test: list[Path]) -> dict[str, Any]:
@@ -71,9 +112,12 @@ def run_variant(name: str, tables: dict[str, Any], files: list[Path], test: list
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sets", default="valencia")
-    p.add_argument("--variants", default=",".join(VARIANTS))
+    p.add_argument("--variants", default=",".join(VARIANTS), help=f"of {', '.join(VARIANTS)}, "
+                   f"{TRAIN_DEFAULTS_VARIANT}")
     p.add_argument("--random-heldout", action="store_true", help="Valencia: also train without Random, test on it")
     p.add_argument("--cv", action="store_true", help="also leave-files-out CV on the training files' folds")
+    p.add_argument("--federated", type=int, default=0, metavar="ROUNDS",
+                   help="also FedAvg and FedCubeNQ on the defaults, each training file a client, ROUNDS rounds")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     p.add_argument("--resume", action="store_true")
     args = p.parse_args()
@@ -96,11 +140,15 @@ def main() -> int:
                 key = f"{set_name}/{mode}/{name}"
                 if key in done:
                     continue
-                res = run_variant(name, merge(BASE, VARIANTS[name]), train, test)
+                res = run_variant(name, variant_tables(name), train, test)
                 done[key] = res
                 print(f"{key}: validation {res['val']['mean_mae']:.4f}, test {res['test']['mean_mae']:.4f} N m "
                       f"(best epoch {res['best_epoch']} of {res['epochs']}, {res['seconds']:.0f} s)", flush=True)
                 write_json_atomic(path, done)
+        if args.federated and f"{set_name}/federated" not in done:
+            done[f"{set_name}/federated"] = run_federated(set_name, files, modes[0][2], args.federated,
+                                                          args.out / "runs")
+            write_json_atomic(path, done)
     return 0
 
 
