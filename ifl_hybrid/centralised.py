@@ -91,7 +91,8 @@ def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.
             reports[cfg.model.kind] = evaluate(model, split.val)
             if split.val.prior is not None:
                 reports[model.reference_prior(arm).name] = prior_report(split.val, arm.short_joint_names)
-        metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks}}
+        metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks,
+                                                             "held_out_files": list(split.held_out)}}
         folder = save_checkpoint(out, model, config=cfg, metrics=metrics, inputs={"files": [str(p) for p in paths]})
         for i, report in enumerate(reports.values()):
             tracked.log_metrics(report_metrics(report, "val" if i == 0 else "val_prior"), step=result.epochs)

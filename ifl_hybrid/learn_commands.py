@@ -70,8 +70,11 @@ def _train(args: argparse.Namespace) -> int:
                                          tracking=resolve(args.tracking_uri))
     result = run.result
     print(f"{result.window_passes} window passes in {result.seconds:.1f} s ({result.windows_per_s:,.0f} windows/s)")
+    if result.best_epoch != result.epochs:
+        print(f"early stopping: kept epoch {result.best_epoch} of {result.epochs} (best validation MAE)")
     if reports:
-        print("validation blocks:")
+        held = run.split.held_out
+        print(f"validation files ({', '.join(held)}):" if held else "validation blocks:")
         print(format_joint_table(reports))
     print(f"wrote {out}")
     return 0

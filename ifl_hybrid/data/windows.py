@@ -330,6 +330,8 @@ class Split:
     train: WindowSet
     val: WindowSet
     blocks: dict[str, tuple[int, int]]
+    held_out: tuple[str, ...] = ()
+    """The trajectories held out whole for validation (``validation = "files"``), sorted; () for blocks."""
 
 
 def split_windows(trajs: Sequence[PreparedTrajectory], cfg: DataConfig = DataConfig(),
@@ -353,7 +355,8 @@ def split_windows(trajs: Sequence[PreparedTrajectory], cfg: DataConfig = DataCon
     segs = tuple((t.name, o, o + len(t)) for t, o in zip(trajs, offsets, strict=False))
     base = WindowSet(arrays["q"], arrays["dq"], arrays["tau"], arrays["prior"],  # type: ignore[arg-type]
                      np.zeros(0, np.int64), cfg.length, segs)
-    return Split(base.with_centres(np.concatenate(train)), base.with_centres(np.concatenate(val)), blocks)
+    return Split(base.with_centres(np.concatenate(train)), base.with_centres(np.concatenate(val)), blocks,
+                 tuple(sorted(held)) if held else ())
 
 
 def prepare_files(paths: Sequence[str | os.PathLike[str]], arm: Arm, data: DataConfig | float = 100.0,
