@@ -29,13 +29,15 @@ from ifl_hybrid.robot import Arm, RobotSpec
 from ifl_hybrid.torque_model import TorqueModel
 
 
-def analytic_models(arm: Arm, fit_on: Sequence[Trajectory] = ()) -> list[TorqueModel]:
-    """prior, prior+spring (Baxter registry arms), and with fit data identified and identified-rbd."""
+def analytic_models(arm: Arm, fit_on: Sequence[Trajectory] = (), fit_options: dict[str, Any] | None = None
+                    ) -> list[TorqueModel]:
+    """prior, prior+spring (Baxter registry arms), and with fit data identified and identified-rbd, fitted
+    with ``fit_options`` (``PriorConfig.fit_options``: weighting, ridge by CV, guard; None: plain)."""
     models: list[TorqueModel] = [RigidBodyPrior(arm, None, "prior")]
     if arm.has_s1_spring:
         models.append(RigidBodyPrior(arm, S1Spring(), "prior+spring"))
     for kind in IDENTIFICATION_KINDS if fit_on else ():
-        models.append(fit_identified_prior(arm, fit_on, kind=kind, spring=arm.has_s1_spring))
+        models.append(fit_identified_prior(arm, fit_on, kind=kind, spring=arm.has_s1_spring, **(fit_options or {})))
     return models
 
 
@@ -106,14 +108,16 @@ def run_baseline(
     fit_on: Sequence[str | Path] = (),
     rate_hz: float | None = None,
     downsample: int = 1,
+    fit_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Load the arm and files, evaluate the analytic models; returns the JSON-ready result."""
+    """Load the arm and files, evaluate the analytic models (identified ones fitted on ``fit_on`` with
+    ``fit_options``); returns the JSON-ready result."""
     arm = spec.load()
     paths = expand_paths(files)
     trajs = [load_trajectory(p, rate_hz=rate_hz, downsample=downsample) for p in paths]
     fit_paths = expand_paths(fit_on) if fit_on else []
     fit = [load_trajectory(p, rate_hz=rate_hz, downsample=downsample) for p in fit_paths]
-    models = analytic_models(arm, fit)
+    models = analytic_models(arm, fit, fit_options)
     reports = evaluate_models(arm, models, trajs)
     result: dict[str, Any] = {
         "models": reports,

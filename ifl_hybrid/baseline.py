@@ -20,6 +20,7 @@ import argparse
 from pathlib import Path
 
 from ifl_hybrid.analytic import format_joint_table, plot_mae_bars, run_baseline
+from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.robot_flags import add_robot_flags, robot_spec_from_flags
@@ -44,7 +45,7 @@ def _main(args: argparse.Namespace) -> int:
     spec = robot_spec_from_flags(args)
     if args.downsample < 1:
         raise ConfigError(f"--downsample must be >= 1, got {args.downsample}")
-    result = run_baseline(spec, args.files, args.fit_on, args.rate, args.downsample)
+    result = run_baseline(spec, args.files, args.fit_on, args.rate, args.downsample, fit_options=DEFAULT_FIT_OPTIONS)
     print(f"{result['robot']['arm']}: {len(result['files'])} file(s), {result['samples']} samples "
           f"at {', '.join(f'{r:g}' for r in result['rate_hz'])} Hz")
     print(format_joint_table(result["models"]))

@@ -56,6 +56,9 @@ they differ from the tables' own defaults (which stay the plainest form for libr
 identified rigid-body prior (two passes of per-joint 1/RMS weighting, its ridge by leave-one-file-out
 CV, the per-joint guard) and the hybrid with its linear stage. Chosen on the real recordings'
 training files (docs/learning.md, studies/residual_design)."""
+DEFAULT_FIT_OPTIONS: dict[str, Any] = PriorConfig(**RUN_DEFAULTS["prior"]).fit_options
+"""How the default prior is identified (weighting, ridge by CV, guard): also what ``ifl-hybrid baseline
+--fit-on`` fits its identified priors with."""
 FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
     "train": {"epochs": 10, "threads": 2, "device": "cpu"}, "federation": {}}
 """Where a federated run's defaults differ further: 10 local epochs a round, 2 threads, CPU."""

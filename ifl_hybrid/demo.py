@@ -34,6 +34,7 @@ from typing import Any
 
 from ifl_hybrid.analytic import plot_mae_bars, run_baseline
 from ifl_hybrid.cli import main as cli
+from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
 from ifl_hybrid.errors import IflHybridError
 from ifl_hybrid.io import write_json_atomic, write_text_atomic
 from ifl_hybrid.provenance import run_metadata
@@ -66,7 +67,7 @@ def step_dataset(out: Path, seed: int) -> tuple[Path, float]:
 def step_baseline(out: Path, data: Path) -> dict[str, Any]:
     """The analytic priors on the test motions: ``baseline.json`` and ``baseline.png`` in ``out``."""
     train, test = split_files(data)
-    result = run_baseline(RobotSpec("baxter", "left"), test, fit_on=train)
+    result = run_baseline(RobotSpec("baxter", "left"), test, fit_on=train, fit_options=DEFAULT_FIT_OPTIONS)
     write_json_atomic(out / "baseline.json", result)
     plot_mae_bars(result["models"], out / "baseline.png",
                   "analytic prior on the simulated test motions (square, circle)")
@@ -175,12 +176,14 @@ def run_demo(out: Path, seed: int = 0, epochs: int = 20, fed_rounds: int = 4) ->
                     "motions.\n\n" + _mae_table(base["models"]) + "\n\n![baseline](baseline.png)")
     print(f"[3/5] centralised training, BRNN and hybrid, {epochs} epochs each", flush=True)
     learned = step_learning(out, data, epochs, seed)
-    table = {"prior+spring": base["models"]["prior+spring"], **learned}
+    table = {"identified-rbd": base["models"]["identified-rbd"], **learned}
     write_json_atomic(out / "learned.json", {"models": table, "epochs": epochs, "seed": seed})
     plot_mae_bars(table, out / "learned.png", f"test motions: prior vs learned ({epochs} epochs, seed {seed})")
     sections.append(f"## Learned models (test motions, N m)\n\nCentralised training on the training motions, "
-                    f"{epochs} epochs, seed {seed} (a short demo budget; docs/learning.md has longer runs). The "
-                    "learned models are scored at window centres, the prior at every sample.\n\n"
+                    f"at most {epochs} epochs with early stopping on held-out training files, seed {seed} (a short "
+                    "demo budget; docs/learning.md has longer runs), beside the best analytic model (the identified "
+                    "rigid-body prior, the hybrid's own). The learned models are scored at window centres, the "
+                    "prior at every sample.\n\n"
                     + _mae_table(table) + "\n\n![learned](learned.png)")
     print(f"[4/5] federated hybrid on Flower, pool all, FedAvg and FedCubeNQ, {fed_rounds} rounds", flush=True)
     fed = step_federated(out, data, fed_rounds, seed)
