@@ -11,7 +11,7 @@ export FLWR_DISABLE_RUNTIME_DEPENDENCY_INSTALLATION := 1
 export FLWR_TELEMETRY_ENABLED := 0
 export MPLBACKEND := Agg
 
-.PHONY: setup demo test test-fast check bench clean
+.PHONY: setup demo test test-fast test-avx2 check bench clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,14 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
+
+# The suite as an AVX2-only CPU (AMD EPYC) runs it, on an AVX-512 machine: OpenBLAS's Haswell kernels,
+# numpy's and torch's AVX2 paths, MKL and oneDNN capped at AVX2, the native kernels built for x86-64-v3
+# (their own cache entry). It reproduces an AVX2 machine's float rounding (e.g. the as-built URDF's bytes).
+AVX2_ENV := OPENBLAS_CORETYPE=Haswell NPY_DISABLE_CPU_FEATURES=X86_V4 ATEN_CPU_CAPABILITY=avx2 \
+	MKL_ENABLE_INSTRUCTIONS=AVX2 DNNL_MAX_CPU_ISA=AVX2 IFL_HYBRID_NATIVE_ARCH=x86-64-v3
+test-avx2: $(STAMP)
+	$(AVX2_ENV) $(PY) -m pytest -q
 
 check: $(STAMP)
 	$(VENV)/bin/ruff check ifl_hybrid tests benchmarks studies

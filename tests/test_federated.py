@@ -26,7 +26,9 @@ from ifl_hybrid.federated.state import load_state
 from ifl_hybrid.federated.strategies import CUBE_CAP, ClientUpdate, aggregate, sample_clients
 
 TINY = ["--model", "hybrid", "--hidden", "4", "--local-epochs", "1", "--batch-size", "256", "--no-validate",
-        "--client-cpus", "1", "--threads", "1"]
+        "--client-cpus", "1", "--threads", "1", "--prior", "nominal", "--no-linear-stage"]
+"""A small, fast run of the federation's mechanics: the nominal prior and no linear stage, so no round 0
+(the default identified prior and linear stage through Flower: tests/test_fleet.py)."""
 
 
 @pytest.fixture(scope="module")
@@ -442,7 +444,7 @@ def test_persistent_optimizer_state_global_validation_and_regime(data, tmp_path)
     cfg = federated_config(data_dir=str(data), pool="scal4", strategy="fedavg", model="hybrid", hidden=4, rounds=2,
                            local_epochs=1, batch_size=256, validate=False, client_cpus=1, threads=1, seed=5,
                            eval_every=1, clients_per_round=4, out=str(tmp_path / "run"), save_replies=True,
-                           optimizer_state="persistent")
+                           optimizer_state="persistent", prior="nominal", linear_stage=False)
     summary = run_federated(cfg)
     coord = Coordinator(cfg)
     pool = build_pool("scal4", data)

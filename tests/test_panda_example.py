@@ -71,7 +71,7 @@ def test_panda_example_end_to_end(panda_spec: RobotSpec, tmp_path: Path, capsys:
                  "--out", str(fed)]) == 0
     summary = json.loads((fed / "summary.json").read_text())
     assert summary["rounds"] == 2 and np.isfinite(summary["test"]["mean_mae"])
-    assert summary["prior_test"]["name"] == "prior"        # no s1 spring on the Panda
+    assert summary["prior_test"]["name"] == "identified-rbd"  # the default prior, identified in round 0
     capsys.readouterr()
 
     out = tmp_path / "track"

@@ -275,8 +275,9 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     prior = solve_identification(stats, coord.arm, coord.cfg.prior.kind, **coord.cfg.prior.fit_options)
     coord.set_prior_fit(prior.to_dict())
     samples = sum(int(s.samples) for s in stats)
-    print(f"round 0: {coord.cfg.prior.kind} prior identified from {len(stats)} clients' statistics "
-          f"({samples} samples) in {time.perf_counter() - t0:.2f} s", flush=True)
+    per_file = f", {len(stats)} files" if len(stats) != len(replies) else ""
+    print(f"round 0: {coord.cfg.prior.kind} prior identified from {len(replies)} clients' statistics "
+          f"({samples} samples{per_file}) in {time.perf_counter() - t0:.2f} s", flush=True)
 
 
 def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
