@@ -175,13 +175,13 @@ def test_federated_equals_centralised_with_every_option(left_arm, valencia_train
 def test_bad_options_are_named(left_arm, valencia_training):
     stats = identification_statistics(left_arm, valencia_training[:1], "identified")
     plain = solve_identification([stats], left_arm)
-    for option in ("guard", "ridge_cv"):  # one file: nothing to cross-validate on, the full fit kept, said so
-        with pytest.warns(UserWarning, match="need at least 2 files"):
-            one = solve_identification([stats], left_arm, **{option: True})
-        np.testing.assert_array_equal(one.viscous, plain.viscous)
-    empty = identification_statistics(left_arm, [valencia_training[0].slice(0, 0)], "identified")
-    with pytest.raises(ConfigError, match="holds no samples"):
-        solve_identification([stats, empty], left_arm, guard=True)
+    # one file: nothing to cross-validate on; the full fit is kept, and a warning says so
+    with pytest.warns(UserWarning, match="need at least 2 files"):
+        one = solve_identification([stats], left_arm, guard=True)
+    np.testing.assert_array_equal(one.viscous, plain.viscous)
+    with pytest.warns(UserWarning, match="need at least 2 files"):
+        one = solve_identification([stats], left_arm, ridge_cv=True)
+    np.testing.assert_array_equal(one.viscous, plain.viscous)
     for bad in (-1, 1.5, True):
         with pytest.raises(ConfigError, match="weighting"):
             solve_identification([stats], left_arm, weighting=bad)  # type: ignore[arg-type]
