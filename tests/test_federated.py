@@ -390,6 +390,16 @@ def test_ray_noise_is_filtered_and_colours_stripped_off_a_terminal():
     noise = ("\x1b[33m(raylet)\x1b[0m Task ClientAppActor.terminate failed. There are 1 retries remaining, so the "
              "task will be retried.\n")
     assert clean_line(noise, True) is None
+    import io
+
+    from ifl_hybrid.federated.quiet import FilteredStream
+
+    sink = io.StringIO()  # Ray's log monitor prints the same lines through sys.stdout, one print each
+    stream = FilteredStream(sink)
+    for text in ("\x1b[33m(raylet)\x1b[0m Task ClientAppActor.terminate failed. There are 1 retries", "\n",
+                 "round 1/2", "\n"):
+        stream.write(text)
+    assert sink.getvalue() == "round 1/2\n"
     assert clean_line("[2026-12-15 E 1 2] task_manager.cc:1224: Failed to push error to driver for task 16\n",
                       False) is None
     assert clean_line("\x1b[91mERROR\x1b[0m: round 3: rejected c1\n", True) == "ERROR: round 3: rejected c1\n"

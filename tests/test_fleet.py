@@ -158,7 +158,10 @@ def test_federate_a_fleet_end_to_end(fleet, tmp_path, capfd):
 
     arm = load_arm("baxter", side="left")
     files = [p.path for c in build_pool("robots", fleet).clients for p in c.pieces]
-    central = fit_prior(arm, PriorConfig("identified-rbd"), [load_trajectory(f).with_accelerations() for f in files])
+    from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
+
+    central = fit_prior(arm, PriorConfig("identified-rbd", **DEFAULT_FIT_OPTIONS),  # the defaults: per-file folds
+                        [load_trajectory(f).with_accelerations() for f in files])
     federated = json.loads((run / "prior_fit.json").read_text())
     rng = np.random.default_rng(0)
     q, dq, ddq = rng.uniform(-1, 1, (50, 7)), rng.uniform(-1, 1, (50, 7)), rng.uniform(-3, 3, (50, 7))

@@ -151,6 +151,7 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False,
                                                        tracking=tracking), client_app=client_app,
                        num_supernodes=len(pool), backend_config=backend_config(first),
                        verbose_logging=first.fed.verbose)
+        _wait_for_ray_shutdown()  # Flower's backend stops Ray in its own thread: its last lines still filtered
     out: list[dict[str, Any] | IflHybridError] = []
     for i, (cfg, _) in enumerate(runs):
         try:
@@ -160,6 +161,16 @@ def run_federated_batch(runs: list[tuple[RunConfig, bool]], force: bool = False,
             failures.setdefault(i, exc)
         out.append(failures.get(i, summary))  # type: ignore[arg-type]
     return out
+
+
+def _wait_for_ray_shutdown(timeout_s: float = 10.0) -> None:
+    """Wait (at most ``timeout_s``) until Ray is shut down in this process, so that the actors' terminate
+    lines it prints on the way out still pass the stderr filter."""
+    import ray
+
+    deadline = time.monotonic() + timeout_s
+    while ray.is_initialized() and time.monotonic() < deadline:
+        time.sleep(0.05)
 
 
 def check_completed(cfg: RunConfig) -> dict[str, Any]:
