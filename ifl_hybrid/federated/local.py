@@ -212,8 +212,8 @@ def client_statistics(task: LocalTask, spec: ClientSpec) -> list:
 
 def client_stage_statistics(task: LocalTask, spec: ClientSpec):
     """The linear stage's statistics of this client's training windows (one group), on the task's prior."""
-    _, data, prior, mcfg, _ = task.configs()
-    model = build_model(mcfg, paper_scaling(load_arm_cached(task.configs()[0]), mcfg.residual_fraction),
+    robot, data, prior, mcfg, _ = task.configs()
+    model = build_model(mcfg, paper_scaling(load_arm_cached(robot), mcfg.residual_fraction),
                         window=data.window, prior=prior, prior_fit=task.prior_fit)
     if not isinstance(model, HybridModel):
         raise ConfigError(f"{spec.name}: the linear stage needs the hybrid model, the task's is {mcfg.kind!r}")

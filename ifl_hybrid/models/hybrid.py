@@ -40,8 +40,8 @@ from ifl_hybrid.models.linear_stage import (
     StageStatistics,
     n_stage_features,
     solve_stage,
-    stage_features,
     stage_statistics,
+    stage_torque,
 )
 from ifl_hybrid.models.scaling import MinMaxScaling
 from ifl_hybrid.prior.choice import PriorConfig, QuasiStaticPrior, build_prior
@@ -306,10 +306,7 @@ class HybridModel(BRNNModel):
         assert ws.prior is not None
         if not self.config.linear_stage:
             return np.zeros((len(ws), self.scaling.n))
-        coef = self.stage_coef.detach().cpu().numpy()
-        out = [stage_features(ws.q, ws.dq, ws.prior, ws.centres[i:i + 8192], self.window) @ coef
-               for i in range(0, len(ws), 8192)]
-        return np.concatenate(out) if out else np.zeros((0, self.scaling.n))
+        return stage_torque(ws.q, ws.dq, ws.prior, ws.centres, self.window, self.stage_coef.detach().cpu().numpy())
 
     def make_prior(self, arm: Arm) -> TorqueModel:
         """The analytic prior of the residual: the reference prior on ``arm``."""

@@ -59,6 +59,14 @@ def stage_features(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np
     return np.concatenate([np.asarray(a, dtype=np.float64) for a in parts], axis=1)
 
 
+def stage_torque(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np.ndarray, window: int,
+                 coef: np.ndarray) -> np.ndarray:
+    """The stage's torque ``Phi @ coef`` at the windows centred on ``centres`` (N,), (N, n), N m, in blocks of
+    ``CHUNK`` windows."""
+    out = [stage_features(q, dq, prior, centres[i:i + CHUNK], window) @ coef for i in range(0, len(centres), CHUNK)]
+    return np.concatenate(out) if out else np.zeros((0, coef.shape[1]))
+
+
 @dataclass(frozen=True, eq=False)
 class StageStatistics:
     """Per group: ``gram`` (K, p, p), ``moment`` (K, p, n), ``energy`` (K, n), ``count`` (K,)."""
