@@ -62,14 +62,17 @@ def _torch_reference(net: BRNN):
 
 @pytest.fixture(scope="module")
 def real_features(left_arm, valencia_dir):
-    """A 64-unit hybrid (random weights x 2: residuals of tens of N m) and the features its network reads
+    """A 64-unit hybrid (random weights x 2: residuals up to 11 N m) and the features its network reads
     on every window of a whole real recording (the model's own encoding), shape (N, L, F)."""
     model = build_model(ModelConfig("hybrid", hidden=64), paper_scaling(left_arm), seed=5)
     with torch.no_grad():
         for p in model.parameters():
             p.mul_(2.0)
-        model.net.head.weight.uniform_(-0.25, 0.25)  # the hybrid's head starts at zero: give it weights
-        model.net.head.bias.uniform_(-0.25, 0.25)
+        # the hybrid's head starts at zero: give it weights, from a generator of the test's own (build_model
+        # forks the global RNG, so the global stream here is whatever earlier tests left: 4.7 N m in one CI run)
+        gen = torch.Generator().manual_seed(7)
+        model.net.head.weight.uniform_(-0.25, 0.25, generator=gen)
+        model.net.head.bias.uniform_(-0.25, 0.25, generator=gen)
     traj = load_trajectory(valencia_dir / "Random_ang_vel_torq.csv")
     ws = make_windows([prepare_trajectory(traj, left_arm, 100.0, model.make_prior(left_arm))], model.window)
     enc = model.encode(ws)
