@@ -135,9 +135,11 @@ def perturb_urdf(nominal: str | os.PathLike[str], first_joint: str, out: str | o
     tmp = out.with_name(f".{out.name}.tmp")
     urdf.write_xml_file(str(tmp))
     # yourdfpy writes the mesh references as the absolute paths it resolved them to; put the
-    # example-robot-data URDFs' package:// form back so the file is the same on every machine.
-    robots_dir = str(Path(nominal).resolve().parents[2])
-    text = tmp.read_text().replace(f'filename="{robots_dir}/', 'filename="package://example-robot-data/robots/')
+    # example-robot-data URDFs' package:// form back so the file is the same on every machine (the
+    # path as found and as resolved: a virtualenv reached through a symbolic link gives two spellings).
+    text = tmp.read_text()
+    for robots_dir in {os.path.abspath(Path(nominal).parents[2]), str(Path(nominal).resolve().parents[2])}:
+        text = text.replace(f'filename="{robots_dir}/', 'filename="package://example-robot-data/robots/')
     tmp.write_text(text)
     os.replace(tmp, out)
     return {"seed": seed, "source": str(nominal), "links": changes}
