@@ -25,6 +25,7 @@ offset from the same A^T A, exactly (ifl_hybrid/prior/identified.py).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,13 +128,31 @@ class IdentificationDesign:
         return tau - self.arm.rnea(q, dq, ddq) if self.base is None else np.array(tau, dtype=float)
 
     def interpolation(self, delta: float) -> tuple[np.ndarray, np.ndarray]:
-        """Lagrange weights of the spring nodes at offset ``delta`` and their derivatives, shapes (M,)."""
-        x = np.asarray([delta / SPRING_OFFSET_RANGE])
+        """Lagrange weights of the spring nodes at offset ``delta`` and their derivatives, shapes (M,).
+
+        The solver calls this ~10^5 times per fit (offset search x weighting passes x CV folds): the
+        Lagrange basis is inverted once per design (``_lagrange``) and the Chebyshev polynomials at
+        ``delta`` come from their recurrence, the same operations as ``chebyshev.chebvander``."""
+        coef, dcoef = self._lagrange
+        t = _chebyshev_values(delta / SPRING_OFFSET_RANGE, len(self.nodes))
+        return t @ coef, t[:-1] @ dcoef / SPRING_OFFSET_RANGE
+
+    @functools.cached_property
+    def _lagrange(self) -> tuple[np.ndarray, np.ndarray]:
+        """Chebyshev coefficients of the nodes' Lagrange polynomials (column m: L_m) and of their
+        derivatives, shapes (M, M) and (M - 1, M)."""
         M = len(self.nodes)
-        coef = np.linalg.inv(chebyshev.chebvander(self.nodes / SPRING_OFFSET_RANGE, M - 1))  # column m: L_m
-        weights = chebyshev.chebvander(x, M - 1)[0] @ coef
-        slopes = chebyshev.chebvander(x, M - 2)[0] @ chebyshev.chebder(coef, axis=0) / SPRING_OFFSET_RANGE
-        return weights, slopes
+        coef = np.linalg.inv(chebyshev.chebvander(self.nodes / SPRING_OFFSET_RANGE, M - 1))
+        return coef, chebyshev.chebder(coef, axis=0)
+
+
+def _chebyshev_values(x: float, m: int) -> np.ndarray:
+    """T_0(x) .. T_{m-1}(x), shape (m,), by the recurrence T_k = 2 x T_{k-1} - T_{k-2} (as chebvander)."""
+    t = [1.0, float(x)][:m]
+    x2 = 2.0 * float(x)
+    for _ in range(2, m):
+        t.append(t[-1] * x2 - t[-2])
+    return np.asarray(t)
 
 
 def identification_design(arm: Arm, kind: str, spring: bool | None = None) -> IdentificationDesign:

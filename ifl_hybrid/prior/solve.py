@@ -94,6 +94,27 @@ class _Problem:
         f = phi @ Gr @ phi - 2 * phi @ hr + self.bb + self.ridge * (x @ x + (self.d.spring_scales[1] * delta) ** 2)
         return phi, float(f)
 
+    def objectives(self, deltas: np.ndarray) -> np.ndarray:
+        """``solve_at``'s objective at every offset of ``deltas`` (D,), shape (D,): one batched solve
+        (the offset grid of every fit, weighting pass and CV fold: most of the solver's calls)."""
+        D, L = len(deltas), self.L
+        T = np.zeros((D, L + len(self.d.nodes), L + 1))
+        T[:, :L, :L] = np.eye(L)
+        T[:, L:, L] = np.stack([self.d.interpolation(float(d))[0] for d in deltas])
+        Tt = T.transpose(0, 2, 1)
+        Gr, hr = Tt @ self.G @ T, Tt @ self.h
+        s = self.scale
+        Gs = Gr / np.outer(s, s) + self.ridge * np.eye(len(s))
+        rhs = (hr - Gr @ self.phi0) / s
+        try:
+            x = np.linalg.solve(Gs, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:   # one offset is singular: the scalar path names it
+            return np.asarray([self.solve_at(float(d))[1] for d in deltas])
+        phi = self.phi0 + x / s
+        quad = np.einsum("di,dij,dj->d", phi, Gr, phi)
+        return (quad - 2 * np.einsum("di,di->d", phi, hr) + self.bb
+                + self.ridge * (np.einsum("di,di->d", x, x) + (self.d.spring_scales[1] * deltas) ** 2))
+
     def slope(self, delta: float) -> float:
         """The derivative d objective / d delta at the optimal phi(delta) (envelope theorem)."""
         phi, _ = self.solve_at(delta)
@@ -131,7 +152,7 @@ def _find_offset(problem: _Problem) -> tuple[float, bool]:
     import scipy.optimize  # here: scipy.optimize costs 0.2 s at CLI start
 
     grid = np.linspace(-SPRING_OFFSET_RANGE, SPRING_OFFSET_RANGE, OFFSET_GRID)
-    f = [problem.solve_at(float(d))[1] for d in grid]
+    f = problem.objectives(grid)
     i = int(np.argmin(f))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
     s_lo, s_hi = problem.slope(float(lo)), problem.slope(float(hi))
