@@ -18,7 +18,8 @@ its BRNN the generated float32 kernel) <= 2.0x the floor (goal 1.5x), ``jac_idm`
   (one thread, the residual only: ``export --format onnx``), the torch model (net float32 + the Pinocchio
   prior on the centre sample).
 
-Weights are random (the cost does not depend on them); the same window every call.
+Weights are random, the head and the linear stage too (an untrained hybrid's are zero: its output would be the
+prior's and CasADi would drop the network); the cost does not depend on them; the same window every call.
 
     python benchmarks/bench_export.py [--repeats 7] [--calls 2000] [--hidden 64] [--out DIR] [--isa 1|2|3]
 """
@@ -192,6 +193,13 @@ def main() -> None:
     torch.set_num_threads(1)
     arm = load_arm("baxter", side="left")
     model = build_model(ModelConfig("hybrid", hidden=args.hidden), paper_scaling(arm), seed=0).eval()
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():   # a trained model's shape: an untrained hybrid's head and stage are zero (its output
+        model.net.head.weight.uniform_(-0.25, 0.25, generator=gen)   # would be the prior's, and CasADi's
+        model.net.head.bias.uniform_(-0.25, 0.25, generator=gen)     # export would skip the network)
+        if model.config.linear_stage:
+            model.stage_coef.normal_(0.0, 1e-2, generator=gen)
+            model.stage_scale.fill_(0.3)
     prior = model.make_prior(arm)
     assert prior is not None
     n, L, h, net = arm.n, model.window, model.window // 2, model.net
