@@ -66,9 +66,10 @@ def variant_tables(name: str) -> dict[str, Any]:
     return merge(BASE, VARIANTS[name])
 
 
-def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: int, out: Path) -> dict[str, Any]:
+def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: int, out: Path,
+                  local_epochs: int = 2) -> dict[str, Any]:
     """FedAvg and FedCubeNQ on the defaults, each training file a client (pool ``files``), every client
-    every round, 2 local epochs; the final global model on the test files."""
+    every round, ``local_epochs`` local epochs; the final global model on the test files."""
     from ifl_hybrid.cli import main as cli
 
     fleet = out / f"fleet-{set_name}"
@@ -82,8 +83,8 @@ def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: in
     for strategy in ("fedavg", "fedcubenq"):
         run = out / f"fed-{set_name}-{strategy}"
         args = ["federate", "--data", str(fleet), "--pool", "files", "--strategy", strategy, "--rounds", str(rounds),
-                "--clients-per-round", str(len(files)), "--local-epochs", "2", "--eval-every", str(rounds),
-                "--out", str(run), "--force"]
+                "--clients-per-round", str(len(files)), "--local-epochs", str(local_epochs),
+                "--eval-every", str(rounds), "--out", str(run), "--force"]
         t0 = time.perf_counter()
         if cli(args) != 0:
             raise SystemExit(f"federate failed: {' '.join(args)}")
@@ -118,6 +119,7 @@ def main() -> int:
     p.add_argument("--cv", action="store_true", help="also leave-files-out CV on the training files' folds")
     p.add_argument("--federated", type=int, default=0, metavar="ROUNDS",
                    help="also FedAvg and FedCubeNQ on the defaults, each training file a client, ROUNDS rounds")
+    p.add_argument("--fed-local-epochs", type=int, default=2, help="local epochs of each federated round")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     p.add_argument("--resume", action="store_true")
     args = p.parse_args()
@@ -147,7 +149,7 @@ def main() -> int:
                 write_json_atomic(path, done)
         if args.federated and f"{set_name}/federated" not in done:
             done[f"{set_name}/federated"] = run_federated(set_name, files, modes[0][2], args.federated,
-                                                          args.out / "runs")
+                                                          args.out / "runs", args.fed_local_epochs)
             write_json_atomic(path, done)
     return 0
 
