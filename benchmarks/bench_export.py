@@ -1,7 +1,8 @@
 """Exported model speed against this core's arithmetic floor, side by side in one run (issue 23).
 
-Goal: with the default export flags, ``idm`` (the Baxter hybrid: nominal prior + s1 spring, 64-unit BRNN,
-its BRNN the generated float32 kernel) <= 2.0x the floor (goal 1.5x), ``jac_idm`` <= 10x ``idm``.
+Goal: with the default export flags, ``idm`` (the Baxter hybrid of the default ``[model]`` table: nominal
+prior + s1 spring, the linear stage, a 64-unit BRNN reading the relative history, 28 inputs a step; its BRNN
+the generated float32 kernel) <= 2.0x the floor (goal 1.5x), ``jac_idm`` <= 10x ``idm``.
 
 - the model's work per call, counted from its sizes: each GRU direction runs h + 1 steps (13 of the 25-sample
   window), input products (h + 1) 3H F, recurrent h 3H H (the first step has h = 0), and the head 2H n
@@ -40,11 +41,12 @@ import numpy as np
 import torch
 
 from ifl_hybrid.checkpoint import save_checkpoint
+from ifl_hybrid.config import RUN_DEFAULTS
 from ifl_hybrid.control.c_build import compile_c
 from ifl_hybrid.control.export import C_NAME, IDM_CFLAGS, JAC_CFLAGS, export_c, export_onnx, generate_c, idm_function
 from ifl_hybrid.control.gru_kernel import KERNEL_CFLAGS, KERNEL_NAME
 from ifl_hybrid.data.windows import DataConfig
-from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
+from ifl_hybrid.models import HybridModel, ModelConfig, build_model, paper_scaling
 from ifl_hybrid.robot import RobotSpec, load_arm
 
 C_LOOP = r"""
@@ -192,7 +194,9 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     arm = load_arm("baxter", side="left")
-    model = build_model(ModelConfig("hybrid", hidden=args.hidden), paper_scaling(arm), seed=0).eval()
+    cfg = ModelConfig(**{**RUN_DEFAULTS["model"], "hidden": args.hidden})   # the default hybrid (stage, history)
+    model = build_model(cfg, paper_scaling(arm), seed=0).eval()
+    assert isinstance(model, HybridModel)
     gen = torch.Generator().manual_seed(0)
     with torch.no_grad():   # a trained model's shape: an untrained hybrid's head and stage are zero (its output
         model.net.head.weight.uniform_(-0.25, 0.25, generator=gen)   # would be the prior's, and CasADi's
@@ -276,7 +280,8 @@ def main() -> None:
     floor = 2 * macs / (peak * 1e3)                                  # us
     stream_us = (net.half_window) * rec_bytes / (stream * 1e3)     # every recurrent step reads its weights once
 
-    print(f"Baxter hybrid (nominal prior + s1 spring, {args.hidden}-unit BRNN), one {L}-sample window per call; "
+    print(f"Baxter hybrid (nominal prior + s1 spring, linear stage, {args.hidden}-unit BRNN, {net.n_features} "
+          f"inputs a step), one {L}-sample window per call; "
           f"{platform.processor() or platform.machine()}, {lanes} float32 lanes; median of {reps} repeats")
     print(f"model work per call: {macs:,} multiply-adds = {2 * macs / 1e6:.3f} MFLOP, {gates:,} gate "
           "transcendentals (+ RNEA, ddq filter)")

@@ -40,6 +40,7 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
     "prior": ("prior", "kind"), "spring": ("prior", "spring"),
     "model": ("model", "kind"), "hidden": ("model", "hidden"), "prior_feature": ("model", "prior_feature"),
     "residual_fraction": ("model", "residual_fraction"), "linear_stage": ("model", "linear_stage"),
+    "history_gain": ("model", "history_gain"),
     "validation": ("data", "validation"), "loss": ("train", "loss"), "patience": ("train", "patience"),
     "local_epochs": ("train", "epochs"), "epochs": ("train", "epochs"), "lr": ("train", "lr"),
     "batch_size": ("train", "batch_size"), "seed": ("train", "seed"), "threads": ("train", "threads"),
@@ -50,7 +51,7 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
 
 RUN_DEFAULTS: dict[str, dict[str, Any]] = {
     "prior": {"kind": "identified-rbd", "weighting": 2, "ridge_cv": True, "guard": True},
-    "model": {"kind": "hybrid", "linear_stage": True}}
+    "model": {"kind": "hybrid", "linear_stage": True, "history_gain": 10.0}}
 """The validated choices every run starts from (``train``, ``federate``, study.toml, ``flwr run .``), where
 they differ from the tables' own defaults (which stay the plainest form for library use): the
 identified rigid-body prior (two passes of per-joint 1/RMS weighting, its ridge by leave-one-file-out

@@ -45,6 +45,8 @@ def add_config_flags(p: argparse.ArgumentParser, epochs_flag: str = "--epochs") 
     m("--linear-stage", dest="linear_stage", action="store_const", const=True,
       help="hybrid: a ridge stage on window features between the prior and the network")
     m("--no-linear-stage", dest="linear_stage", action="store_const", const=False, help="hybrid: no linear stage")
+    m("--history-gain", type=float, help="hybrid: the network also reads each sample's scaled change from the "
+      "window's centre, times this gain (default 10; 0: off, the paper's inputs)")
     t = p.add_argument_group("training (the [train] table)").add_argument
     t(epochs_flag, dest=epochs_flag.lstrip("-").replace("-", "_"), type=int, help="passes over the training "
       "windows" + (" per round" if "local" in epochs_flag else ""))

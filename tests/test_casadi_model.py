@@ -36,6 +36,8 @@ def _torch_float64(model, q, dq, ddq, prior):
         P = prior.torque(q.reshape(-1, n), dq.reshape(-1, n), ddq.reshape(-1, n)).reshape(q.shape)
         if model.config.prior_feature:
             x = np.concatenate([x, s.scale_torque(P)], -1)
+    if model.config.history_gain:  # the relative history, by hand: [x_k, g (x_k - x_centre)]
+        x = np.concatenate([x, model.config.history_gain * (x - x[:, L // 2][:, None])], -1)
     m = model.double()
     base = None
     if P is not None:
@@ -51,18 +53,19 @@ def _torch_float64(model, q, dq, ddq, prior):
         return m.decode(out, None if base is None else torch.as_tensor(base)).numpy()
 
 
-@pytest.mark.parametrize("kind,prior_feature,stage", [("brnn", False, False), ("hybrid", False, False),
-                                                      ("hybrid", True, False), ("hybrid", False, True)])
-def test_casadi_model_equals_torch(left_arm, kind, prior_feature, stage):
-    model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature, linear_stage=stage),
-                        paper_scaling(left_arm), seed=3)
+@pytest.mark.parametrize("kind,prior_feature,stage,gain", [
+    ("brnn", False, False, 0.0), ("hybrid", False, False, 0.0), ("hybrid", True, False, 0.0),
+    ("hybrid", False, True, 0.0), ("hybrid", False, True, 10.0), ("hybrid", True, False, 10.0)])
+def test_casadi_model_equals_torch(left_arm, kind, prior_feature, stage, gain):
+    model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature, linear_stage=stage,
+                                    history_gain=gain), paper_scaling(left_arm), seed=3)
     with torch.no_grad():  # random weights of a useful size: the outputs span tens of N m
         for p in model.parameters():
             p.mul_(4.0)
-        model.net.head.weight.uniform_(-1.0, 1.0)  # the hybrid's head starts at zero: give it weights
+        g = torch.Generator().manual_seed(4)  # the test's own stream (build_model forks the global one)
+        model.net.head.weight.uniform_(-1.0, 1.0, generator=g)  # the hybrid's head starts at zero: give it weights
         if stage:  # a stage of random coefficients (its scale 0.5 N m)
             assert isinstance(model, HybridModel)
-            g = torch.Generator().manual_seed(4)
             model.stage_coef.copy_(0.05 * torch.randn(model.stage_coef.shape, generator=g, dtype=torch.float64))
             model.stage_scale.fill_(0.5)
     prior = model.make_prior(left_arm)

@@ -34,15 +34,17 @@ from ifl_hybrid.robot import RobotSpec
 H, L, ROWS = 8, 25, 400   # a narrow GRU keeps the generated C small: the compile dominates the test time
 
 
-def _run(tmp: Path, left_arm, prior_feature: bool = False, seed: int = 3, stage_on: Path | None = None) -> Path:
+def _run(tmp: Path, left_arm, prior_feature: bool = False, seed: int = 3, stage_on: Path | None = None,
+         gain: float = 0.0) -> Path:
     """A hybrid checkpoint (nominal prior + spring) whose random weights give residuals of up to ~10 N m;
-    ``stage_on``: a recording the linear stage is fitted on (its first ROWS rows)."""
-    model = build_model(ModelConfig("hybrid", hidden=H, prior_feature=prior_feature, linear_stage=stage_on is not None),
-                        paper_scaling(left_arm), seed=seed)
+    ``stage_on``: a recording the linear stage is fitted on (its first ROWS rows); ``gain``: model.history-gain."""
+    model = build_model(ModelConfig("hybrid", hidden=H, prior_feature=prior_feature, linear_stage=stage_on is not None,
+                                    history_gain=gain), paper_scaling(left_arm), seed=seed)
     with torch.no_grad():
         for p in model.parameters():
             p.mul_(2.0)
-        model.net.head.weight.uniform_(-0.5, 0.5)  # the hybrid's head starts at zero: give it weights
+        g = torch.Generator().manual_seed(seed)  # the test's own stream (build_model forks the global one)
+        model.net.head.weight.uniform_(-0.5, 0.5, generator=g)  # the hybrid's head starts at zero: give it weights
     if stage_on is not None:
         assert isinstance(model, HybridModel)
         traj = load_trajectory(stage_on).slice(0, ROWS)
@@ -64,6 +66,8 @@ def _real_windows(left_arm, valencia_dir, model):
     x = (np.concatenate([q, dq], -1) - s.input_low()) / s.input_range()
     if model.config.prior_feature:
         x = np.concatenate([x, s.scale_torque(prior)], -1)
+    if model.config.history_gain:  # the relative history, by hand: [x_k, g (x_k - x_centre)]
+        x = np.concatenate([x, model.config.history_gain * (x - x[:, h][:, None])], -1)
     with torch.no_grad():
         out = model.double().net(torch.as_tensor(x)).numpy()
     model.float()
@@ -84,10 +88,11 @@ def _evaluate(f, q, dq) -> np.ndarray:
     return np.asarray(f.map(N)(*args)).T
 
 
-@pytest.mark.parametrize("stage", [False, True], ids=["prior", "prior+stage"])
-def test_idm_equals_torch_on_real_windows(tmp_path, left_arm, valencia_dir, stage):
+@pytest.mark.parametrize("stage,gain", [(False, 0.0), (True, 0.0), (True, 10.0)],
+                         ids=["prior", "prior+stage", "prior+stage+history"])
+def test_idm_equals_torch_on_real_windows(tmp_path, left_arm, valencia_dir, stage, gain):
     recording = valencia_dir / "Random_ang_vel_torq.csv"
-    ckpt = load_checkpoint(_run(tmp_path, left_arm, stage_on=recording if stage else None))
+    ckpt = load_checkpoint(_run(tmp_path, left_arm, stage_on=recording if stage else None, gain=gain))
     q, dq, prior, ref = _real_windows(left_arm, valencia_dir, ckpt.model)
     f = idm_function(ckpt.model, ckpt.model.make_prior(left_arm), ckpt.data.ddq, 100.0)
     assert f.name_in() == ["q_window", "dq_window"] and f.size_in(0) == (7, L) and f.size_out(0) == (7, 1)
@@ -117,7 +122,7 @@ def test_idm_refuses_what_it_cannot_serve(tmp_path, left_arm):
 
 @pytest.mark.slow
 def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm, valencia_dir):
-    run = _run(tmp_path, left_arm)
+    run = _run(tmp_path, left_arm, gain=10.0)   # the kernel reads the relative history too (F = 28)
     out = tmp_path / "export"
     assert main(["export", str(run), "--format", "c", "--out", str(out), "--cflags=-O0"]) == 0
     sources = [f"{C_NAME}.c", f"{C_NAME}.h", f"{C_NAME}_jac.c", f"{C_NAME}_jac.h", f"{KERNEL_NAME}.c"]
@@ -163,7 +168,7 @@ def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm
 
 def test_onnx_residual_equals_torch(tmp_path, left_arm, valencia_dir):
     ort = pytest.importorskip("onnxruntime")
-    run = _run(tmp_path, left_arm, prior_feature=True)
+    run = _run(tmp_path, left_arm, prior_feature=True, gain=10.0)
     out = tmp_path / "onnx"
     assert main(["export", str(run), "--format", "onnx", "--out", str(out)]) == 0
     ckpt = load_checkpoint(run)

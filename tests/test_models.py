@@ -96,6 +96,44 @@ def test_hybrid_is_prior_plus_residual(left_arm):
         model.encode(make_windows([PreparedTrajectory("p", q, dq, tau, 100.0)]))
 
 
+@pytest.mark.parametrize("kind,prior_feature", [("hybrid", False), ("hybrid", True), ("brnn", False)])
+def test_relative_history_inputs_are_the_windows_change_from_their_centre(left_arm, kind, prior_feature):
+    """model.history-gain g: each step reads [x_k, g (x_k - x_c)]; the batches the trainer gathers, the whole
+    windows' ``window_features`` and a hand computation from the scaled rows agree, and the network sees them."""
+    from ifl_hybrid.models import window_features
+
+    s, g, L = paper_scaling(left_arm), 10.0, 25
+    model = build_model(ModelConfig(kind, prior_feature=prior_feature, history_gain=g), s, seed=0)
+    F = (3 if prior_feature else 2) * 7
+    if kind == "brnn":     # the pure BRNN keeps the paper's inputs whatever the gain
+        assert model.config.network_history_gain == 0 and model.net.n_features == F
+        return
+    assert model.net.n_features == 2 * F
+    rng = np.random.default_rng(1)
+    T = 70
+    q, dq = rng.uniform(-0.5, 0.5, (T, 7)), rng.uniform(-1, 1, (T, 7))
+    prior = rng.uniform(-10, 10, (T, 7)) if kind == "hybrid" else None
+    ws = make_windows([PreparedTrajectory("p", q, dq, q * 0, 100.0, prior)], L)
+    enc = model.encode(ws)
+    assert enc.rows.shape == (T, F + 1)                   # the rows stay per sample: F doubles per window
+    xd, _ = enc.gather(torch.arange(len(ws)))
+    assert xd.shape == (2, L // 2 + 1, len(ws), 2 * F + 1) and torch.all(xd[..., -1] == 1)
+    rows = enc.rows[:, :-1].double().numpy()
+    wins = rows[ws.centres[:, None] + np.arange(-(L // 2), L // 2 + 1)[None, :]]          # (N, L, F)
+    by_hand = np.concatenate([wins, g * (wins - wins[:, L // 2 : L // 2 + 1])], -1)
+    full = window_features(torch.as_tensor(wins), g).numpy()
+    np.testing.assert_allclose(full, by_hand, rtol=0, atol=1e-12)
+    for d, offs in enumerate(model.net.direction_offsets().tolist()):
+        for k, o in enumerate(offs):
+            np.testing.assert_allclose(xd[d, k, :, :-1].double().numpy(), by_hand[:, L // 2 + o], rtol=1e-6, atol=1e-5)
+    assert np.abs(by_hand[..., F:]).max() > 1.0         # the change, at the network's scale
+    with torch.no_grad():                                 # the network reads them: whole windows == gathered
+        np.testing.assert_allclose(model.net(torch.as_tensor(full, dtype=torch.float32)).numpy(),
+                                   model(xd).numpy(), rtol=1e-5, atol=1e-6)
+    with pytest.raises(ConfigError, match=r"model\.history-gain"):
+        ModelConfig("hybrid", history_gain=-1.0)
+
+
 def test_model_config_errors(left_arm):
     with pytest.raises(ConfigError, match="unknown model kind"):
         ModelConfig("lstm")

@@ -10,7 +10,8 @@ Every model here has one interface, a Function of one window of desired states:
 - the BRNN (models/brnn.py) reads the features X (F, L) built here once (for every form of the
   network: ``model_function``'s ``network``, MX expressions by default, or the compiled kernel of
   control/gru_kernel.py, which takes the same X); as MX expressions built from the torch weights
-  (``BRNN.gru_state_dicts``): inputs min-max scaled as in training, GRU "forward"
+  (``BRNN.gru_state_dicts``): inputs min-max scaled as in training (with ``model.history-gain`` their
+  scaled change from the centre column appended, as ``models.window_features``), GRU "forward"
   over columns 0..h, GRU "backward" over columns L-1..h, torch.nn.GRU's equations
   (gates r, z, n), the linear head on [h_fwd; h_bwd], then the model's decode
   (``tau_max`` un-scaling for ``brnn``, ``prior + stage + scale * out`` for ``hybrid``, the
@@ -231,6 +232,9 @@ def model_function(model: BRNNModel, prior: TorqueModel | None = None, rate_hz: 
             P = ca.horzcat(*[p[k] for k in range(L)])
             X = ca.vertcat(X, (P + ca.repmat(tau_max, 1, L)) / ca.repmat(2 * tau_max, 1, L))
         tau_p = p[h]
+    if cfg.network_history_gain:  # the network's relative history (models/hybrid.py window_features)
+        X = ca.vertcat(X, cfg.network_history_gain * (X - ca.repmat(X[:, h], 1, L)))
+    if model.kind == "hybrid":
         assert isinstance(model, HybridModel)
         residual = stage_expr(model, q, dq, tau_p) + network(model.net, X) * ca.DM(model.residual_scale())
     else:

@@ -197,8 +197,10 @@ def residual_module(model: BRNNModel) -> Any:
     import torch
     from torch import nn
 
+    from ifl_hybrid.models import window_features
+
     net, s, hybrid = model.net, model.scaling, model.kind == "hybrid"
-    h = net.half_window
+    h, gain = net.half_window, model.config.network_history_gain
 
     class Residual(nn.Module):
         low: torch.Tensor
@@ -222,6 +224,7 @@ def residual_module(model: BRNNModel) -> Any:
             x = (torch.cat([q, dq], -1) - self.low) / self.span
             if prior:
                 x = torch.cat([x, (prior[0] + self.tau_max) / (2 * self.tau_max)], -1)
+            x = window_features(x, gain)
             _, h_f = self.fwd(x[:, : h + 1])
             _, h_b = self.bwd(torch.flip(x[:, h:], [1]))
             out = self.head(torch.cat([h_f[0], h_b[0]], 1))

@@ -9,6 +9,7 @@ from ifl_hybrid.models.hybrid import (
     ModelConfig,
     Prediction,
     build_model,
+    window_features,
 )
 from ifl_hybrid.models.scaling import MinMaxScaling, paper_scaling
 
@@ -25,4 +26,5 @@ __all__ = [
     "Prediction",
     "build_model",
     "paper_scaling",
+    "window_features",
 ]

@@ -13,7 +13,9 @@
   stage leaves on the training data (``residual_scale``); without it the fixed
   ``r_max`` of ``MinMaxScaling.residual_max`` (see models/scaling.py). The head starts at
   zero, so an untrained hybrid is exactly its base (prior and stage). With ``prior_feature`` the
-  prior torque at every window sample, min-max scaled, is an extra input (F = 3n).
+  prior torque at every window sample, min-max scaled, is an extra input (F = 3n). With
+  ``history_gain`` g each step also reads g (x_k - x_c), its inputs' change from the window's centre
+  sample (F doubles; ``window_features``): the window's shape at the network's scale.
   Which prior is the model's ``PriorConfig`` (prior/choice.py: nominal, nominal-no-accel,
   identified, identified-rbd; an identified one carries its fitted parameters).
 
@@ -25,7 +27,7 @@ output back to N m.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -49,7 +51,7 @@ from ifl_hybrid.robot import Arm
 from ifl_hybrid.torque_model import TorqueModel
 
 __all__ = ["MODEL_KINDS", "BRNNModel", "EncodedWindows", "HybridModel", "ModelConfig", "Prediction",
-           "QuasiStaticPrior", "build_model"]
+           "QuasiStaticPrior", "build_model", "window_features"]
 
 MODEL_KINDS = ("brnn", "hybrid")
 
@@ -66,6 +68,12 @@ class ModelConfig:
     prior_feature: bool = False
     residual_fraction: float = 0.2
     linear_stage: bool = False
+    history_gain: float = 0.0
+    """The hybrid network's relative history: beside each sample's scaled inputs x_k, ``history_gain *
+    (x_k - x_c)``, their change from the window's centre sample (0: off, the paper's inputs; the pure
+    BRNN always keeps the paper's, like the linear stage it ignores it). Min-max scaled over the whole
+    range, a sample-to-sample change of dq is under 1 % of its input; this brings the window's shape to
+    the network's scale (``window_features``)."""
 
     def __post_init__(self) -> None:
         if self.kind not in MODEL_KINDS:
@@ -79,10 +87,22 @@ class ModelConfig:
         r = self.residual_fraction
         if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r <= 10:
             raise ConfigError(f"model.residual-fraction must be in (0, 10], got {r!r}")
+        g = self.history_gain
+        if isinstance(g, bool) or not isinstance(g, int | float) or not 0 <= g <= 1e4:
+            raise ConfigError(f"model.history-gain must be a number in [0, 1e4] (0: off), got {g!r}")
+
+    def n_sample_features(self, n_joints: int) -> int:
+        """Scaled inputs per sample: q, dq (and the prior torque with ``prior_feature``) for each joint."""
+        return (3 if self.prior_feature else 2) * n_joints
+
+    @property
+    def network_history_gain(self) -> float:
+        """The relative history's gain the network uses: ``history_gain`` for the hybrid, 0 for the pure BRNN."""
+        return float(self.history_gain) if self.kind == "hybrid" else 0.0
 
     def n_features(self, n_joints: int) -> int:
-        """Inputs per sample: q, dq (and the prior torque with ``prior_feature``) for each joint."""
-        return (3 if self.prior_feature else 2) * n_joints
+        """The network's inputs per step: the sample's, and with a history gain their change from the centre."""
+        return self.n_sample_features(n_joints) * (2 if self.network_history_gain else 1)
 
     def to_dict(self) -> dict[str, Any]:
         """The table as a plain dict."""
@@ -94,6 +114,16 @@ class ModelConfig:
         from ifl_hybrid.data.windows import checked_keys
 
         return cls(**checked_keys(cls, d, "model"))
+
+
+def window_features(x: torch.Tensor, history_gain: float) -> torch.Tensor:
+    """The network's features of whole windows: scaled inputs x (..., L, F) -> (..., L, F) as they are, or
+    with ``history_gain`` (..., L, 2 F): [x_k, history_gain (x_k - x_c)], x_c the centre sample (L // 2).
+    What ``EncodedWindows.gather`` gives per direction; the CasADi model builds the same (control/)."""
+    if not history_gain:
+        return x
+    c = x.shape[-2] // 2
+    return torch.cat([x, history_gain * (x - x[..., c : c + 1, :])], -1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,6 +139,7 @@ class EncodedWindows:
         centres: centre row of each window, shape (N,), int64.
         offsets: row offsets read by each GRU direction at each step, shape (2, h + 1), int64.
         prior: the analytic prior alone at every row, shape (R, n), N m, or None (the pure model).
+        history_gain: the model's ``history_gain`` (``gather`` appends the scaled change from the centre).
     """
 
     rows: torch.Tensor
@@ -118,6 +149,7 @@ class EncodedWindows:
     centres: torch.Tensor
     offsets: torch.Tensor
     prior: torch.Tensor | None = None
+    history_gain: float = 0.0
 
     def __len__(self) -> int:
         return int(self.centres.shape[0])
@@ -132,14 +164,19 @@ class EncodedWindows:
         dev = torch.device(device)
         if self.rows.device == dev:
             return self
-        moved = [None if a is None else a.to(dev) for a in (
-            self.rows, self.target, self.base, self.tau, self.centres, self.offsets, self.prior)]
-        return EncodedWindows(*moved)  # type: ignore[arg-type]
+        moved: dict[str, Any] = {k: None if (a := getattr(self, k)) is None else a.to(dev)
+                                 for k in ("rows", "target", "base", "tau", "centres", "offsets", "prior")}
+        return replace(self, **moved)
 
     def gather(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Windows ``index`` (b,) -> direction-stacked inputs (2, h + 1, b, F + 1) and centre rows (b,)."""
+        """Windows ``index`` (b,) -> direction-stacked inputs (2, h + 1, b, F + 1) and centre rows (b,);
+        F the network's features (``window_features``), the last column ones."""
         c = self.centres[index]
-        return self.rows[c[None, None, :] + self.offsets[:, :, None]], c
+        xd = self.rows[c[None, None, :] + self.offsets[:, :, None]]
+        if not self.history_gain:
+            return xd, c
+        x = xd[..., :-1]
+        return torch.cat([x, self.history_gain * (x - self.rows[c][:, :-1]), xd[..., -1:]], -1), c
 
 
 class Prediction(NamedTuple):
@@ -208,7 +245,8 @@ class BRNNModel(nn.Module):
         base = self._base(ws)
         return EncodedWindows(t(rows), t(self._target(ws, base)), None if base is None else t(base), t(ws.tau),
                               torch.as_tensor(ws.centres, dtype=torch.int64, device=dev),
-                              self.net.direction_offsets().to(dev), None if ws.prior is None else t(ws.prior))
+                              self.net.direction_offsets().to(dev), None if ws.prior is None else t(ws.prior),
+                              self.config.network_history_gain)
 
     # ------------------------------------------------------------------ model
     def forward(self, xd: torch.Tensor) -> torch.Tensor:

@@ -37,7 +37,7 @@ from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.training import evaluate, prior_report
 
-BASE = {"prior": {"kind": "identified-rbd"}, "model": {"kind": "hybrid", "linear_stage": True},
+BASE = {"prior": {"kind": "identified-rbd"}, "model": {"kind": "hybrid", "linear_stage": True, "history_gain": 0.0},
         "data": {"validation": "files"}, "train": {"epochs": 60, "patience": 8, "lr": 1e-3}}
 VARIANTS: dict[str, dict[str, Any]] = {
     "prior-only": {"model": {"linear_stage": False}, "train": {"epochs": 0}},
@@ -47,6 +47,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "stage+net huber lr1e-3": {"train": {"loss": "huber"}},
     "stage+net mse lr3e-3": {"train": {"lr": 3e-3}},
     "stage+net mse lr3e-3 h32": {"train": {"lr": 3e-3}, "model": {"hidden": 32}},
+    "stage+net history 10": {"model": {"history_gain": 10.0}},
+    "stage+net history 30": {"model": {"history_gain": 30.0}},
 }
 
 
