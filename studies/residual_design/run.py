@@ -54,6 +54,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 TRAIN_DEFAULTS_VARIANT = "train-defaults"
 """What ``ifl-hybrid train --data FILES`` runs with no other flag (config.RUN_DEFAULTS + TRAIN_DEFAULTS)."""
+DEFAULTS_VARIANTS: dict[str, dict[str, Any]] = {
+    f"train-defaults{h}{s}": {**({"model": {"history_gain": 0.0}} if h else {}),
+                              **({"train": {"seed": k}} if k else {})}
+    for h in ("", " no-history") for k, s in ((0, ""), (1, " seed1"), (2, " seed2")) if h or k}
+"""The defaults with one change (the network's relative history off, another seed: other initial weights,
+other validation files, so compare history on and off at the same seed), on top of TRAIN_DEFAULTS."""
 
 
 def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
@@ -61,10 +67,10 @@ def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
 
 
 def variant_tables(name: str) -> dict[str, Any]:
-    if name == TRAIN_DEFAULTS_VARIANT:
+    if name == TRAIN_DEFAULTS_VARIANT or name in DEFAULTS_VARIANTS:
         from ifl_hybrid.learn_commands import TRAIN_DEFAULTS
 
-        return json.loads(json.dumps(TRAIN_DEFAULTS))
+        return merge(json.loads(json.dumps(TRAIN_DEFAULTS)), DEFAULTS_VARIANTS.get(name, {}))
     return merge(BASE, VARIANTS[name])
 
 
@@ -116,7 +122,7 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sets", default="valencia")
     p.add_argument("--variants", default=",".join(VARIANTS), help=f"of {', '.join(VARIANTS)}, "
-                   f"{TRAIN_DEFAULTS_VARIANT}")
+                   f"{TRAIN_DEFAULTS_VARIANT}, {', '.join(DEFAULTS_VARIANTS)}")
     p.add_argument("--random-heldout", action="store_true", help="Valencia: also train without Random, test on it")
     p.add_argument("--cv", action="store_true", help="also leave-files-out CV on the training files' folds")
     p.add_argument("--federated", type=int, default=0, metavar="ROUNDS",
