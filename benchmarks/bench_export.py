@@ -46,7 +46,7 @@ from ifl_hybrid.control.c_build import compile_c
 from ifl_hybrid.control.export import C_NAME, IDM_CFLAGS, JAC_CFLAGS, export_c, export_onnx, generate_c, idm_function
 from ifl_hybrid.control.gru_kernel import KERNEL_CFLAGS, KERNEL_NAME
 from ifl_hybrid.data.windows import DataConfig
-from ifl_hybrid.models import HybridModel, ModelConfig, build_model, paper_scaling
+from ifl_hybrid.models import HybridModel, ModelConfig, build_model, paper_scaling, window_features
 from ifl_hybrid.robot import RobotSpec, load_arm
 
 C_LOOP = r"""
@@ -271,7 +271,7 @@ def main() -> None:
     r_max = torch.as_tensor(s.residual_max(), dtype=torch.float32)
 
     def torch_call() -> np.ndarray:
-        x = torch.as_tensor(s.scale_inputs(Q, DQ)[None])
+        x = window_features(torch.as_tensor(s.scale_inputs(Q, DQ)[None]), model.config.network_history_gain)
         with torch.no_grad():
             o = model.net(x)[0] * r_max
         return prior.torque(Q[h:h + 1], DQ[h:h + 1], ddq)[0] + o.double().numpy()
