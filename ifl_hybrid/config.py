@@ -192,6 +192,10 @@ class RunConfig:
             raise ConfigError(f"{where}: a [federation] table, but this is not a federated run")
         built = {t: _build(t, tables.get(t, {}), where) for t in TABLES if t != "federation"}
         fed = _build("federation", tables.get("federation", {}), where) if federated else None
+        if federated and built["train"].prox_mu:
+            raise ConfigError(f"{where}: [train] prox-mu = {built['train'].prox_mu:g} in a federated run: FedProx's mu "
+                              f"is the federation's (federation.mu, --mu, with strategy fedprox); the server sets "
+                              f"each client's from it")
         return cls(**built, federation=fed)
 
 

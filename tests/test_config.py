@@ -116,6 +116,16 @@ def test_every_table_reaches_the_client_and_the_checkpoint(tmp_path):
         LocalTask.from_dict({**asdict(coord.base_task()), "epochs": 3})
 
 
+def test_train_prox_mu_in_a_federated_run_is_refused_naming_federation_mu():
+    """[train] prox-mu in a federated run used to be accepted and replaced by 0.0 (the server sets each
+    client's mu from federation.mu): now a clear error; the federation's mu reaches the client."""
+    with pytest.raises(ConfigError, match=r"run\.toml: \[train\] prox-mu = 0\.5 in a federated run.*federation\.mu"):
+        RunConfig.from_mapping({"train": {"prox-mu": 0.5}}, "run.toml", federated=True)
+    assert RunConfig.from_mapping({"train": {"prox-mu": 0.5}}, "run.toml").train.prox_mu == 0.5   # centralised: kept
+    cfg = RunConfig.from_mapping({"federation": {"strategy": "fedprox", "mu": 0.5}}, "run.toml", federated=True)
+    assert cfg.federation is not None and cfg.federation.mu == 0.5
+
+
 def test_flat_keys_still_read_with_a_deprecation_naming_the_table():
     with pytest.warns(ConfigKeyDeprecated, match=r"'local-epochs' is deprecated; write it in the \[train\] table"):
         cfg = RunConfig.from_mapping({"local-epochs": 4, "rate": 50.0, "data-dir": "x", "out": "r"}, "old.toml",

@@ -67,6 +67,22 @@ def _write(folder: Path, text: str) -> Path:
     return folder
 
 
+def test_variant_labels_come_from_the_config_it_runs(tmp_path):
+    """A variant's model and pool written as dotted keys or tables (the documented forms) label its results
+    as what it trains: before, only the flat keys were read ("model.kind" = "brnn" was labelled hybrid/all,
+    and a [defaults.model] table labelled "{'kind': 'brnn'}")."""
+    text = '[dataset]\nkind = "sim"\n[profiles.quick]\nseeds = 1\n[defaults]\nhidden = 4\n'
+    dotted = text + ('[[variants]]\nname = "dotted"\nmethod = "fedavg"\n'
+                     '"model.kind" = "brnn"\n"federation.pool" = "n70"\n')
+    s = load_study(_write(tmp_path / "d", dotted))
+    v = s.variant("dotted")
+    assert (v.model, v.pool) == ("brnn", "n70") and v.config.model.kind == "brnn"
+    table = text.replace("[defaults]\n", "[defaults.model]\nkind = \"brnn\"\n[defaults]\n", 1)
+    t = load_study(_write(tmp_path / "t", table + '[[variants]]\nname = "tabled"\nmethod = "fedavg"\n'))
+    assert t.variant("tabled").model == "brnn" and t.variant("tabled").pool == "all"
+    assert load_study(_write(tmp_path / "s", STUDY)).variant("o70/fedavg/hybrid").pool == "o70"   # flat keys too
+
+
 def test_variants_resolve_with_precedence_and_bad_keys_are_named(tmp_path):
     s = load_study(_write(tmp_path / "s", STUDY), "quick")
     assert [v.name for v in s.variants] == ["o70/centralised/hybrid", "o70/fedavg/hybrid", "o70/fedcubenq/hybrid",

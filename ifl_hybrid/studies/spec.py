@@ -35,13 +35,17 @@ or ``tracking`` (``models``: the variants whose models drive the tracking loop).
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.strategies import STRATEGIES
+
+if TYPE_CHECKING:
+    from ifl_hybrid.config import RunConfig
 
 PROFILES = ("quick", "paper")
 """The profiles every study has; a study may define more (``data-profile`` names their dataset)."""
@@ -62,15 +66,26 @@ class Variant:
     method: str
     settings: dict[str, Any] = field(default_factory=dict)
 
+    @functools.cached_property
+    def config(self) -> RunConfig:
+        """The run config the variant's settings build (short keys, dotted keys or tables, over the run
+        defaults): what its runs train, so what its results are labelled with."""
+        from ifl_hybrid.config import RunConfig
+
+        own = {k: v for k, v in self.settings.items() if k not in STUDY_KEYS}
+        return RunConfig.from_mapping(own, f"variant {self.name!r}", federated=True, legacy="accept")
+
     @property
     def model(self) -> str:
-        """The variant's model kind (default hybrid)."""
-        return str(self.settings.get("model", "hybrid"))
+        """The variant's model kind, as its run config builds it (``model``, ``model.kind`` or ``[model]``)."""
+        return self.config.model.kind
 
     @property
     def pool(self) -> str:
-        """The variant's client pool (default all)."""
-        return str(self.settings.get("pool", "all"))
+        """The variant's client pool, as its run config builds it (``pool``, ``federation.pool``, ...)."""
+        fed = self.config.federation
+        assert fed is not None
+        return fed.pool
 
     @property
     def federated(self) -> bool:
