@@ -91,18 +91,15 @@ class ModelConfig:
         if isinstance(g, bool) or not isinstance(g, int | float) or not 0 <= g <= 1e4:
             raise ConfigError(f"model.history-gain must be a number in [0, 1e4] (0: off), got {g!r}")
 
-    def n_sample_features(self, n_joints: int) -> int:
-        """Scaled inputs per sample: q, dq (and the prior torque with ``prior_feature``) for each joint."""
-        return (3 if self.prior_feature else 2) * n_joints
-
     @property
     def network_history_gain(self) -> float:
         """The relative history's gain the network uses: ``history_gain`` for the hybrid, 0 for the pure BRNN."""
         return float(self.history_gain) if self.kind == "hybrid" else 0.0
 
     def n_features(self, n_joints: int) -> int:
-        """The network's inputs per step: the sample's, and with a history gain their change from the centre."""
-        return self.n_sample_features(n_joints) * (2 if self.network_history_gain else 1)
+        """The network's inputs per step: q, dq (and the prior torque with ``prior_feature``) for each joint,
+        and with a history gain their change from the centre (twice as many)."""
+        return (3 if self.prior_feature else 2) * n_joints * (2 if self.network_history_gain else 1)
 
     def to_dict(self) -> dict[str, Any]:
         """The table as a plain dict."""
@@ -123,7 +120,12 @@ def window_features(x: torch.Tensor, history_gain: float) -> torch.Tensor:
     if not history_gain:
         return x
     c = x.shape[-2] // 2
-    return torch.cat([x, history_gain * (x - x[..., c : c + 1, :])], -1)
+    return with_history(x, x[..., c : c + 1, :], history_gain)
+
+
+def with_history(x: torch.Tensor, centre: torch.Tensor, history_gain: float) -> torch.Tensor:
+    """[x, history_gain (x - centre)] along the last axis; ``centre`` broadcasts against x (..., F)."""
+    return torch.cat([x, history_gain * (x - centre)], -1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,8 +177,7 @@ class EncodedWindows:
         xd = self.rows[c[None, None, :] + self.offsets[:, :, None]]
         if not self.history_gain:
             return xd, c
-        x = xd[..., :-1]
-        return torch.cat([x, self.history_gain * (x - self.rows[c][:, :-1]), xd[..., -1:]], -1), c
+        return torch.cat([with_history(xd[..., :-1], self.rows[c][:, :-1], self.history_gain), xd[..., -1:]], -1), c
 
 
 class Prediction(NamedTuple):

@@ -97,10 +97,7 @@ class _Problem:
     def objectives(self, deltas: np.ndarray) -> np.ndarray:
         """``solve_at``'s objective at every offset of ``deltas`` (D,), shape (D,): one batched solve
         (the offset grid of every fit, weighting pass and CV fold: most of the solver's calls)."""
-        D, L = len(deltas), self.L
-        T = np.zeros((D, L + len(self.d.nodes), L + 1))
-        T[:, :L, :L] = np.eye(L)
-        T[:, L:, L] = np.stack([self.d.interpolation(float(d))[0] for d in deltas])
+        T = np.stack([self.transform(float(d)) for d in deltas])
         Tt = T.transpose(0, 2, 1)
         Gr, hr = Tt @ self.G @ T, Tt @ self.h
         s = self.scale

@@ -27,7 +27,7 @@ from typing import Any
 from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.provenance import run_metadata
-from ifl_hybrid.studies.spec import STUDY_KEYS, Study, Variant
+from ifl_hybrid.studies.spec import STUDY_KEYS, Study, Variant, study_config
 from ifl_hybrid.tracking import TrackedRun, report_metrics, start_run
 
 RESULT_FILE = "result.json"
@@ -149,13 +149,6 @@ def train_centralised(settings: dict[str, Any], central_epochs: int, tracked: Tr
               "passes_per_sample": float(epochs), "rounds": 1.0}  # one silo, one "round" of all its epochs
     return {"test": report, "prior_test": prior_test | {"name": prior.name},
             "train_windows": n, "window_passes": res.window_passes, "seconds": res.seconds, "regime": regime}
-
-
-def study_config(settings: dict[str, Any], where: str):
-    """A variant's run settings (its short keys, dotted keys or tables) as a federated RunConfig."""
-    from ifl_hybrid.config import RunConfig
-
-    return RunConfig.from_mapping(settings, where, federated=True, legacy="accept")
 
 
 def track_models(study: Study, variant: Variant, seed: int) -> dict[str, Any]:

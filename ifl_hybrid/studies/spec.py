@@ -58,6 +58,13 @@ STUDY_KEYS = {"central_epochs", "method", "models", "motion", "workspace", "dura
 """Keys a variant may hold besides the run config's (``config.nest``: short names, dotted keys, tables)."""
 
 
+def study_config(settings: dict[str, Any], where: str) -> RunConfig:
+    """A variant's run settings (its short keys, dotted keys or tables) as a federated RunConfig."""
+    from ifl_hybrid.config import RunConfig
+
+    return RunConfig.from_mapping(settings, where, federated=True, legacy="accept")
+
+
 @dataclass(frozen=True)
 class Variant:
     """One configuration of a study, run once per seed. ``settings``: keys with underscores."""
@@ -70,10 +77,8 @@ class Variant:
     def config(self) -> RunConfig:
         """The run config the variant's settings build (short keys, dotted keys or tables, over the run
         defaults): what its runs train, so what its results are labelled with."""
-        from ifl_hybrid.config import RunConfig
-
-        own = {k: v for k, v in self.settings.items() if k not in STUDY_KEYS}
-        return RunConfig.from_mapping(own, f"variant {self.name!r}", federated=True, legacy="accept")
+        return study_config({k: v for k, v in self.settings.items() if k not in STUDY_KEYS},
+                            f"variant {self.name!r}")
 
     @property
     def model(self) -> str:
