@@ -188,3 +188,67 @@ def test_bad_options_are_named(left_arm, valencia_training):
     p = solve_identification([stats], left_arm)
     with pytest.raises(UnknownJointError, match="nominal_rigid names joint 'x9'"):
         IdentifiedPrior(left_arm, p.viscous, p.coulomb, p.bias, p.spring, nominal_rigid=("x9",))
+
+
+# ----------------------------------------------------------------------------- the robust fit (Huber by IRLS)
+
+
+def test_weighted_statistics_equal_the_weighted_rows(left_arm, plant):
+    # An independent computation: the weighted normal equations stacked by hand from the design rows;
+    # and weights of one give the unweighted statistics exactly (the same products).
+    rng = np.random.default_rng(21)
+    q, dq, ddq = sines(left_arm, 300, seed=22)
+    tau = RigidBodyPrior(plant).torque(q, dq, ddq) + rng.normal(size=q.shape) * NOISE
+    traj = traj_of(left_arm, q, dq, ddq, tau)
+    design = identification_design(left_arm, "identified-rbd", spring=True)
+    A, b = design.design_matrix(q, dq, ddq), design.target(q, dq, ddq, tau)
+    W = rng.uniform(0, 1, size=b.shape)
+    stats = identification_statistics(left_arm, [traj], "identified-rbd", weights=lambda q, dq, ddq, tau: W)
+    np.testing.assert_allclose(stats.gram, np.einsum("tjp,tj,tjq->jpq", A, W, A), rtol=1e-12,
+                               atol=1e-12 * np.abs(stats.gram).max())
+    np.testing.assert_allclose(stats.moment, np.einsum("tjp,tj,tj->jp", A, W, b), rtol=1e-12,
+                               atol=1e-12 * np.abs(stats.moment).max())
+    np.testing.assert_allclose(stats.energy, np.einsum("tj,tj,tj->j", b, W, b), rtol=1e-12)
+    plain = identification_statistics(left_arm, [traj], "identified-rbd")
+    ones = identification_statistics(left_arm, [traj], "identified-rbd", weights=lambda q, dq, ddq, tau: 1 + 0 * tau)
+    for a, c in zip(plain.to_arrays().values(), ones.to_arrays().values(), strict=True):
+        np.testing.assert_array_equal(a, c)
+    with pytest.raises(ConfigError, match="row weights"):
+        identification_statistics(left_arm, [traj], "identified-rbd", weights=lambda q, dq, ddq, tau: -W)
+
+
+def test_huber_passes_resist_torque_spikes(left_arm, plant):
+    # 3 % of the samples carry a contact-like spike (8-20 N m on s0, e0, e1); the least-squares fit is
+    # pulled towards them, Huber's loss much less: scored against the spike-free truth on other states.
+    rng = np.random.default_rng(31)
+    q, dq, ddq = sines(left_arm, 2000, seed=32)
+    truth = nominal_torque(plant, q, dq, ddq)
+    tau = truth + rng.normal(size=q.shape) * NOISE * 0.1
+    spikes = rng.choice(len(q), size=60, replace=False)
+    for j in (0, 2, 3):
+        tau[spikes, j] += rng.choice([-1, 1], size=60) * rng.uniform(8, 20, size=60)
+    traj = traj_of(left_arm, q, dq, ddq, tau)
+    qt, dqt, ddqt = sines(left_arm, 500, seed=33)
+    clean = nominal_torque(plant, qt, dqt, ddqt)
+    errors = {}
+    for passes in (0, 3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fit = fit_identified_prior(left_arm, [traj], "identified-rbd", huber_passes=passes)
+        errors[passes] = float(np.mean(np.abs(fit.torque(qt, dqt, ddqt) - clean)))
+        assert fit.fit_info.get("huber_passes", 0) == passes
+    assert set(fit.fit_info["huber_delta_Nm"]) == set(left_arm.short_joint_names)
+    # measured: 0.092 -> 0.011 N m (8x)
+    assert errors[3] < 0.4 * errors[0], errors
+    rebuilt = IdentifiedPrior.from_dict(left_arm, json.loads(json.dumps(fit.to_dict())))
+    np.testing.assert_array_equal(rebuilt.torque(qt, dqt, ddqt), fit.torque(qt, dqt, ddqt))
+
+
+def test_huber_passes_are_checked(left_arm):
+    from ifl_hybrid.prior.choice import PriorConfig
+
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ConfigError, match=r"prior\.huber-passes"):
+            PriorConfig("identified-rbd", huber_passes=bad)  # type: ignore[arg-type]
+    assert PriorConfig("identified-rbd", huber_passes=3).fit_options["huber_passes"] == 3
+    assert "huber_passes" not in PriorConfig("identified-rbd", huber_passes=3).solve_options

@@ -4,7 +4,8 @@
 - ``query.identify`` (round 0 of an identified prior): the least-squares statistics of the
   client's data (ArrayRecords ``stats.0``, ``stats.1``, ...: A^T A, A^T b, b^T b, one in all or,
   when the fit chooses on leave-one-file-out folds, one per file; ConfigRecord ``identify``: the
-  JSON list of their meta), never the data themselves;
+  JSON list of their meta), never the data themselves; when the task carries a fit (a robust pass of
+  ``prior.huber-passes``), the same statistics with every sample reweighted around that fit;
 - ``query.stage`` (round 0 of a hybrid's linear stage, after the prior's): the stage's statistics of
   the client's training windows (ArrayRecord ``stage``: Phi^T Phi, Phi^T r, r^T r, count; see
   models/linear_stage.py);

@@ -192,10 +192,12 @@ def client_split(task: LocalTask, spec: ClientSpec) -> Split:
 def client_statistics(task: LocalTask, spec: ClientSpec) -> list:
     """The identification statistics of this client's pieces (its whole data, ddq by the run's estimator at
     the files' own rate): what it sends in round 0 of an identified prior. One set of statistics in all,
-    or, when the fit chooses on leave-one-file-out folds (``prior.needs_folds``), one per piece."""
+    or, when the fit chooses on leave-one-file-out folds (``prior.needs_folds``), one per piece. A task
+    carrying a fit (a robust pass, ``prior.huber-passes``): the statistics reweighted around that fit."""
     from ifl_hybrid.data import load_trajectory
     from ifl_hybrid.data.windows import with_ddq
-    from ifl_hybrid.prior import identification_statistics
+    from ifl_hybrid.prior import IdentifiedPrior, identification_statistics
+    from ifl_hybrid.prior.identified import huber_weights
 
     robot, data, prior, _, _ = task.configs()
     arm = load_arm_cached(robot)
@@ -207,7 +209,13 @@ def client_statistics(task: LocalTask, spec: ClientSpec) -> list:
                 trajs.append(whole.cut(p.parts)[p.index] if p.parts > 1 else whole)
     spring = uses_spring(arm, prior)
     groups = [[t] for t in trajs] if prior.needs_folds else [trajs]
-    return [identification_statistics(arm, g, prior.kind, spring=spring) for g in groups]
+    weights = None
+    if task.prior_fit is not None:
+        if not prior.huber_passes:
+            raise ConfigError(f"{spec.name}: asked for identification statistics around a fitted prior, but the "
+                              "run's prior has no robust passes (prior.huber-passes = 0)")
+        weights = huber_weights(IdentifiedPrior.from_dict(arm, task.prior_fit))
+    return [identification_statistics(arm, g, prior.kind, spring=spring, weights=weights) for g in groups]
 
 
 def client_stage_statistics(task: LocalTask, spec: ClientSpec):

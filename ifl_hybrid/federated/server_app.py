@@ -20,7 +20,8 @@ is the round's ``global_val_mae`` (metrics.csv).
 With an identified prior, round 0 (``identify_prior``) asks every client once for the
 least-squares statistics of its data and solves the summed problem on the server (with the
 ``[prior]`` table's ``weighting``, ``ridge-cv`` and ``guard``; the last two need one set of
-statistics per file, the folds, which the clients then send).
+statistics per file, the folds, which the clients then send); ``huber-passes`` asks again once per
+robust pass, the task carrying the current fit.
 
 ``app`` (for ``flwr run .``) reads the run config (``[tool.flwr.app.config]``: the tables of
 ``config.RunConfig``, which Flower passes as dotted keys, plus ``resume = true``); ``make_server_app(cfg)``
@@ -33,7 +34,7 @@ import json
 import re
 import time
 from collections.abc import Iterable
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from logging import INFO
 from typing import Any
 
@@ -221,12 +222,12 @@ class IflStrategy(FedAvg):
 
 
 def query_all(grid: Grid, coord: Coordinator, nodes: list[int], message_type: str, what: str, who: str,
-              names: dict[int, str] | None = None) -> list[Message]:
-    """Send the run's query task to every node and return the replies (waiting at least
+              names: dict[int, str] | None = None, task: LocalTask | None = None) -> list[Message]:
+    """Send the run's query task (or ``task``) to every node and return the replies (waiting at least
     ``START_UP_TIMEOUT_S``); FederatedRunError naming ``what`` failed unless every node answered without
     error (``names``: node id -> client, for the message)."""
-    task = ConfigRecord({TASK_KEY: json.dumps(asdict(coord.query_task()))})
-    msgs = [Message(RecordDict({"config": task}), message_type=message_type, dst_node_id=n) for n in nodes]
+    record = ConfigRecord({TASK_KEY: json.dumps(asdict(task if task is not None else coord.query_task()))})
+    msgs = [Message(RecordDict({"config": record}), message_type=message_type, dst_node_id=n) for n in nodes]
     replies = list(grid.send_and_receive(msgs, timeout=max(coord.fed.round_timeout, START_UP_TIMEOUT_S)))
     bad = _errors(replies, names)
     if bad or len(replies) != len(nodes):
@@ -260,24 +261,38 @@ def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
 
 def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     """Round 0 of an identified prior: every client sends the least-squares statistics of its data
-    once (``query.identify``); the server sums them, solves, and the prior is fixed for the run."""
-    from ifl_hybrid.prior import IdentificationStatistics, solve_identification
+    once (``query.identify``); the server sums them, solves, and the prior is fixed for the run. With
+    ``prior.huber-passes``, each robust pass queries again with the current fit in the task: the clients
+    send the statistics reweighted around it (``robust_identification``), the server solves again."""
+    from ifl_hybrid.prior import IdentificationStatistics, IdentifiedPrior, solve_identification
+    from ifl_hybrid.prior.identified import robust_identification
 
     t0 = time.perf_counter()
-    replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify",
-                        f"round 0 (identification of the {coord.cfg.prior.kind} prior)", "clients",
-                        dict(zip(nodes, coord.names, strict=True)))
-    stats = []
-    for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
-        metas = json.loads(str(m.content.config_records["identify"]["meta"]))
-        stats += [IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records[f"stats.{i}"]), meta)
-                  for i, meta in enumerate(metas)]
-    prior = solve_identification(stats, coord.arm, coord.cfg.prior.kind, **coord.cfg.prior.fit_options)
+    kind = coord.cfg.prior.kind
+    counts = {"samples": 0, "groups": 0, "replies": 0}
+
+    def solve(fit: IdentifiedPrior | None) -> IdentifiedPrior:
+        task = None if fit is None else replace(coord.query_task(), prior={"config": coord.cfg.prior.to_dict(),
+                                                                           "fit": fit.to_dict()})
+        what = f"round 0 (identification of the {kind} prior" + ("" if fit is None else
+                                                                 f", robust pass {fit.fit_info['huber_passes'] + 1}")
+        replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify", what + ")", "clients",
+                            dict(zip(nodes, coord.names, strict=True)), task)
+        stats = []
+        for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
+            metas = json.loads(str(m.content.config_records["identify"]["meta"]))
+            stats += [IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records[f"stats.{i}"]),
+                                                           meta) for i, meta in enumerate(metas)]
+        if fit is None:
+            counts.update(samples=sum(int(s.samples) for s in stats), groups=len(stats), replies=len(replies))
+        return solve_identification(stats, coord.arm, kind, **coord.cfg.prior.solve_options)
+
+    prior = robust_identification(solve(None), coord.cfg.prior.huber_passes, solve)
     coord.set_prior_fit(prior.to_dict())
-    samples = sum(int(s.samples) for s in stats)
-    per_file = f", {len(stats)} files" if len(stats) != len(replies) else ""
-    print(f"round 0: {coord.cfg.prior.kind} prior identified from {len(replies)} clients' statistics "
-          f"({samples} samples{per_file}) in {time.perf_counter() - t0:.2f} s", flush=True)
+    per_file = f", {counts['groups']} files" if counts["groups"] != counts["replies"] else ""
+    robust = f", {coord.cfg.prior.huber_passes} robust passes" if coord.cfg.prior.huber_passes else ""
+    print(f"round 0: {kind} prior identified from {counts['replies']} clients' statistics "
+          f"({counts['samples']} samples{per_file}{robust}) in {time.perf_counter() - t0:.2f} s", flush=True)
 
 
 def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:

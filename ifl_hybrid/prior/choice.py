@@ -49,14 +49,16 @@ class QuasiStaticPrior(RigidBodyPrior):
 class PriorConfig:
     """Which prior (``kind``, one of PRIOR_KINDS), whether it has Baxter's s1 spring (arms with an s1 joint),
     and how an identified one is fitted (``solve_identification``): ``weighting`` passes of per-joint
-    1/RMS reweighting, ``ridge_cv`` (the ridge by leave-one-file-out) and ``guard`` (per joint, the
-    nominal or friction-only model where the fit loses on those folds)."""
+    1/RMS reweighting, ``ridge_cv`` (the ridge by leave-one-file-out), ``guard`` (per joint, the
+    nominal or friction-only model where the fit loses on those folds) and ``huber_passes`` (passes
+    of Huber reweighting after the least-squares fit: a robust loss; identified.py)."""
 
     kind: str = "nominal"
     spring: bool = True
     weighting: int = 0
     ridge_cv: bool = False
     guard: bool = False
+    huber_passes: int = 0
 
     def __post_init__(self) -> None:
         if self.kind not in PRIOR_KINDS:
@@ -64,12 +66,20 @@ class PriorConfig:
         for name in ("spring", "ridge_cv", "guard"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"prior.{name.replace('_', '-')} must be true or false, got {getattr(self, name)!r}")
-        if isinstance(self.weighting, bool) or not isinstance(self.weighting, int) or self.weighting < 0:
-            raise ConfigError(f"prior.weighting must be a whole number of passes >= 0, got {self.weighting!r}")
+        for name in ("weighting", "huber_passes"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ConfigError(f"prior.{name.replace('_', '-')} must be a whole number of passes >= 0, got {v!r}")
 
     @property
     def fit_options(self) -> dict[str, Any]:
-        """The identification options, as ``solve_identification`` / ``fit_identified_prior`` take them."""
+        """The identification options, as ``fit_identified_prior`` takes them."""
+        return {**self.solve_options, "huber_passes": self.huber_passes}
+
+    @property
+    def solve_options(self) -> dict[str, Any]:
+        """The options of one solve from statistics, as ``solve_identification`` takes them (``fit_options``
+        less the robust passes, which solve again from reweighted statistics)."""
         return {"weighting": self.weighting, "ridge_cv": self.ridge_cv, "guard": self.guard}
 
     @property

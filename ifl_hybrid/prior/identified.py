@@ -12,6 +12,14 @@ statistics, solve.py the solver):
 ``fit_identified_prior(arm, trajectories, kind)`` is
 ``solve_identification([identification_statistics(arm, trajectories, kind)], arm, kind)``:
 a federated fit (statistics per robot, summed on the server) is the same computation.
+
+*Robust fit* (``huber_passes`` > 0, ``robust_identification``): Huber's loss instead of least squares,
+by iteratively reweighted least squares. Each pass weighs every sample and joint by
+``min(1, delta_j / |r|)``, ``r`` the residual of the previous pass's prior and ``delta_j`` fixed by the
+plain fit (``HUBER_DELTA`` x its residual RMS), and solves again from the weighted statistics: a
+contact spike or a mislabelled stretch of a recording pulls the fit linearly, not quadratically.
+Federated, each pass is one more round-0 query: the server sends the current fit, every client
+returns the weighted statistics of its data around it.
 """
 
 from __future__ import annotations
@@ -36,14 +44,19 @@ from ifl_hybrid.prior.solve import UNEXCITED_RESOLUTION, nominal_coefficients, s
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.prior.statistics import (
     IdentificationStatistics,
+    RowWeights,
     friction_statistics,
-    identification_statistics,
     statistics_of_design,
 )
 from ifl_hybrid.robot import Arm
 
-__all__ = ["COULOMB_SMOOTHING", "DEFAULT_RIDGE", "IdentifiedPrior", "fit_identified_prior", "solve_identification"]
+__all__ = ["COULOMB_SMOOTHING", "DEFAULT_RIDGE", "HUBER_DELTA", "IdentifiedPrior", "fit_identified_prior",
+           "huber_weights", "robust_identification", "solve_identification"]
 
+HUBER_DELTA = 0.5
+"""The robust fit's Huber threshold per joint, in units of that joint's residual RMS under the plain fit:
+a row whose residual exceeds it weighs delta / |r| (chosen on the real training files' CV folds,
+studies/identification_cv: 0.5 and 1.0 within 0.3 %, 0.5 the better on both sets)."""
 DEFAULT_RIDGE = 0.1
 """Weight of the nominal values, in reference samples (solve.py); chosen by leave-one-file-out
 on the real training files (docs/prior.md)."""
@@ -343,9 +356,46 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
     return prior
 
 
+def huber_weights(prior: IdentifiedPrior) -> RowWeights:
+    """The row weights of the next robust pass around ``prior`` (whose ``fit_info`` holds the thresholds,
+    ``huber_delta_Nm``): ``min(1, delta_j / |tau_j - prior_j|)`` per sample and joint (Huber's loss by
+    iteratively reweighted least squares: rows within delta of the fit weigh 1, outliers delta / |r|)."""
+    delta = np.array([prior.fit_info["huber_delta_Nm"][j] for j in prior.arm.short_joint_names])
+
+    def weights(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        r = np.abs(tau - prior.torque(q, dq, ddq))
+        return np.minimum(1.0, delta / np.maximum(r, 1e-300))
+
+    return weights
+
+
+def robust_identification(first: IdentifiedPrior, passes: int,
+                          refit: Callable[[IdentifiedPrior], IdentifiedPrior]) -> IdentifiedPrior:
+    """Huber's loss by ``passes`` of iteratively reweighted least squares from the plain fit ``first``.
+
+    The thresholds are fixed by the plain fit, ``HUBER_DELTA`` x each joint's residual RMS
+    (``fit_info["rms_residual_Nm"]``), and travel in the fit report; ``refit(prior)`` solves the
+    identification (same options) from the statistics weighted by ``huber_weights(prior)``: in one
+    process, or the clients' weighted statistics, one query per pass (a federated fit equals the pooled one).
+    """
+    if isinstance(passes, bool) or not isinstance(passes, int) or passes < 0:
+        raise ConfigError(f"prior.huber-passes must be a whole number of passes >= 0, got {passes!r}")
+    if passes == 0:
+        return first
+    joints = first.arm.short_joint_names
+    delta = {j: HUBER_DELTA * float(first.fit_info["rms_residual_Nm"][j]) for j in joints}
+    prior = first
+    for k in range(passes):
+        prior.fit_info["huber_delta_Nm"] = delta
+        prior.fit_info["huber_passes"] = k
+        prior = refit(prior)
+    prior.fit_info["huber_delta_Nm"], prior.fit_info["huber_passes"] = delta, passes
+    return prior
+
+
 def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str = "identified",
                          spring: bool | None = None, ridge: float = DEFAULT_RIDGE, *, weighting: int = 0,
-                         ridge_cv: bool = False, guard: bool = False) -> IdentifiedPrior:
+                         ridge_cv: bool = False, guard: bool = False, huber_passes: int = 0) -> IdentifiedPrior:
     """Fit an identified prior on training trajectories (their ddq is derived from dq when absent).
 
     Args:
@@ -359,12 +409,15 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
         ridge_cv: choose the ridge by leave-one-fold-out; each trajectory is one fold (leave-one-file-out),
             as each file of a federated client is.
         guard: per joint, keep a simpler model where the fit loses on those folds (``solve_identification``).
+        huber_passes: passes of Huber reweighting after the plain fit (``robust_identification``; 0: least squares).
     """
-    if ridge_cv or guard:
-        design = identification_design(arm, kind, spring)
-        stats_list = [statistics_of_design(design, [t]) for t in trajectories]
-        if not stats_list:
-            raise DataFormatError("identification needs at least one training trajectory (--fit-on)")
-    else:
-        stats_list = [identification_statistics(arm, trajectories, kind, spring)]
-    return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard)
+    if not trajectories:
+        raise DataFormatError("identification needs at least one training trajectory (--fit-on)")
+    design = identification_design(arm, kind, spring)
+    groups = [[t] for t in trajectories] if ridge_cv or guard else [list(trajectories)]
+
+    def solve(weights: RowWeights | None) -> IdentifiedPrior:
+        stats_list = [statistics_of_design(design, g, weights) for g in groups]
+        return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard)
+
+    return robust_identification(solve(None), huber_passes, lambda prior: solve(huber_weights(prior)))

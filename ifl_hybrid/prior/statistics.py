@@ -15,7 +15,7 @@ bias columns: the torque's sum); ``e`` is the torque energy.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -171,8 +171,15 @@ def _states(arm: Arm, traj: Trajectory) -> tuple[np.ndarray, ...]:
     return out
 
 
-def statistics_of_design(design: IdentificationDesign, trajectories: Sequence[Trajectory]) -> IdentificationStatistics:
-    """The statistics of ``trajectories`` under ``design`` (see ``identification_statistics``)."""
+RowWeights = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""``weights(q, dq, ddq, tau) -> w``: a weight per sample and joint, shape (T, n), for states of shape (T, n)."""
+
+
+def statistics_of_design(design: IdentificationDesign, trajectories: Sequence[Trajectory],
+                         weights: RowWeights | None = None) -> IdentificationStatistics:
+    """The statistics of ``trajectories`` under ``design`` (see ``identification_statistics``); with
+    ``weights``, of the weighted problem: ``G_j = A_j^T W_j A_j``, ``h_j = A_j^T W_j b_j``, ``e_j = b_j^T W_j b_j``
+    (the robust fit's reweighting, identified.py)."""
     stats = empty_statistics(design)
     gram, moment, energy = stats.gram.copy(), stats.moment.copy(), stats.energy.copy()
     samples = 0
@@ -182,18 +189,29 @@ def statistics_of_design(design: IdentificationDesign, trajectories: Sequence[Tr
             rows = slice(start, start + CHUNK_SAMPLES)
             A = design.design_matrix(q[rows], dq[rows], ddq[rows])
             b = design.target(q[rows], dq[rows], ddq[rows], tau[rows])
+            w = None if weights is None else _checked_weights(weights(q[rows], dq[rows], ddq[rows], tau[rows]), b)
             for j in range(design.arm.n):
-                gram[j] += A[:, j].T @ A[:, j]
-                moment[j] += A[:, j].T @ b[:, j]
-                energy[j] += b[:, j] @ b[:, j]
+                Aw = A[:, j] if w is None else A[:, j] * w[:, j, None]
+                gram[j] += Aw.T @ A[:, j]
+                moment[j] += Aw.T @ b[:, j]
+                energy[j] += b[:, j] @ (b[:, j] if w is None else w[:, j] * b[:, j])
         samples += len(q)
     return IdentificationStatistics(stats.kind, stats.arm_name, stats.joint_names, stats.arm_fingerprint,
                                     stats.columns, gram, moment, energy, samples,
                                     tuple(t.source for t in trajectories))
 
 
+def _checked_weights(w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w = np.asarray(w, dtype=float)
+    if w.shape != b.shape or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ConfigError(f"identification row weights must be finite and >= 0 with shape {b.shape}, got shape "
+                          f"{w.shape}")
+    return w
+
+
 def identification_statistics(arm: Arm, trajectories: Sequence[Trajectory], kind: str = "identified",
-                              spring: bool | None = None) -> IdentificationStatistics:
+                              spring: bool | None = None, weights: RowWeights | None = None
+                              ) -> IdentificationStatistics:
     """A^T A, A^T b, b^T b of the identification of ``kind`` over ``trajectories``.
 
     Args:
@@ -201,7 +219,8 @@ def identification_statistics(arm: Arm, trajectories: Sequence[Trajectory], kind
         trajectories: the client's data; ddq comes from ``traj.with_accelerations()``.
         kind: ``identified`` or ``identified-rbd``.
         spring: model Baxter's s1 spring (default: for a registry Baxter arm).
+        weights: a weight per sample and joint (``RowWeights``; None: every row weighs 1).
     """
     if not trajectories:
         raise DataFormatError("identification needs at least one training trajectory (--fit-on)")
-    return statistics_of_design(identification_design(arm, kind, spring), trajectories)
+    return statistics_of_design(identification_design(arm, kind, spring), trajectories, weights)

@@ -29,6 +29,7 @@ from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
 from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.prior import identification_statistics, solve_identification
+from ifl_hybrid.prior.identified import huber_weights, robust_identification
 from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.provenance import run_metadata
@@ -50,6 +51,8 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "identified-rbd guard": ("identified-rbd", {"guard": True}),
     "identified-rbd w2 guard": ("identified-rbd", {"weighting": 2, "guard": True}),
     "identified-rbd w2 ridge-cv guard": ("identified-rbd", {"weighting": 2, "ridge_cv": True, "guard": True}),
+    "identified-rbd w2 ridge-cv guard huber3": ("identified-rbd", {"weighting": 2, "ridge_cv": True, "guard": True,
+                                                                   "huber_passes": 3}),
 }
 """label: (kind, solve_identification options)."""
 
@@ -60,17 +63,29 @@ def score(arm, prior, held: list[Path], data: DataConfig) -> dict[str, Any]:
     return {"mae": {j: float(rep["mae"][j]) for j in joints}, "mean_mae": float(rep["mean_mae"])}
 
 
-def fit_all(arm, stats: dict[str, dict[Path, Any]], train: list[Path]) -> dict[str, tuple[Any, list[str]]]:
+def fit_all(arm, stats: dict[str, dict[Path, Any]], trajs: dict[Path, Any], train: list[Path],
+            only: list[str] | None = None) -> dict[str, tuple[Any, list[str]]]:
     out = {}
     for label, (kind, opts) in VARIANTS.items():
+        if only and label not in only:
+            continue
+        opts = dict(opts)
+        passes = opts.pop("huber_passes", 0)
+
+        def refit(fit, kind=kind, opts=opts):  # a robust pass: every file's statistics reweighted around ``fit``
+            weights = huber_weights(fit)
+            return solve_identification([identification_statistics(arm, [trajs[p]], kind, weights=weights)
+                                         for p in train], arm, kind, **opts)
+
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             prior = solve_identification([stats[kind][p] for p in train], arm, kind, **opts)
+            prior = robust_identification(prior, passes, refit)
         out[label] = (prior, [str(w.message) for w in caught])
     return out
 
 
-def run_set(arm, name: str, test: bool) -> dict[str, Any]:
+def run_set(arm, name: str, test: bool, only: list[str] | None = None) -> dict[str, Any]:
     data = DataConfig(file_rate_hz=RATE_HZ)
     files = training_files(name, DATA_ROOT)
     t0 = time.time()
@@ -88,7 +103,7 @@ def run_set(arm, name: str, test: bool) -> dict[str, Any]:
         folds = set_folds(name, DATA_ROOT)
         splits = [([p for p in files if p not in f], f) for f in folds]
     for i, (train, held) in enumerate(splits):
-        fits = fit_all(arm, stats, train)
+        fits = fit_all(arm, stats, trajs, train, only)
         rows = {"nominal": score(arm, nominal, held, data)}
         for label, (prior, warns) in fits.items():
             rows[label] = score(arm, prior, held, data)
@@ -123,16 +138,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sets", default="valencia,polydoros")
     ap.add_argument("--test", action="store_true", help="fit on all training files, score the test files")
+    ap.add_argument("--variants", default="", help="comma-separated labels of VARIANTS (default: all)")
+    ap.add_argument("--out", default="results", help="folder under this study's, for the results")
     args = ap.parse_args()
     arm = load_arm("baxter", side="left")
-    sets = {name: run_set(arm, name, args.test) for name in args.sets.split(",")}
+    only = [v for v in args.variants.split(",") if v] or None
+    sets = {name: run_set(arm, name, args.test, only) for name in args.sets.split(",")}
     md = table(arm, sets)
     print(md)
-    (HERE / "results").mkdir(exist_ok=True)
-    write_json_atomic(HERE / "results" / ("test.json" if args.test else "cv.json"),
+    out = HERE / args.out
+    out.mkdir(exist_ok=True)
+    write_json_atomic(out / ("test.json" if args.test else "cv.json"),
                       {"sets": sets, "variants": {k: [v[0], v[1]] for k, v in VARIANTS.items()},
                        "provenance": run_metadata()})
-    (HERE / "results" / ("test.md" if args.test else "cv.md")).write_text(md + "\n")
+    (out / ("test.md" if args.test else "cv.md")).write_text(md + "\n")
     json.dumps(sets)  # every row JSON-able
 
 
