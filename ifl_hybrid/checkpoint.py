@@ -11,7 +11,8 @@ A checkpoint folder holds:
 - ``provenance.json``: package version, git commit, Python, platform, time;
 - ``metrics.json``: what training measured (history, validation figures).
 
-Everything is written into ``<out>.tmp-<pid>`` and renamed into place, so a crash
+Everything is written into a temporary folder beside ``<out>`` and renamed into place
+(``io.atomic_path``; an older checkpoint there is moved aside, then deleted), so a crash
 never leaves a folder that does not load. Loading rebuilds the model from the
 config and loads the weights strictly (the prior rebuilt from its parameters);
 ``Checkpoint.check_arm`` refuses an arm whose joints or scaling differ from the model's,
@@ -22,7 +23,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +31,7 @@ import torch
 
 from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.errors import ConfigError, DataFormatError
-from ifl_hybrid.io import json_default
+from ifl_hybrid.io import atomic_path, json_default
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import MinMaxScaling, paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
@@ -94,11 +94,6 @@ def save_checkpoint(out: str | os.PathLike[str], model: BRNNModel, *, config: An
     data = data if data is not None else DataConfig(window=model.window)
     if data.window != model.window:
         raise ConfigError(f"{final}: the model reads {model.window}-sample windows, data.window is {data.window}")
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.with_name(f"{final.name}.tmp-{os.getpid()}")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
     body = {
         "format": FORMAT,
         "robot": robot.as_dict(),
@@ -111,16 +106,12 @@ def save_checkpoint(out: str | os.PathLike[str], model: BRNNModel, *, config: An
         "inputs": inputs or {},
     }
     state = {k: v.detach().cpu() for k, v in model.state_dict().items()}
-    torch.save(state, tmp / "model.pt")
-    for name, obj in (("config.json", body), ("provenance.json", run_metadata()), ("metrics.json", metrics or {})):
-        (tmp / name).write_text(json.dumps(obj, indent=2, default=json_default) + "\n")
-    old = None
-    if final.exists():
-        old = final.with_name(f"{final.name}.old-{os.getpid()}")
-        os.replace(final, old)
-    os.replace(tmp, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    with atomic_path(final) as tmp:  # a folder: the old checkpoint is moved aside, replaced, then deleted
+        tmp.mkdir()
+        torch.save(state, tmp / "model.pt")
+        for name, obj in (("config.json", body), ("provenance.json", run_metadata()),
+                          ("metrics.json", metrics or {})):
+            (tmp / name).write_text(json.dumps(obj, indent=2, default=json_default) + "\n")
     return final
 
 

@@ -38,7 +38,7 @@ def test_round_trip_gives_bit_identical_predictions(left_arm, tmp_path, cfg):
     out = save_checkpoint(tmp_path / "run", model, robot=RobotSpec("baxter", "left"), data=DataConfig(),
                           metrics={"note": 1})
     assert sorted(p.name for p in out.iterdir()) == ["config.json", "metrics.json", "model.pt", "provenance.json"]
-    assert not list(tmp_path.glob("run.tmp-*"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no temporary folder left
     ck = load_checkpoint(out)
     assert ck.model.config == cfg and ck.model.scaling == model.scaling and ck.metrics == {"note": 1}
     assert ck.model.prior_config == PriorConfig("nominal-no-accel", spring=False)
@@ -63,7 +63,7 @@ def test_rewrite_replaces_and_a_crashed_write_never_shadows(left_arm, tmp_path):
     save_checkpoint(tmp_path / "run", second, **kw)
     got = load_checkpoint(tmp_path / "run").model
     assert torch.equal(got.net.weight_hh, second.net.weight_hh)
-    assert not list(tmp_path.glob("run.old-*"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "run.tmp-99999"]  # the old one deleted
     with pytest.raises(DataFormatError, match="not a checkpoint"):
         load_checkpoint(crashed)
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
+from ifl_hybrid.io import atomic_open
 
 KINDS = ("q", "dq", "ddq", "tau")
 
@@ -116,7 +117,7 @@ def read_named_csv(path: str | os.PathLike[str], rate_hz: float | None = None) -
 
 
 def write_named_csv(path: str | os.PathLike[str], traj: Trajectory, include_ddq: bool = True) -> Path:
-    """Write a trajectory as a named-column CSV with a time column (atomic rename)."""
+    """Write a trajectory as a named-column CSV with a time column (atomically: ``io.atomic_open``)."""
     p = Path(path)
     names = ["time"]
     blocks = [np.arange(len(traj))[:, None] / traj.rate_hz]
@@ -127,9 +128,7 @@ def write_named_csv(path: str | os.PathLike[str], traj: Trajectory, include_ddq:
     for kind, arr in kinds:
         names += [f"{kind}_{j}" for j in traj.joint_names]
         blocks.append(arr)
-    tmp = p.with_name(f".{p.name}.tmp")
-    with open(tmp, "w") as fh:
+    with atomic_open(p) as fh:
         fh.write(",".join(names) + "\n")
         np.savetxt(fh, np.concatenate(blocks, axis=1), fmt="%.9g", delimiter=",")
-    os.replace(tmp, p)
     return p

@@ -28,7 +28,7 @@ import numpy as np
 
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import write_text_atomic
+from ifl_hybrid.io import atomic_open, write_text_atomic
 
 PAPER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 N_COLUMNS = 3 * len(PAPER_JOINTS)
@@ -147,17 +147,15 @@ def read_paper_file(
 
 
 def write_paper_file(path: str | os.PathLike[str], traj: Trajectory, header_prefix: str = "") -> Path:
-    """Write a trajectory in the paper's layout (atomically: a temporary file, then a rename)."""
+    """Write a trajectory in the paper's layout (atomically: ``io.atomic_open``)."""
     if traj.n_joints != len(PAPER_JOINTS):
         raise DataFormatError(f"{traj.source}: the paper layout holds 7 joints, this trajectory has {traj.n_joints}")
     p = Path(path)
     names = [f"{header_prefix}{kind}_{j}" for kind in ("q", "dq", "tau") for j in PAPER_JOINTS]
     body = np.concatenate([traj.q, traj.dq, traj.tau], axis=1)
-    tmp = p.with_name(f".{p.name}.tmp")
-    with open(tmp, "w") as fh:
+    with atomic_open(p) as fh:
         fh.write(" ".join(names) + "\n")
         np.savetxt(fh, body, fmt="%.9g", delimiter=" ")
-    os.replace(tmp, p)
     return p
 
 

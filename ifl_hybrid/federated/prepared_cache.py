@@ -13,7 +13,7 @@ kept as ``<key>.npz`` under ``$IFL_HYBRID_DATA_CACHE`` (default ``~/.cache/ifl_h
 - the source of the modules that decide the preparation (``ifl_hybrid/data``, ``ifl_hybrid/prior``,
   ``robot.py``): a changed algorithm never reads an old entry.
 
-An entry is written to a temporary name and renamed, so a reader never sees half of one; an
+An entry is written to a temporary name and renamed (``io.atomic_open``), so a reader never sees half of one; an
 unreadable entry is prepared again and replaced. Entries are never evicted (about 80 MB per
 paper-profile arm and prior): delete the folder to reclaim the space.
 """
@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid.data.windows import PreparedTrajectory
+from ifl_hybrid.io import atomic_open
 
 FORMAT = "ifl_hybrid.prepared/1"
 ENV = "IFL_HYBRID_DATA_CACHE"
@@ -79,14 +80,11 @@ def entry_key(path: str | os.PathLike[str], settings: dict[str, Any]) -> str:
 
 
 def _save(target: Path, t: PreparedTrajectory) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     arrays: dict[str, Any] = {"q": t.q, "dq": t.dq, "tau": t.tau, **({"prior": t.prior} if t.prior is not None else {})}
     meta = {"name": t.name, "rate_hz": t.rate_hz, "resampled_from_hz": t.resampled_from_hz,
             "antialias_hz": t.antialias_hz}
-    with open(tmp, "wb") as fh:
+    with atomic_open(target, "wb") as fh:  # a name of this process's own: processes preparing one file never clash
         np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
-    os.replace(tmp, target)
 
 
 def _load(source: Path) -> PreparedTrajectory | None:

@@ -4,8 +4,8 @@
 sent) and ``meta``: a JSON string with the round, the resolved config's fingerprint and
 the per-round metric rows so far. Nothing else is needed to resume: client sampling,
 client seeds and online-learning segment counts derive from (seed, round). The file is
-written to ``.state.npz.tmp`` and renamed, so an interrupted run leaves the previous
-round's state, never a half-written one. ``RUN/metrics.csv`` is rewritten from the rows
+written to a temporary name, fsynced and renamed (``io.write_bytes_atomic``), so an interrupted
+run leaves the previous round's state, never a half-written one. ``RUN/metrics.csv`` is rewritten from the rows
 after every round the same way.
 """
 
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import json_default, write_text_atomic
+from ifl_hybrid.io import json_default, write_bytes_atomic, write_text_atomic
 
 STATE_FILE = "state.npz"
 METRICS_FILE = "metrics.csv"
@@ -74,14 +74,7 @@ def save_state(run_dir: str | os.PathLike[str], state: ServerState) -> Path:
     buf = io.BytesIO()
     payload: dict[str, Any] = {f"w/{k}": np.asarray(v) for k, v in state.arrays.items()}
     np.savez(buf, meta=np.array(json.dumps(meta, default=json_default)), **payload)
-    final = root / STATE_FILE
-    tmp = root / f".{STATE_FILE}.tmp"
-    with open(tmp, "wb") as fh:
-        fh.write(buf.getvalue())
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, final)
-    return final
+    return write_bytes_atomic(root / STATE_FILE, buf.getvalue())
 
 
 def load_state(run_dir: str | os.PathLike[str]) -> ServerState:

@@ -11,9 +11,10 @@ The library is built with the system's ``g++`` (or ``$CXX``) against the install
 headers and libraries, for this CPU (``-march=native``), into ``$IFL_HYBRID_NATIVE_CACHE``
 (default ``~/.cache/ifl_hybrid/native``) under a name that hashes the source, the flags, the
 torch and Python versions and the CPU's model and flags, so another torch or another CPU
-builds its own copy. The build writes to a temporary folder and renames, so processes that
-start together (a Flower simulation's clients) never load a half-written library; a build
-takes about 10 s here. ``python -m ifl_hybrid.native`` builds it now (``make setup`` does).
+builds its own copy. The build compiles in a temporary folder and links to a temporary name
+that is renamed onto the library (``io.atomic_path``), so processes that start together (a
+Flower simulation's clients) never load a half-written library; a build takes about 10 s here.
+``python -m ifl_hybrid.native`` builds it now (``make setup`` does).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from typing import Any
 
 import torch
 
+from ifl_hybrid.io import atomic_path
 from ifl_hybrid.native.bigru_source import BIGRU_CPP
 
 log = logging.getLogger(__name__)
@@ -100,8 +102,8 @@ def library_path() -> Path:
 def build(lib: Path) -> Path:
     """Compile and link bigru.cpp into ``lib`` (atomically); raises RuntimeError naming the failing step."""
     lib.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=lib.parent, prefix=".build-") as tmp:
-        src, obj, tmp_lib = Path(tmp) / "bigru.cpp", Path(tmp) / "bigru.o", Path(tmp) / lib.name
+    with tempfile.TemporaryDirectory(dir=lib.parent, prefix=".build-") as tmp, atomic_path(lib) as tmp_lib:
+        src, obj = Path(tmp) / "bigru.cpp", Path(tmp) / "bigru.o"
         src.write_text(BIGRU_CPP)
         for cmd in _build_commands(src, obj, tmp_lib):
             try:
@@ -111,7 +113,6 @@ def build(lib: Path) -> Path:
             if proc.returncode != 0:
                 raise RuntimeError(f"building bigru.cpp failed ({cmd[0]} exit {proc.returncode}):\n"
                                    f"{proc.stderr[-4000:]}")
-        os.replace(tmp_lib, lib)
     return lib
 
 

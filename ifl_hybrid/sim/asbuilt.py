@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ifl_hybrid.errors import ConfigError, MissingDependencyError
+from ifl_hybrid.io import atomic_path
 from ifl_hybrid.robot import load_arm
 from ifl_hybrid.sim.workspaces import check_side
 
@@ -130,18 +131,15 @@ def perturb_urdf(nominal: str | os.PathLike[str], first_joint: str, out: str | o
         inertial.inertia = I1
         changes[name] = {"mass_kg": [m0, m], "com_shift_m": shift.tolist(),
                          "inertia_rel_change": float(np.linalg.norm(I1 - I0) / np.linalg.norm(I0))}
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    urdf.write_xml_file(str(tmp))
-    # yourdfpy writes the mesh references as the absolute paths it resolved them to; put the
-    # example-robot-data URDFs' package:// form back so the file is the same on every machine (the
-    # path as found and as resolved: a virtualenv reached through a symbolic link gives two spellings).
-    text = tmp.read_text()
-    for robots_dir in {os.path.abspath(Path(nominal).parents[2]), str(Path(nominal).resolve().parents[2])}:
-        text = text.replace(f'filename="{robots_dir}/', 'filename="package://example-robot-data/robots/')
-    tmp.write_text(text)
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        urdf.write_xml_file(str(tmp))
+        # yourdfpy writes the mesh references as the absolute paths it resolved them to; put the
+        # example-robot-data URDFs' package:// form back so the file is the same on every machine (the
+        # path as found and as resolved: a virtualenv reached through a symbolic link gives two spellings).
+        text = tmp.read_text()
+        for robots_dir in {os.path.abspath(Path(nominal).parents[2]), str(Path(nominal).resolve().parents[2])}:
+            text = text.replace(f'filename="{robots_dir}/', 'filename="package://example-robot-data/robots/')
+        tmp.write_text(text)
     return {"seed": seed, "source": str(nominal), "links": changes}
 
 
