@@ -1,4 +1,4 @@
-"""Exported model speed against this core's arithmetic floor, side by side in one run (issue 23).
+"""Exported model speed against this core's arithmetic floor, side by side in one run.
 
 Goal: with the default export flags, ``idm`` (the Baxter hybrid of the default ``[model]`` table: nominal
 prior + s1 spring, the linear stage, a 64-unit BRNN reading the relative history, 28 inputs a step; its BRNN

@@ -1,6 +1,6 @@
 """Batched rigid-body prior vs a per-sample Python loop of pin.rnea, measured in the same run.
 
-Goal (analytic-baseline issue): the batched prior (Pinocchio's rneaInParallel over all
+Goal: the batched prior (Pinocchio's rneaInParallel over all
 samples, plus the vectorised s1 spring) is >= 3x the plain loop and >= 0.5 M samples/s.
 Prints the median of repeated measurements.
 """

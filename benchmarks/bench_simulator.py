@@ -1,6 +1,6 @@
 """Simulator speed: simulated seconds per wall second on the paper profile, and a plain reference.
 
-Goal (analytic-baseline issue): the generator's simulation core runs the paper profile at
+Goal: the generator's simulation core runs the paper profile at
 >= 60 simulated s per wall s (one arm's ~3,600 s paper dataset in about a minute).
 
 - batched: ``ifl_hybrid.sim.generator.simulate`` (all trajectories of the profile in one batch:

@@ -1,6 +1,6 @@
 """Tracking-loop speed: real-time factor of the CasADi rollout at 1 kHz, and a plain reference.
 
-Goal (control-tracking issue): the closed loop (control law + RK4 step of the as-built SEA plant,
+Goal: the closed loop (control law + RK4 step of the as-built SEA plant,
 four ABA callback calls per tick) runs at >= 5 simulated s per wall s on this machine.
 
 - casadi: ``TrackingLoop.run`` (one tick Function, ``mapaccum`` over 1000-tick chunks) on the
@@ -10,7 +10,7 @@ four ABA callback calls per tick) runs at >= 5 simulated s per wall s on this ma
   states of both are compared (they must agree to rounding).
 - parts: ``pin.aba`` alone (4 calls per tick) and the feedforward precomputation of the prior and of
   a 64-unit BRNN (random weights: the cost does not depend on them) over the whole run.
-- symbolic vs Callback (issue 16) vs kernel (issue 23): the feedforward of a 64-unit hybrid (nominal prior +
+- symbolic vs Callback vs kernel: the feedforward of a 64-unit hybrid (nominal prior +
   spring) with its RNEA symbolic and its GRUs as MX operations (before), through ``RneaCallback``, and with
   the GRUs as the compiled float32 kernel (``load_model``'s default now), median of the repeats, and the
   whole run's real-time factor, simulated s / (feedforward + rollout wall s), of each.

@@ -379,7 +379,7 @@ def test_quick_profile_one_arm(quick_left: Path, left: Arm) -> None:
 
 
 # ---------------------------------------------------------------- realism: calibration against the real arm
-# Issue 14's goal: the identified prior's held-out MAE on the simulated data within 0.5x-2x of the real
+# The realism goal: the identified prior's held-out MAE on the simulated data within 0.5x-2x of the real
 # arm's (Valencia training files, same 3-fold leave-files-out rule, 100 Hz), on every joint. On the legacy
 # plant (friction of the identified model's own form) the ratios were s0 0.49, s1 0.23, e0 1.44, e1 0.60,
 # w0 2.26, w1 0.45, w2 0.57 (quick, seed 3); the default plant's unmodelled effects and measurement chain
@@ -391,7 +391,7 @@ def test_quick_profile_one_arm(quick_left: Path, left: Arm) -> None:
 # as a folder in IFL_HYBRID_CALIBRATION_SIM_DIR (it must pass).
 CURRENT_PLANT_FAILS = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="issue 14: on the default plant the identified prior's held-out residual is 2.3x the real one on "
+    reason="realism goal: on the default plant the identified prior's held-out residual is 2.3x the real one on "
            "w0 (0.5-2x on the six other joints); w0 is 2.2x without any unmodelled effect")
 REALISM_DATASETS = [pytest.param("quick_left", marks=CURRENT_PLANT_FAILS, id="default-plant-quick")]
 if os.environ.get("IFL_HYBRID_CALIBRATION_SIM_DIR"):
@@ -440,7 +440,7 @@ def quick_left_as_learned(quick_left: Path) -> dict[str, list]:
     return by
 
 
-# The random motion's speeds and accelerations cover the test motions' (issue 14 item 3). Target on
+# The random motion's speeds and accelerations cover the test motions'. Target on
 # the big joints s0..e1, recorded data at 100 Hz: p99 |dq| >= the square's and >= 0.8 x the circle's
 # (the circle runs s0 at 85-90 % of its limit all the time; random reaches 0.84-0.93 x on s0, more
 # than the circle on s1, e0, e1), p99 |ddq| >= both.

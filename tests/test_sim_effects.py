@@ -1,4 +1,4 @@
-"""Unmodelled effects, the measurement chain and the plant variants of the simulated Baxter (issue 14).
+"""Unmodelled effects, the measurement chain and the plant variants of the simulated Baxter.
 
 Real Pinocchio plant, real closed loop; every effect is checked against a computation of its own.
 """

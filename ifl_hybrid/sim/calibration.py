@@ -16,7 +16,7 @@ Every file is read as the learning reads it (``load_for_calibration``, the steps
 ``data.windows.prepare_trajectory``): ddq by the rate's default estimator (or ``ddq``) at the
 file's own rate, then brought to ``rate_hz`` (100 Hz), so a simulated 500 Hz file and a real
 100 Hz file are compared as the models see them. ``compare`` gives per joint sim, real and
-sim/real; the realism goal (issue 14) is 0.5 <= sim/real <= 2 for ``heldout_mae_nm`` on every joint.
+sim/real; the realism goal is 0.5 <= sim/real <= 2 for ``heldout_mae_nm`` on every joint.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@
   real arm's logging chain (SEA effort, 14-bit encoder, filtered velocity, jitter).
 - ``hard``: the same chain, every unmodelled effect stronger (friction and cables x 2, backlash
   on every joint, a stronger warm-up).
-- ``legacy``: the plant and chain before issue 14 (no unmodelled effects, the controller's noisy
+- ``legacy``: the first releases' plant and chain (no unmodelled effects, the controller's noisy
   measurement and its command logged), for comparison.
 
 ``plant_variant(name, side)`` returns the variant's ``PlantParams`` (the as-built arm of that

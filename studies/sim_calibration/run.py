@@ -1,4 +1,4 @@
-"""Calibration of a simulated Baxter dataset against the real recordings, per joint (issue 14).
+"""Calibration of a simulated Baxter dataset against the real recordings, per joint (the realism goal).
 
 For the simulated dataset (every trajectory file of SIM_DIR) and for each real set's TRAINING
 files (studies/real_sets.py; the held-out test files are never read), with one split rule on
