@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MetricRecord, RecordDict
+from flwr.app import ConfigRecord, Context, Message, MetricRecord, RecordDict
 from flwr.clientapp import ClientApp
 
 from ifl_hybrid.federated.local import (
@@ -42,6 +42,7 @@ from ifl_hybrid.federated.local import (
     train_round,
     validate_global,
 )
+from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
 
 app = ClientApp()
 ADAM_PREFIX = "adam:"
@@ -70,8 +71,7 @@ def identify(msg: Message, context: Context) -> Message:
     task = _task(msg)
     spec, _ = _who(context, task)
     stats = client_statistics(task, spec)  # one, or one per file when the fit chooses on folds
-    content = RecordDict({f"stats.{i}": ArrayRecord(array_dict={k: Array(v) for k, v in s.to_arrays().items()})
-                          for i, s in enumerate(stats)})
+    content = RecordDict({f"stats.{i}": to_arrayrecord(s.to_arrays()) for i, s in enumerate(stats)})
     content["identify"] = ConfigRecord({"meta": json.dumps([s.to_meta() for s in stats]), "name": spec.name})
     return Message(content, reply_to=msg)
 
@@ -82,7 +82,7 @@ def stage(msg: Message, context: Context) -> Message:
     task = _task(msg)
     spec, _ = _who(context, task)
     stats = client_stage_statistics(task, spec)
-    content = RecordDict({"stage": ArrayRecord(array_dict={k: Array(v) for k, v in stats.to_arrays().items()})})
+    content = RecordDict({"stage": to_arrayrecord(stats.to_arrays())})
     return Message(content, reply_to=msg)
 
 
@@ -91,18 +91,18 @@ def train(msg: Message, context: Context) -> Message:
     """One round of local training from the global arrays; replies with the weights, metrics and cube."""
     task = _task(msg)
     spec, index = _who(context, task)
-    arrays = {k: a.numpy() for k, a in msg.content.array_records["arrays"].items()}
+    arrays = from_arrayrecord(msg.content.array_records["arrays"])
     key = f"{ADAM_PREFIX}{task.run}"
     keep = task.optimizer_state == "persistent"
     kept = context.state.array_records.get(key) if keep else None
     res = train_round(task, spec, arrays, allow_faults=faults_allowed(dict(context.node_config)),
-                      optimizer_state={k: a.numpy() for k, a in kept.items()} if kept is not None else None)
+                      optimizer_state=from_arrayrecord(kept) if kept is not None else None)
     for old in [k for k in context.state if k.startswith(ADAM_PREFIX)]:
         del context.state[old]
     if keep and res.optimizer_state:
-        context.state[key] = ArrayRecord(array_dict={k: Array(v) for k, v in res.optimizer_state.items()})
+        context.state[key] = to_arrayrecord(res.optimizer_state)
     content = RecordDict({
-        "arrays": ArrayRecord(array_dict={k: Array(v) for k, v in res.arrays.items()}),
+        "arrays": to_arrayrecord(res.arrays),
         "metrics": MetricRecord({"num-examples": int(res.windows), **res.metrics}),
         "cube": ConfigRecord({"lo": [float(x) for x in res.cube[0]], "hi": [float(x) for x in res.cube[1]],
                               "name": spec.name, "index": index}),
@@ -115,6 +115,6 @@ def evaluate(msg: Message, context: Context) -> Message:
     """The global model's MAE on this client's validation block (never the test files)."""
     task = _task(msg)
     spec, _ = _who(context, task)
-    arrays = {k: a.numpy() for k, a in msg.content.array_records["arrays"].items()}
+    arrays = from_arrayrecord(msg.content.array_records["arrays"])
     mae, n = validate_global(task, spec, arrays)
     return Message(RecordDict({"metrics": MetricRecord({"val-mae": mae, "val-windows": n})}), reply_to=msg)

@@ -38,7 +38,7 @@ from logging import INFO
 from typing import Any
 
 import numpy as np
-from flwr.app import Array, ArrayRecord, ConfigRecord, Context, Message, MessageType, MetricRecord, RecordDict
+from flwr.app import ArrayRecord, ConfigRecord, Context, Message, MessageType, MetricRecord, RecordDict
 from flwr.common import log
 from flwr.serverapp import Grid, ServerApp
 from flwr.serverapp.strategy import FedAvg
@@ -46,6 +46,7 @@ from flwr.serverapp.strategy import FedAvg
 from ifl_hybrid.errors import IflHybridError
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
 from ifl_hybrid.federated.local import LocalTask
+from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
 from ifl_hybrid.federated.strategies import ClientUpdate
 from ifl_hybrid.federated.validation import Rejection
 from ifl_hybrid.tracking import Tracking
@@ -58,16 +59,6 @@ START_UP_TIMEOUT_S = 120.0
 """The least time the first queries (client identification, round 0's statistics) wait for every node: a node's
 first message starts its ClientApp (Ray actor, torch import, data preparation), which a round timeout set
 for training rounds need not cover."""
-
-
-def to_arrayrecord(arrays: dict[str, np.ndarray]) -> ArrayRecord:
-    """Numpy arrays as a Flower ArrayRecord."""
-    return ArrayRecord(array_dict={k: Array(np.ascontiguousarray(v)) for k, v in arrays.items()})
-
-
-def from_arrayrecord(record: ArrayRecord) -> dict[str, np.ndarray]:
-    """A Flower ArrayRecord as numpy arrays."""
-    return {k: a.numpy() for k, a in record.items()}
 
 
 def _reason(text: str) -> str:
