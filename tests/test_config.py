@@ -171,7 +171,6 @@ def test_each_strategy_conf_file_is_a_valid_flower_run_config(strategy):
     for key in ("resume", "force", "tracking-uri"):
         fused.pop(key, None)
     cfg = RunConfig.from_mapping(fused, str(conf), federated=True, legacy="refuse")
-    cfg.fed.check()
     assert cfg.fed.strategy == strategy and cfg.fed.pool == "all" and cfg.fed.rounds == 5
     assert cfg.fed.mu == (0.25 if strategy == "fedprox" else FederationConfig().mu)
     assert cfg.model.kind == "hybrid" and cfg.train.epochs == 1
@@ -193,3 +192,37 @@ def test_flower_run_config_defaults_equal_federate_defaults():
     federate = config_from_flags(args, federated=True, extra=_federation_flags(args))
     assert flower == federate
     assert flower.prior.kind == "identified-rbd" and flower.model.linear_stage and flower.model.kind == "hybrid"
+
+
+@pytest.mark.parametrize("settings, message", [
+    ({"rounds": 0}, r"federation\.rounds must be an integer >= 1, got 0"),
+    ({"mu": -0.1}, r"federation\.mu must be a number >= 0, got -0\.1"),
+    ({"strategy": "fedsgd"}, r"federation\.strategy: unknown strategy 'fedsgd'"),
+    ({"pool": "everything"}, r"federation\.pool: unknown pool 'everything'"),
+    ({"optimizer_state": "kept"}, r"federation\.optimizer-state must be one of fresh, persistent"),
+    ({"cube_low": 2.0}, r"federation\.cube-low"),
+    ({"round_timeout": 0}, r"federation\.round-timeout must be > 0"),
+    ({"min_replies": 5}, r"federation\.min-replies \(5\) is larger than clients-per-round \(4\)"),
+    ({"max_weight": 0.5}, r"federation\.max-weight must be -1"),
+    ({"robust": "krum"}, r"federation\.robust: unknown robust 'krum'"),
+    ({"trim": 0.5}, r"federation\.trim must be in \[0, 0\.5\)"),
+    ({"dp_noise": 1.0}, r"federation\.dp-noise needs dp-clip > 0"),
+    ({"faults": "3:1:melt"}, r"faults: unknown kind 'melt'"),
+])
+def test_an_invalid_federation_table_cannot_be_constructed(settings, message):
+    """Every way to make a FederationConfig checks it: the constructor, dataclasses.replace and from_dict,
+    with a ConfigError naming the key; the defaults (no run folder yet: setup.validate asks for one) are valid."""
+    from dataclasses import replace
+
+    from ifl_hybrid.federated.config import FederationConfig
+
+    ok = FederationConfig()
+    assert ok.out == "" and FederationConfig(out="runs/r", rounds=3).rounds == 3
+    with pytest.raises(ConfigError, match=message):
+        FederationConfig(**settings)
+    with pytest.raises(ConfigError, match=message):
+        replace(ok, **settings)
+    with pytest.raises(ConfigError, match=message):
+        FederationConfig.from_dict({k.replace("_", "-"): v for k, v in settings.items()})
+    with pytest.raises(ConfigError, match=rf"run\.toml: {message}"):
+        RunConfig.from_mapping({"federation": settings}, "run.toml", federated=True)

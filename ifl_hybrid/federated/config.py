@@ -22,7 +22,13 @@ RUN_SETTINGS = ("rounds", "eval_every", "val_every", "ray_address", "out", "clie
 
 @dataclass(frozen=True)
 class FederationConfig:
-    """A federated run's organisation. Units: round_timeout and poll_interval in s, cube_min_volume in m^3."""
+    """A federated run's organisation. Units: round_timeout and poll_interval in s, cube_min_volume in m^3.
+
+    Checked when it is made (the constructor, ``dataclasses.replace``, ``from_dict``): an invalid table
+    is a ConfigError naming its key (``federation.rounds must be ...``), never an object. The run folder
+    ``out`` may still be empty (a flag gives it later); ``setup.validate`` asks for it, and checks the pool
+    and the files, before a run starts.
+    """
 
     data_dir: str = ""                 # dataset folder of the pool ("" in deployment: use test_files)
     pool: str = "all"
@@ -68,6 +74,7 @@ class FederationConfig:
         tf = self.test_files
         tf = tuple(v for v in (tf.split(",") if isinstance(tf, str) else tf) if v)
         object.__setattr__(self, "test_files", tf)
+        self._check()
 
     def to_dict(self) -> dict[str, Any]:
         """The table as a plain dict (``test_files`` as a list)."""
@@ -82,13 +89,17 @@ class FederationConfig:
 
         return cls(**checked_keys(cls, d, "federation"))
 
-    def check(self) -> None:
-        """Range checks of every key (the pool and files are checked by ``setup.validate``)."""
+    def _check(self) -> None:
+        """Range checks of every key (the pool's folder and the files are checked by ``setup.validate``)."""
         from ifl_hybrid.federated.faults import parse_faults
         from ifl_hybrid.federated.pools import POOL_NAMES
         from ifl_hybrid.federated.strategies import check_robust, check_strategy
 
-        check_strategy(self.strategy)
+        for key, named in (("strategy", check_strategy), ("robust", check_robust)):
+            try:
+                named(getattr(self, key))
+            except ConfigError as exc:
+                raise ConfigError(f"federation.{key}: {exc}") from None
         if self.strategy != self.strategy.lower():
             raise ConfigError(f"federation.strategy must be lower case, got {self.strategy!r}")
         if self.pool not in POOL_NAMES:
@@ -111,40 +122,40 @@ class FederationConfig:
             _int(name, getattr(self, name), low)
         _number("mu", self.mu)
         if not 0 < self.cube_low <= self.cube_high:
-            raise ConfigError(f"cube range must satisfy 0 < cube-low <= cube-high, got {self.cube_low}, "
-                              f"{self.cube_high}")
-        if not (self.client_cpus > 0 and self.round_timeout > 0 and self.poll_interval > 0):
-            raise ConfigError("client-cpus, round-timeout and poll-interval must be > 0")
-        if not self.out:
-            raise ConfigError("no run folder: give --out RUN (federation.out)")
+            raise ConfigError(f"federation.cube-low, cube-high: the cube range must satisfy 0 < cube-low <= "
+                              f"cube-high, got {self.cube_low}, {self.cube_high}")
+        for name in ("client_cpus", "round_timeout", "poll_interval"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+                raise ConfigError(f"federation.{name.replace('_', '-')} must be > 0, got {v!r}")
         if self.min_replies > self.clients_per_round:
-            raise ConfigError(f"min-replies ({self.min_replies}) is larger than clients-per-round "
+            raise ConfigError(f"federation.min-replies ({self.min_replies}) is larger than clients-per-round "
                               f"({self.clients_per_round})")
         for name in ("max_update_norm", "cube_min_volume", "dp_clip", "dp_noise"):
             _number(name, getattr(self, name))
         m = self.max_weight
         if isinstance(m, bool) or not isinstance(m, int | float) or not (m in (-1, 0) or 1 <= m < math.inf):
-            raise ConfigError(f"max-weight must be -1 (default), 0 (no cap) or >= 1 (times the equal share), "
-                              f"got {m!r}")
-        check_robust(self.robust)
+            raise ConfigError(f"federation.max-weight must be -1 (default), 0 (no cap) or >= 1 (times the equal "
+                              f"share), got {m!r}")
         if not (isinstance(self.trim, int | float) and 0 <= self.trim < 0.5):
-            raise ConfigError(f"trim must be in [0, 0.5), got {self.trim!r}")
+            raise ConfigError(f"federation.trim must be in [0, 0.5), got {self.trim!r}")
         if self.dp_noise > 0 and self.dp_clip <= 0:
-            raise ConfigError("dp-noise needs dp-clip > 0 (the noise is calibrated to the clipping norm)")
+            raise ConfigError("federation.dp-noise needs dp-clip > 0 (the noise is calibrated to the clipping "
+                              "norm)")
         if self.dp_noise > 0 and self.robust != "none":
-            raise ConfigError(f"dp-noise is calibrated for the weighted average; it cannot be used with robust "
-                              f"{self.robust!r}")
+            raise ConfigError(f"federation.dp-noise is calibrated for the weighted average; it cannot be used with "
+                              f"robust {self.robust!r}")
         parse_faults(self.faults)
 
 
 def _int(name: str, v: Any, low: int) -> None:
     if isinstance(v, bool) or not isinstance(v, int | float) or int(v) != v or v < low:
-        raise ConfigError(f"{name.replace('_', '-')} must be an integer >= {low}, got {v!r}")
+        raise ConfigError(f"federation.{name.replace('_', '-')} must be an integer >= {low}, got {v!r}")
 
 
 def _number(name: str, v: Any) -> None:
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
-        raise ConfigError(f"{name.replace('_', '-')} must be a number >= 0, got {v!r}")
+        raise ConfigError(f"federation.{name.replace('_', '-')} must be a number >= 0, got {v!r}")
 
 
 FIELDS = tuple(f.name for f in fields(FederationConfig))

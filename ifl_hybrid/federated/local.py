@@ -356,7 +356,7 @@ def train_round_batched(jobs: list[tuple[LocalTask, ClientSpec, dict[str, np.nda
     """The rounds of several clients from the same global arrays in one process, trained as one batched
     model (``training_batched.train_batched``): ``jobs`` are (task, client, Adam state kept or None); the
     replies equal ``train_round``'s to float32 rounding. For the simulation's server-side round executor
-    (``[federation] client-trainer = "batched"``), which injects no faults (``FederationConfig.check``)."""
+    (``[federation] client-trainer = "batched"``), which injects no faults (``FederationConfig`` refuses both)."""
     from ifl_hybrid.training_batched import train_batched
 
     rounds = [_round_inputs(task, spec, global_arrays) for task, spec, _ in jobs]

@@ -21,8 +21,9 @@ from ifl_hybrid.training import resolve_device
 
 def validate(cfg: RunConfig):
     """Check every setting before anything starts; returns the pool (None in deployment)."""
-    fed = cfg.fed
-    fed.check()
+    fed = cfg.fed  # its own keys were checked when it was made (FederationConfig)
+    if not fed.out:
+        raise ConfigError("no run folder: give --out RUN (federation.out)")
     if cfg.train.epochs < 1:
         raise ConfigError(f"train.epochs (local epochs) must be an integer >= 1, got {cfg.train.epochs}")
     if cfg.train.threads is None:
