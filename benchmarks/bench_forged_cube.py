@@ -26,12 +26,13 @@ import argparse
 
 import numpy as np
 
+from ifl_hybrid.config.federation import DEFAULT_MIN_VOLUME
 from ifl_hybrid.errors import InvalidCubeError
 from ifl_hybrid.federated.fedcube import fedcube_weights
 from ifl_hybrid.federated.local import LocalTask, client_cube, client_split, load_arm_cached
 from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.strategies import cap_weights, sample_clients
-from ifl_hybrid.federated.validation import DEFAULT_MIN_VOLUME, arm_reachable_box, check_cube
+from ifl_hybrid.federated.validation import arm_reachable_box, check_cube
 from ifl_hybrid.models.hybrid import ModelConfig
 from ifl_hybrid.robot import RobotSpec
 

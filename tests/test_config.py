@@ -164,7 +164,7 @@ def test_each_strategy_conf_file_is_a_valid_flower_run_config(strategy):
     ServerApp builds its RunConfig."""
     from flwr.common.config import get_fused_config_from_dir, parse_config_args
 
-    from ifl_hybrid.federated.config import FederationConfig
+    from ifl_hybrid.config.federation import FederationConfig
 
     conf = ROOT / "conf" / f"{strategy}.toml"
     fused = dict(get_fused_config_from_dir(ROOT, parse_config_args([str(conf)])))
@@ -214,7 +214,7 @@ def test_an_invalid_federation_table_cannot_be_constructed(settings, message):
     with a ConfigError naming the key; the defaults (no run folder yet: setup.validate asks for one) are valid."""
     from dataclasses import replace
 
-    from ifl_hybrid.federated.config import FederationConfig
+    from ifl_hybrid.config.federation import FederationConfig
 
     ok = FederationConfig()
     assert ok.out == "" and FederationConfig(out="runs/r", rounds=3).rounds == 3

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from ifl_hybrid.cli import main
+from ifl_hybrid.config.federation import POOL_NAMES
 from ifl_hybrid.data import load_trajectory, write_paper_file
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.federated.local import resolve_client
-from ifl_hybrid.federated.pools import POOL_NAMES, build_pool
+from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.runner import federated_config
 from ifl_hybrid.federated.setup import validate
 from ifl_hybrid.models import HybridModel

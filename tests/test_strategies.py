@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ifl_hybrid.config.federation import STRATEGIES
 from ifl_hybrid.errors import ConfigError, InvalidCubeError
 from ifl_hybrid.federated.strategies import (
-    STRATEGIES,
     ClientUpdate,
     aggregate,
     aggregation_weights,

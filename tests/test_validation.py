@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ifl_hybrid.config.federation import parse_faults
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.federated.faults import apply_fault, fault_for, parse_faults
+from ifl_hybrid.federated.faults import apply_fault, fault_for
 from ifl_hybrid.federated.fedcube import fedcube_weights
 from ifl_hybrid.federated.local import load_arm_cached
 from ifl_hybrid.federated.strategies import CUBE_CAP, cap_weights

@@ -6,6 +6,7 @@ Importing this package does not import Flower: the run-level names (``federated_
 
 from typing import Any
 
+from ifl_hybrid.config.federation import STRATEGIES
 from ifl_hybrid.federated.fedcube import (
     PAPER_HIGH,
     PAPER_LOW,
@@ -15,7 +16,6 @@ from ifl_hybrid.federated.fedcube import (
     overlap_scores,
 )
 from ifl_hybrid.federated.strategies import (
-    STRATEGIES,
     Aggregate,
     ClientUpdate,
     aggregate,

@@ -24,10 +24,9 @@ import sys
 from typing import Any
 
 from ifl_hybrid.config import flatten, nest
+from ifl_hybrid.config.federation import FIELDS as FEDERATION_FIELDS
+from ifl_hybrid.config.federation import POOL_NAMES, STRATEGIES
 from ifl_hybrid.config_flags import add_config_flags, config_from_flags, table_flags
-from ifl_hybrid.federated.config import FIELDS as FEDERATION_FIELDS
-from ifl_hybrid.federated.pools import POOL_NAMES
-from ifl_hybrid.federated.strategies import STRATEGIES
 from ifl_hybrid.tracking import add_tracking_flag, resolve
 
 

@@ -34,9 +34,10 @@ import numpy as np
 import torch
 
 from ifl_hybrid.checkpoint import save_checkpoint
+from ifl_hybrid.config.federation import parse_faults
 from ifl_hybrid.data.windows import WindowSet, make_windows, prepare_files
 from ifl_hybrid.errors import ConfigError, IflHybridError
-from ifl_hybrid.federated.faults import fault_for, parse_faults
+from ifl_hybrid.federated.faults import fault_for
 from ifl_hybrid.federated.local import LocalTask, load_arm_cached
 from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.regime import learning_curve, plot_learning_curves, regime

@@ -26,63 +26,11 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ifl_hybrid.errors import ConfigError
-
-FAULT_KINDS = ("crash", "error", "delay", "nan", "shape", "names", "dtype", "scale", "noise", "windows",
-               "forged-cube")
-_DEFAULTS = {"delay": "60", "scale": "-5", "noise": "1", "windows": "1000000000",
-             "forged-cube": "3;0;0;0.02"}
-
-
-@dataclass(frozen=True)
-class Fault:
-    """One injected fault: ``client`` (name or index, as written), ``round`` (None: every round), kind, value."""
-
-    client: str
-    round: int | None
-    kind: str
-    value: str = ""
-
-    def spec(self) -> str:
-        """The fault as written: ``KIND`` or ``KIND=VALUE``."""
-        return f"{self.kind}={self.value}" if self.value else self.kind
-
-    def matches(self, name: str, index: int, server_round: int) -> bool:
-        """Whether the fault hits client ``name`` (or ``index``) in round ``server_round`` (any if it names none)."""
-        return self.client in (name, str(index)) and self.round in (None, server_round)
-
-
-def parse_faults(text: str) -> tuple[Fault, ...]:
-    """The faults of a ``faults`` setting; ConfigError naming the key and the bad item."""
-    out = []
-    for item in (s.strip() for s in str(text or "").split(",")):
-        if not item:
-            continue
-        parts = item.split(":")
-        if len(parts) != 3 or not parts[0]:
-            raise ConfigError(f"faults: {item!r} is not CLIENT:ROUND:KIND[=VALUE]")
-        client, rnd, kind = parts
-        kind, _, value = kind.partition("=")
-        if kind not in FAULT_KINDS:
-            raise ConfigError(f"faults: unknown kind {kind!r} in {item!r}; kinds: {', '.join(FAULT_KINDS)}")
-        if rnd != "*" and not (rnd.isdigit() and int(rnd) >= 1):
-            raise ConfigError(f"faults: round must be a number >= 1 or '*', got {rnd!r} in {item!r}")
-        value = value or _DEFAULTS.get(kind, "")
-        try:
-            nums = [float(v) for v in value.split(";")] if value else []
-        except ValueError as exc:
-            raise ConfigError(f"faults: value {value!r} of {item!r} is not a number") from exc
-        if kind == "forged-cube" and (len(nums) != 4 or nums[3] <= 0):
-            raise ConfigError(f"faults: forged-cube takes X;Y;Z;E (E > 0), got {value!r}")
-        if kind in ("delay", "noise", "windows") and nums[0] < 0:
-            raise ConfigError(f"faults: {kind} must be >= 0, got {value!r}")
-        out.append(Fault(client, None if rnd == "*" else int(rnd), kind, value))
-    return tuple(out)
+from ifl_hybrid.config.federation import Fault
 
 
 def fault_for(faults: Sequence[Fault], name: str, index: int, server_round: int) -> str:

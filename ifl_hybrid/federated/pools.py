@@ -43,13 +43,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.config.federation import POOL_NAMES
 from ifl_hybrid.errors import ConfigError, DataFormatError
 
 THETA70 = 70
 FILE_RE = re.compile(r"^(?P<motion>random|spiral|square|circle)"
                      r"_p(?P<first>-?\d+(?:\.\d+)?)_t(?P<second>-?\d+(?:\.\d+)?)$")
-POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot", "files",
-              "robots")
 ROBOT_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9._-]*$")
 FLEET_TEST = "test"
 """The subfolder of a fleet folder (pool ``robots``) that holds the replicated test files."""

@@ -25,8 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from ifl_hybrid.config import RunConfig, nest
+from ifl_hybrid.config.federation import RUN_SETTINGS
 from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
-from ifl_hybrid.federated.config import RUN_SETTINGS
 from ifl_hybrid.federated.setup import prepare_run_dir, validate
 from ifl_hybrid.federated.state import load_state
 from ifl_hybrid.tracking import Tracking

@@ -38,22 +38,12 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.config.federation import CUBE_STRATEGIES, check_robust, check_strategy
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.fedcube import PAPER_HIGH, PAPER_LOW, fedcube_weights
 
-STRATEGIES = ("fedavg", "fedprox", "fedcube", "fedcubenq")
-CUBE_STRATEGIES = ("fedcube", "fedcubenq")
-ROBUST = ("none", "trimmed-mean", "median")
 CUBE_CAP = 2.0
 """Default weight cap of FedCube and FedCubeNQ, a multiple of the equal share 1/C (docs/robustness.md)."""
-
-
-def check_strategy(name: str) -> str:
-    """The strategy name, lower case; ConfigError naming the known ones otherwise."""
-    key = str(name).lower()
-    if key not in STRATEGIES:
-        raise ConfigError(f"unknown strategy {name!r}; strategies: {', '.join(STRATEGIES)}")
-    return key
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,14 +175,6 @@ def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PA
             raise ConfigError(f"frozen array {k!r} needs the round's global arrays (reference)")
         out[k] = np.array(reference[k], copy=True)
     return Aggregate(out, w, tuple(names), std, norms)
-
-
-def check_robust(name: str) -> str:
-    """The robust-aggregation name; ConfigError naming the known ones otherwise."""
-    key = str(name).lower()
-    if key not in ROBUST:
-        raise ConfigError(f"unknown robust {name!r}; robust: {', '.join(ROBUST)}")
-    return key
 
 
 def cap_weights(weights: Sequence[float] | np.ndarray, cap: float) -> np.ndarray:

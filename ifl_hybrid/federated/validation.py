@@ -34,9 +34,6 @@ REJECTION_KINDS = ("error", "crash", "timeout", "format", "names", "shape", "dty
 REACH_SAMPLES = 50_000
 REACH_MARGIN = 0.05
 """m: the reachable box is the sampled FK box grown by 5 cm per side (sampling misses the extremes by mm)."""
-DEFAULT_MIN_VOLUME = 1e-6
-"""m^3 (1 cm^3): 60 times below the flattest honest cube of the simulated datasets (a square or circle
-in a plane, about 0.2 x 0.2 x 0.0015 m = 6e-5 m^3); training trajectories span volumes of 1e-3 m^3 and more."""
 
 
 @dataclass(frozen=True)

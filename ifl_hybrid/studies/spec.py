@@ -41,8 +41,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ifl_hybrid.config.federation import STRATEGIES
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.federated.strategies import STRATEGIES
 
 if TYPE_CHECKING:
     from ifl_hybrid.config import RunConfig

@@ -8,7 +8,89 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.federated.validation import DEFAULT_MIN_VOLUME
+
+DEFAULT_MIN_VOLUME = 1e-6
+"""m^3 (1 cm^3): 60 times below the flattest honest cube of the simulated datasets (a square or circle
+in a plane, about 0.2 x 0.2 x 0.0015 m = 6e-5 m^3); training trajectories span volumes of 1e-3 m^3 and more."""
+
+STRATEGIES = ("fedavg", "fedprox", "fedcube", "fedcubenq")
+"""The aggregation strategies (federated/strategies.py)."""
+CUBE_STRATEGIES = ("fedcube", "fedcubenq")
+ROBUST = ("none", "trimmed-mean", "median")
+"""Robust aggregations (federated/strategies.py)."""
+POOL_NAMES = ("all", "o70", "n70", "scal4", "scal6", "scal9", "right", "task-square", "task-spot", "files",
+              "robots")
+"""The built-in pools (federated/pools.py)."""
+
+
+def check_strategy(name: str) -> str:
+    """The strategy name, lower case; ConfigError naming the known ones otherwise."""
+    key = str(name).lower()
+    if key not in STRATEGIES:
+        raise ConfigError(f"unknown strategy {name!r}; strategies: {', '.join(STRATEGIES)}")
+    return key
+
+
+def check_robust(name: str) -> str:
+    """The robust-aggregation name; ConfigError naming the known ones otherwise."""
+    key = str(name).lower()
+    if key not in ROBUST:
+        raise ConfigError(f"unknown robust {name!r}; robust: {', '.join(ROBUST)}")
+    return key
+
+
+FAULT_KINDS = ("crash", "error", "delay", "nan", "shape", "names", "dtype", "scale", "noise", "windows",
+               "forged-cube")
+_DEFAULTS = {"delay": "60", "scale": "-5", "noise": "1", "windows": "1000000000",
+             "forged-cube": "3;0;0;0.02"}
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault: ``client`` (name or index, as written), ``round`` (None: every round), kind, value."""
+
+    client: str
+    round: int | None
+    kind: str
+    value: str = ""
+
+    def spec(self) -> str:
+        """The fault as written: ``KIND`` or ``KIND=VALUE``."""
+        return f"{self.kind}={self.value}" if self.value else self.kind
+
+    def matches(self, name: str, index: int, server_round: int) -> bool:
+        """Whether the fault hits client ``name`` (or ``index``) in round ``server_round`` (any if it names none)."""
+        return self.client in (name, str(index)) and self.round in (None, server_round)
+
+
+def parse_faults(text: str) -> tuple[Fault, ...]:
+    """The faults of a ``faults`` setting; ConfigError naming the key and the bad item."""
+    out = []
+    for item in (s.strip() for s in str(text or "").split(",")):
+        if not item:
+            continue
+        parts = item.split(":")
+        if len(parts) != 3 or not parts[0]:
+            raise ConfigError(f"faults: {item!r} is not CLIENT:ROUND:KIND[=VALUE]")
+        client, rnd, kind = parts
+        kind, _, value = kind.partition("=")
+        if kind not in FAULT_KINDS:
+            raise ConfigError(f"faults: unknown kind {kind!r} in {item!r}; kinds: {', '.join(FAULT_KINDS)}")
+        if rnd != "*" and not (rnd.isdigit() and int(rnd) >= 1):
+            raise ConfigError(f"faults: round must be a number >= 1 or '*', got {rnd!r} in {item!r}")
+        value = value or _DEFAULTS.get(kind, "")
+        try:
+            nums = [float(v) for v in value.split(";")] if value else []
+        except ValueError as exc:
+            raise ConfigError(f"faults: value {value!r} of {item!r} is not a number") from exc
+        if kind == "forged-cube" and (len(nums) != 4 or nums[3] <= 0):
+            raise ConfigError(f"faults: forged-cube takes X;Y;Z;E (E > 0), got {value!r}")
+        if kind in ("delay", "noise", "windows") and nums[0] < 0:
+            raise ConfigError(f"faults: {kind} must be >= 0, got {value!r}")
+        out.append(Fault(client, None if rnd == "*" else int(rnd), kind, value))
+    return tuple(out)
+
+
 
 CLIENT_TRAINERS = ("sequential", "batched")
 """How a simulation trains a round's clients: each in its own node (a Ray actor), or all in the server's
@@ -91,10 +173,6 @@ class FederationConfig:
 
     def _check(self) -> None:
         """Range checks of every key (the pool's folder and the files are checked by ``setup.validate``)."""
-        from ifl_hybrid.federated.faults import parse_faults
-        from ifl_hybrid.federated.pools import POOL_NAMES
-        from ifl_hybrid.federated.strategies import check_robust, check_strategy
-
         for key, named in (("strategy", check_strategy), ("robust", check_robust)):
             try:
                 named(getattr(self, key))

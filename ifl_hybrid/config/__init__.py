@@ -21,9 +21,9 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from ifl_hybrid.config.federation import RUN_SETTINGS, FederationConfig
 from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.federated.config import RUN_SETTINGS, FederationConfig
 from ifl_hybrid.models.hybrid import ModelConfig
 from ifl_hybrid.prior.choice import PriorConfig
 from ifl_hybrid.robot import RobotSpec
