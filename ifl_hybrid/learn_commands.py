@@ -19,24 +19,16 @@ every sample; evaluate the window centres, 12 samples fewer at each file end).
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
-from typing import Any
 
 from ifl_hybrid.analytic import format_joint_table
 from ifl_hybrid.centralised import evaluate_checkpoint, train_checkpoint
+from ifl_hybrid.config import TRAIN_DEFAULTS
 from ifl_hybrid.config_flags import add_config_flags, config_from_flags
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.tracking import add_tracking_flag, resolve
-
-TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
-    "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 10, "threads": os.cpu_count() or 1}}
-"""``ifl-hybrid train``'s defaults beyond ``config.RUN_DEFAULTS``: validation on held-out whole files (blocks
-with fewer than 3 files), at most 100 epochs, stopped 10 epochs after the best validation MAE (the best
-epoch kept), every core. (A federated client trains a fixed number of local epochs a round; its
-validation blocks only report.)"""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--data", nargs="+", required=True, metavar="DIR_OR_FILE", help="training trajectory files/folders")
     t.add_argument("--out", type=Path, required=True, help="checkpoint folder to write")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_config_flags(t)
+    add_config_flags(t, defaults=TRAIN_DEFAULTS)
     add_tracking_flag(t)
     t.set_defaults(func=_train)
 

@@ -35,6 +35,7 @@ from ifl_hybrid.errors import (
     UnknownJointError,
     UnknownRobotError,
 )
+from ifl_hybrid.settings import setting
 
 BAXTER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 """Baxter's arm joints in the paper's order (the URDF names are ``<side>_<joint>``)."""
@@ -334,11 +335,12 @@ class RobotSpec:
     """How to load the arm (the ``[robot]`` table of a run config): a registry name and side,
     or any URDF with its chain (joint names base to tip, tip frame)."""
 
-    robot: str | None = "baxter"
-    side: str | None = "left"
-    urdf: str | None = None
-    joints: tuple[str, ...] | None = None
-    tip: str | None = None
+    robot: str | None = setting("baxter", flag="--robot", help="registry robot name")
+    side: str | None = setting("left", flag="--side", help="arm side for two-armed robots")
+    urdf: str | None = setting(None, flag="--urdf", help="any arm: URDF path (then --joints and --tip)")
+    joints: tuple[str, ...] | None = setting(None, flag="--joints", help="comma-separated chain joint names, base to "
+                                             "tip (with --urdf)")
+    tip: str | None = setting(None, flag="--tip", help="end-effector frame (with --urdf)")
 
     def __post_init__(self) -> None:
         if isinstance(self.joints, str):

@@ -3,24 +3,22 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import fields
 from typing import Any
 
 from ifl_hybrid.robot import RobotSpec
+from ifl_hybrid.settings import add_setting_flags
 
 
 def add_robot_flags(p: argparse.ArgumentParser) -> None:
-    """``--robot NAME --side SIDE`` (registry arm) or ``--urdf PATH --joints j1,...,jn --tip FRAME`` (any arm)."""
-    g = p.add_argument_group("robot (the [robot] table)").add_argument
-    g("--robot", help="registry robot name (default baxter)")
-    g("--side", help="arm side for two-armed robots (default left)")
-    g("--urdf", help="any arm: URDF path (then --joints and --tip)")
-    g("--joints", help="comma-separated chain joint names, base to tip (with --urdf)")
-    g("--tip", help="end-effector frame (with --urdf)")
+    """``--robot NAME --side SIDE`` (registry arm) or ``--urdf PATH --joints j1,...,jn --tip FRAME`` (any arm):
+    the ``[robot]`` table's settings (``RobotSpec``)."""
+    add_setting_flags(p, "robot", RobotSpec, RobotSpec())
 
 
 def robot_flags(args: argparse.Namespace) -> dict[str, Any]:
     """The robot flags that were given, as ``[robot]`` table keys."""
-    return {k: getattr(args, k) for k in ("robot", "side", "urdf", "joints", "tip") if getattr(args, k, None)}
+    return {f.name: getattr(args, f.name) for f in fields(RobotSpec) if getattr(args, f.name, None)}
 
 
 def robot_spec_from_flags(args: argparse.Namespace) -> RobotSpec:

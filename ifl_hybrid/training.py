@@ -35,6 +35,7 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.metrics import error_report
 from ifl_hybrid.models.brnn import gru_kernel
 from ifl_hybrid.models.hybrid import BRNNModel, EncodedWindows
+from ifl_hybrid.settings import setting
 
 LOSSES = ("mse", "huber", "l1")
 """Training losses on the scaled targets (Huber: delta 1, one residual RMS for the hybrid's stage scale)."""
@@ -53,15 +54,18 @@ class TrainConfig:
     shuffling seed, FedProx mu (0: plain), device (auto | cpu | cuda[:k]), torch CPU threads (None: as
     set), the loss (mse | huber | l1) and the early-stopping patience in epochs (0: off)."""
 
-    epochs: int = 10
-    lr: float = 1e-3
-    batch_size: int = 1024
-    seed: int = 0
-    prox_mu: float = 0.0
-    device: str = "auto"
-    threads: int | None = None
-    loss: str = "mse"
-    patience: int = 0
+    epochs: int = setting(10, flag="--epochs", help="passes over the training windows (the most, with early "
+                          "stopping; federated: per round, --local-epochs)")
+    lr: float = setting(1e-3, flag="--lr", help="Adam learning rate")
+    batch_size: int = setting(1024, flag="--batch-size", help="windows per batch")
+    seed: int = setting(0, flag="--seed", help="run seed: weights, shuffling, validation blocks")
+    prox_mu: float = setting(0.0, help="FedProx proximal weight of a centralised run's library use (federated: "
+                             "federation.mu)")
+    device: str = setting("auto", flag="--device", help="auto | cpu | cuda[:k]")
+    threads: int | None = setting(None, flag="--threads", help="torch CPU threads (none: as set)")
+    loss: str = setting("mse", flag="--loss", choices=LOSSES, help="training loss on the scaled targets")
+    patience: int = setting(0, flag="--patience", help="early stopping: epochs without a better validation MAE "
+                            "(0: off)")
 
     def __post_init__(self) -> None:
         if int(self.epochs) != self.epochs or self.epochs < 0:

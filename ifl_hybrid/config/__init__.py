@@ -27,24 +27,19 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.hybrid import ModelConfig
 from ifl_hybrid.prior.choice import PriorConfig
 from ifl_hybrid.robot import RobotSpec
+from ifl_hybrid.settings import flat_key, setting_of, shown_value
 from ifl_hybrid.training import TrainConfig
 
 TABLES: dict[str, type[Any]] = {"robot": RobotSpec, "data": DataConfig, "prior": PriorConfig, "model": ModelConfig,
           "train": TrainConfig, "federation": FederationConfig}
 
+FLAG_TABLES = ("robot", "data", "prior", "model", "train")
+"""The tables whose settings are flags of ``train`` and ``federate`` alike (config_flags.py)."""
+
+
 FLAT_KEYS: dict[str, tuple[str, str]] = {
-    "robot": ("robot", "robot"), "side": ("robot", "side"), "urdf": ("robot", "urdf"),
-    "joints": ("robot", "joints"), "tip": ("robot", "tip"),
-    "window": ("data", "window"), "stride": ("data", "stride"), "rate": ("data", "rate_hz"),
-    "val_fraction": ("data", "val_fraction"), "file_rate": ("data", "file_rate_hz"), "ddq": ("data", "ddq"),
-    "prior": ("prior", "kind"), "spring": ("prior", "spring"),
-    "model": ("model", "kind"), "hidden": ("model", "hidden"), "prior_feature": ("model", "prior_feature"),
-    "residual_fraction": ("model", "residual_fraction"), "linear_stage": ("model", "linear_stage"),
-    "history_gain": ("model", "history_gain"),
-    "validation": ("data", "validation"), "loss": ("train", "loss"), "patience": ("train", "patience"),
-    "local_epochs": ("train", "epochs"), "epochs": ("train", "epochs"), "lr": ("train", "lr"),
-    "batch_size": ("train", "batch_size"), "seed": ("train", "seed"), "threads": ("train", "threads"),
-    "device": ("train", "device"),
+    **{k: (table, f.name) for table in FLAG_TABLES for f in fields(TABLES[table]) if (k := flat_key(f))},
+    "local_epochs": ("train", "epochs"),
     **{f.name: ("federation", f.name) for f in fields(FederationConfig)},
 }
 """Flat key (a flag's name, the first releases' config keys) -> (table, key)."""
@@ -63,6 +58,14 @@ DEFAULT_FIT_OPTIONS: dict[str, Any] = PriorConfig(**RUN_DEFAULTS["prior"]).fit_o
 FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
     "train": {"epochs": 10, "threads": 2, "device": "cpu"}, "federation": {}}
 """Where a federated run's defaults differ further: 10 local epochs a round, 2 threads, CPU."""
+
+
+TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
+    "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 10, "threads": os.cpu_count() or 1}}
+"""``ifl-hybrid train``'s defaults beyond ``config.RUN_DEFAULTS``: validation on held-out whole files (blocks
+with fewer than 3 files), at most 100 epochs, stopped 10 epochs after the best validation MAE (the best
+epoch kept), every core. (A federated client trains a fixed number of local epochs a round; its
+validation blocks only report.)"""
 
 
 class ConfigKeyDeprecated(FutureWarning):
@@ -197,6 +200,41 @@ class RunConfig:
                               f"is the federation's (federation.mu, --mu, with strategy fedprox); the server sets "
                               f"each client's from it")
         return cls(**built, federation=fed)
+
+
+def settings_markdown() -> str:
+    """docs/settings.md: every setting of the robot, data, prior, model and train tables, from its declaration
+    (``settings.setting``): key, flag, the tables' own default (library use), the default of ``train`` and of
+    ``federate`` / ``flwr run .`` (``RUN_DEFAULTS`` and the commands' own), and what it does."""
+    plain = {t: TABLES[t]() for t in FLAG_TABLES}
+    train = RunConfig.from_mapping({}, "defaults", defaults=TRAIN_DEFAULTS)
+    fed = RunConfig.from_mapping({}, "defaults", federated=True)
+    lines = ["# Settings", "",
+             "Generated from the tables' declarations (`ifl_hybrid.settings.setting`; regenerate with",
+             "`python -m ifl_hybrid.config > docs/settings.md`, tests/test_config.py checks it). A key is written",
+             "in a TOML table (`[model]` `hidden = 32`), as a dotted key (`model.hidden = 32`, study.toml and",
+             "Flower's run config) or as the flag. *library*: the dataclass's own default (`ModelConfig()`);",
+             "*train* / *federate*: what `ifl-hybrid train` and `ifl-hybrid federate` (and `flwr run .`) start",
+             "from (`config.RUN_DEFAULTS` and the commands' own; `threads` of `train`: this machine's cores).", ""]
+    for table in FLAG_TABLES:
+        lines += [f"## [{table}]", "", "| key | flag | library | train | federate | what |",
+                  "|---|---|---|---|---|---|"]
+        for f in fields(TABLES[table]):
+            st = setting_of(f)
+            if st is None:
+                continue
+            flags = " ".join(f"`{x}`" for x in (st.flag, st.negative) if x)
+            if (table, f.name) == ("train", "epochs"):
+                flags += " (`--local-epochs` in federate)"
+            what = st.help + (f" ({', '.join(st.choices)})" if st.choices else "")
+            vals = [shown_value(getattr(plain[table], f.name))] + [shown_value(getattr(getattr(c, table), f.name))
+                                                                   for c in (train, fed)]
+            if (table, f.name) == ("train", "threads"):
+                vals[1] = "all cores"  # TRAIN_DEFAULTS: os.cpu_count(), this machine's
+            lines.append(f"| `{_name(f.name)}` | {flags or '-'} | " + " | ".join(f"`{v}`" for v in vals)
+                         + f" | {what.replace('|', '/')} |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:

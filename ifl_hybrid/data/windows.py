@@ -43,6 +43,7 @@ from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.robot import Arm
+from ifl_hybrid.settings import setting
 from ifl_hybrid.torque_model import TorqueModel
 
 VALIDATION_KINDS = ("blocks", "files")
@@ -67,13 +68,15 @@ class DataConfig:
             when there are enough; module docstring).
     """
 
-    window: int = 25
-    stride: int = 1
-    rate_hz: float = 100.0
-    val_fraction: float = 0.2
-    file_rate_hz: float | None = None
-    ddq: str = "auto"
-    validation: str = "blocks"
+    window: int = setting(25, flag="--window", help="samples per window, odd")
+    stride: int = setting(1, flag="--stride", help="training window stride, samples")
+    rate_hz: float = setting(100.0, flag="--rate", help="model rate, Hz; other rates are brought to it")
+    val_fraction: float = setting(0.2, flag="--val-fraction", help="validation block per trajectory, fraction")
+    file_rate_hz: float | None = setting(None, flag="--file-rate", help="rate of the files, Hz, when they record none")
+    ddq: str = setting("auto", flag="--ddq", help="acceleration estimator: auto (default per rate), "
+                       "savgol:ORDER:WINDOW_S, spline:..., central:CUTOFF_HZ (docs/prior.md)")
+    validation: str = setting("blocks", flag="--validation", choices=VALIDATION_KINDS,
+                              help="validation data: blocks (a block of each file) or files (whole held-out files)")
 
     def __post_init__(self) -> None:
         if isinstance(self.window, bool) or int(self.window) != self.window or self.window < 3 or self.window % 2 == 0:

@@ -81,7 +81,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g("--dp-noise", type=float, help="differential privacy: Gaussian noise multiplier z (default 0)")
     g("--faults", help="inject faults: CLIENT:ROUND:KIND[=VALUE],... (kinds: crash error delay nan shape names "
       "dtype scale noise windows forged-cube; ROUND * = every round)")
-    add_config_flags(p, "--local-epochs")
+    add_config_flags(p, "--local-epochs", federated=True)
     add_tracking_flag(p)
     p.set_defaults(func=_federate)
 

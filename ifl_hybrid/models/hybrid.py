@@ -48,6 +48,7 @@ from ifl_hybrid.models.linear_stage import (
 from ifl_hybrid.models.scaling import MinMaxScaling
 from ifl_hybrid.prior.choice import PriorConfig, QuasiStaticPrior, build_prior
 from ifl_hybrid.robot import Arm
+from ifl_hybrid.settings import setting
 from ifl_hybrid.torque_model import TorqueModel
 
 __all__ = ["MODEL_KINDS", "BRNNModel", "EncodedWindows", "HybridModel", "ModelConfig", "Prediction",
@@ -63,12 +64,16 @@ class ModelConfig:
     stage), the hybrid's linear residual stage (models/linear_stage.py). The window length is the data's
     (``DataConfig.window``); the prior is its own choice (``PriorConfig``)."""
 
-    kind: str = "brnn"
-    hidden: int = HIDDEN
-    prior_feature: bool = False
-    residual_fraction: float = 0.2
-    linear_stage: bool = False
-    history_gain: float = 0.0
+    kind: str = setting("brnn", flag="--model", choices=MODEL_KINDS, help="model kind: the paper's pure BRNN, or the "
+                        "hybrid (the prior plus a learned residual)")
+    hidden: int = setting(HIDDEN, flag="--hidden", help="GRU units per direction")
+    prior_feature: bool = setting(False, flag="--prior-feature", help="hybrid: the prior torque as extra inputs")
+    residual_fraction: float = setting(0.2, flag="--residual-fraction", help="hybrid without the linear stage: the "
+                                       "residual scale, fraction of the torque limits")
+    linear_stage: bool = setting(False, flag="--linear-stage", negative="--no-linear-stage",
+                                 help="hybrid: a ridge stage on window features between the prior and the network")
+    history_gain: float = setting(0.0, flag="--history-gain", help="hybrid: the network also reads each sample's "
+                                  "scaled change from the window's centre, times this gain (0: the paper's inputs)")
     """The hybrid network's relative history: beside each sample's scaled inputs x_k, ``history_gain *
     (x_k - x_c)``, their change from the window's centre sample (0: off, the paper's inputs; the pure
     BRNN always keeps the paper's, like the linear stage it ignores it). Min-max scaled over the whole

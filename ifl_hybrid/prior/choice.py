@@ -28,6 +28,7 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.robot import Arm
+from ifl_hybrid.settings import setting
 from ifl_hybrid.torque_model import TorqueModel
 
 PRIOR_KINDS = ("nominal", "nominal-no-accel", "identified", "identified-rbd")
@@ -53,12 +54,16 @@ class PriorConfig:
     nominal or friction-only model where the fit loses on those folds) and ``huber_passes`` (passes
     of Huber reweighting after the least-squares fit: a robust loss; identified.py)."""
 
-    kind: str = "nominal"
-    spring: bool = True
-    weighting: int = 0
-    ridge_cv: bool = False
-    guard: bool = False
-    huber_passes: int = 0
+    kind: str = setting("nominal", flag="--prior", choices=PRIOR_KINDS, help="the analytic prior (identified kinds "
+                        "are fitted on the training data)")
+    spring: bool = setting(True, negative="--no-spring", help="Baxter's s1 gravity spring in the prior")
+    weighting: int = setting(0, flag="--weighting", help="identification: passes of per-joint 1/RMS reweighting")
+    ridge_cv: bool = setting(False, flag="--ridge-cv", negative="--no-ridge-cv",
+                             help="identification: the ridge chosen by leave-one-file-out CV")
+    guard: bool = setting(False, flag="--guard", negative="--no-guard", help="identification: per joint, the nominal "
+                          "or friction-only model where the fit loses on the folds")
+    huber_passes: int = setting(0, flag="--huber-passes", help="identification: passes of Huber reweighting after "
+                                "the least-squares fit (a robust loss; 0: least squares)")
 
     def __post_init__(self) -> None:
         if self.kind not in PRIOR_KINDS:
