@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -71,16 +72,47 @@ def valencia_training(valencia_dir):
 
 
 @pytest.fixture(scope="session")
-def tiny_study_cache(tmp_path_factory) -> Path:
-    """A study cache holding a reduced simulated left-arm dataset (all six workspaces, short
-    trajectories) as the quick profile's ``sim-left-quick-seed0-default``: for tiny study runs."""
+def valencia_calibration(real_sets, left_arm):
+    """The calibration figures of the whole Valencia training set (3 folds, 100 Hz): ``valencia_calibration(rows)``
+    gives the folds of trajectories (each file's first ``rows`` rows; None: whole files) and their
+    ``dataset_statistics``, computed once per ``rows``."""
+    from ifl_hybrid.sim.calibration import dataset_statistics, load_for_calibration
+
+    done: dict[int | None, tuple[list[list[Any]], dict[str, Any]]] = {}
+
+    def figures(rows: int | None = None) -> tuple[list[list[Any]], dict[str, Any]]:
+        if rows not in done:
+            files = real_sets.training_files("valencia")
+            rate = real_sets.RATE_HZ
+            folds = real_sets.make_folds(files, 3)
+            trajs = [[load_for_calibration(p, rate, file_rate_hz=rate) for p in f] for f in folds]
+            if rows is not None:
+                trajs = [[t.slice(0, rows) for t in f] for f in trajs]
+            done[rows] = trajs, dataset_statistics(left_arm, trajs)
+        return done[rows]
+
+    return figures
+
+
+@pytest.fixture(scope="session")
+def tiny_sim(tmp_path_factory) -> Path:
+    """A reduced simulated left-arm dataset (all six workspaces, short trajectories), generated once per
+    session, in a study cache as the quick profile's ``sim-left-quick-seed0-default`` (tiny_study_cache).
+    Read-only: a test that needs a changed copy links or copies its files elsewhere."""
     from ifl_hybrid.sim import SimConfig, generate_dataset
 
-    cache = tmp_path_factory.mktemp("cache")
+    out = tmp_path_factory.mktemp("cache") / "sim-left-quick-seed0-default"
     cfg = SimConfig(seed=0, motion_params={"random": {"duration_s": 3.0}, "spiral": {"segment_s": 1.0},
                                            "square": {"duration_s": 2.0}, "circle": {"duration_s": 2.0}})
-    generate_dataset(cache / "sim-left-quick-seed0-default", config=cfg, progress=False)
-    return cache
+    generate_dataset(out, config=cfg, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_study_cache(tiny_sim) -> Path:
+    """A study cache holding tiny_sim as the quick profile's ``sim-left-quick-seed0-default``: for
+    tiny study runs."""
+    return tiny_sim.parent
 
 
 @pytest.fixture(scope="module")

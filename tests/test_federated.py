@@ -31,17 +31,6 @@ TINY = ["--model", "hybrid", "--hidden", "4", "--local-epochs", "1", "--batch-si
 (the default identified prior and linear stage through Flower: tests/test_fleet.py)."""
 
 
-@pytest.fixture(scope="module")
-def data(tmp_path_factory) -> Path:
-    from ifl_hybrid.sim import SimConfig, generate_dataset
-
-    out = tmp_path_factory.mktemp("fed") / "data"
-    cfg = SimConfig(seed=0, motion_params={"random": {"duration_s": 3.0}, "spiral": {"segment_s": 1.0},
-                                           "square": {"duration_s": 2.0}, "circle": {"duration_s": 2.0}})
-    generate_dataset(out, config=cfg, progress=False)
-    return out
-
-
 def _toml(path: Path, **kw) -> Path:
     """A run config file in tables, written as TOML dotted keys (``federation.rounds = 2``) from the
     flags' names; an unknown name is written flat, as a user's typo would be."""
@@ -56,10 +45,10 @@ def _toml(path: Path, **kw) -> Path:
 
 
 @pytest.fixture(scope="module")
-def cubenq_run(data, tmp_path_factory) -> Path:
+def cubenq_run(tiny_sim, tmp_path_factory) -> Path:
     """FedCubeNQ on `all`, 3 rounds, from a config file, every round's replies kept."""
     run = tmp_path_factory.mktemp("fed") / "cubenq"
-    cfg = _toml(run.parent / "run.toml", **{"data-dir": str(data), "pool": "all", "strategy": "fedcubenq",
+    cfg = _toml(run.parent / "run.toml", **{"data-dir": str(tiny_sim), "pool": "all", "strategy": "fedcubenq",
                                            "rounds": 3, "clients-per-round": 4, "seed": 7, "eval-every": 2})
     assert main(["federate", "--config", str(cfg), "--out", str(run), "--save-replies", *TINY]) == 0
     return run
@@ -74,8 +63,8 @@ def _load(npz: Path) -> tuple[list[ClientUpdate], dict[str, np.ndarray]]:
 
 
 @pytest.mark.slow
-def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data, capsys):
-    pool = build_pool("all", data)
+def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, tiny_sim, capsys):
+    pool = build_pool("all", tiny_sim)
     state = load_state(cubenq_run)
     assert state.round == 3
     for r in (1, 2, 3):
@@ -102,9 +91,9 @@ def test_simulation_global_weights_equal_the_plain_aggregation(cubenq_run, data,
 
 
 @pytest.mark.slow
-def test_interrupted_and_resumed_equals_uninterrupted(cubenq_run, data, tmp_path):
+def test_interrupted_and_resumed_equals_uninterrupted(cubenq_run, tiny_sim, tmp_path):
     run = tmp_path / "resumed"
-    cfg = _toml(tmp_path / "run.toml", **{"data-dir": str(data), "pool": "all", "strategy": "fedcubenq",
+    cfg = _toml(tmp_path / "run.toml", **{"data-dir": str(tiny_sim), "pool": "all", "strategy": "fedcubenq",
                                          "rounds": 2, "clients-per-round": 4, "seed": 7, "eval-every": 2})
     assert main(["federate", "--config", str(cfg), "--out", str(run), *TINY]) == 0
     assert load_state(run).round == 2
@@ -119,9 +108,9 @@ def test_interrupted_and_resumed_equals_uninterrupted(cubenq_run, data, tmp_path
 
 
 @pytest.mark.slow
-def test_fedavg_all_run_completes(data, tmp_path, capsys):
+def test_fedavg_all_run_completes(tiny_sim, tmp_path, capsys):
     run = tmp_path / "fedavg"
-    rc = main(["federate", "--data", str(data), "--pool", "all", "--strategy", "fedavg", "--rounds", "2",
+    rc = main(["federate", "--data", str(tiny_sim), "--pool", "all", "--strategy", "fedavg", "--rounds", "2",
                "--eval-every", "5", "--seed", "1", "--out", str(run), *TINY])
     out = capsys.readouterr().out
     assert rc == 0, out
@@ -135,16 +124,16 @@ def test_fedavg_all_run_completes(data, tmp_path, capsys):
     assert summary["rounds"] == 2 and summary["prior_test"]["name"] == "prior+spring"
     assert summary["startup_s"] > 0 and 0 <= summary["median_overhead_fraction"] < 1
     # a new run over it is refused
-    assert main(["federate", "--data", str(data), "--out", str(run), *TINY]) == 2
+    assert main(["federate", "--data", str(tiny_sim), "--out", str(run), *TINY]) == 2
 
 
 @pytest.mark.slow
-def test_failed_client_is_rejected_and_a_round_without_enough_replies_fails_the_run(data, tmp_path, capsys):
+def test_failed_client_is_rejected_and_a_round_without_enough_replies_fails_the_run(tiny_sim, tmp_path, capsys):
     """A corrupt client file is an error reply, rejected; with min-replies 10 of 10 the only
     round is skipped, so no round was aggregated: exit 2 naming the client, metrics still written."""
     broken = tmp_path / "broken"
     broken.mkdir()
-    for f in data.iterdir():
+    for f in tiny_sim.iterdir():
         (broken / f.name).symlink_to(f)
     bad = broken / "random_p15_t70.csv"
     bad.unlink()
@@ -164,14 +153,14 @@ def test_failed_client_is_rejected_and_a_round_without_enough_replies_fails_the_
 
 
 @pytest.mark.slow
-def test_faults_injected_are_survived(data, tmp_path, capsys):
+def test_faults_injected_are_survived(tiny_sim, tmp_path, capsys):
     """A client killed mid-round (its Ray actor dies), NaN, a wrong shape, an error and a forged cube:
     the run completes every round, records each rejection by kind, and its checkpoint loads."""
     rounds = {r: sample_clients(18, 4, 0, r).tolist() for r in (1, 2, 3)}
     assert rounds == {1: [7, 10, 14, 16], 2: [1, 4, 7, 14], 3: [7, 14, 15, 16]}  # seed 0, pool all
     run = tmp_path / "faults"
     faults = "7:1:crash,1:2:nan,4:2:shape,14:3:error,15:3:forged-cube"
-    rc = main(["federate", "--data", str(data), "--pool", "all", "--strategy", "fedcubenq", "--rounds", "3",
+    rc = main(["federate", "--data", str(tiny_sim), "--pool", "all", "--strategy", "fedcubenq", "--rounds", "3",
                "--eval-every", "3", "--seed", "0", "--faults", faults, "--out", str(run), *TINY])
     out = capsys.readouterr().out
     assert rc == 0, out
@@ -200,12 +189,12 @@ def test_faults_injected_are_survived(data, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_straggler_past_the_round_timeout_is_a_dropout_and_the_run_goes_on(data, tmp_path, capsys):
+def test_straggler_past_the_round_timeout_is_a_dropout_and_the_run_goes_on(tiny_sim, tmp_path, capsys):
     """Client 10 sleeps 45 s in round 1 (seed 0: clients 7, 10, 14, 16) with a 20 s round timeout:
     round 1 is aggregated from the other three, round 2 is complete, the late reply is never used."""
     run = tmp_path / "straggler"
     cfg = _toml(tmp_path / "run.toml", **{"round-timeout": 20.0})
-    rc = main(["federate", "--config", str(cfg), "--data", str(data), "--pool", "all", "--strategy", "fedavg",
+    rc = main(["federate", "--config", str(cfg), "--data", str(tiny_sim), "--pool", "all", "--strategy", "fedavg",
                "--rounds", "2", "--eval-every", "2", "--seed", "0", "--faults", "10:1:delay=45", "--out", str(run),
                *TINY])
     got = capsys.readouterr()
@@ -233,9 +222,9 @@ def test_straggler_past_the_round_timeout_is_a_dropout_and_the_run_goes_on(data,
                  marks=pytest.mark.skipif(torch.cuda.is_available(), reason="a CUDA device is here")),
     (["--device", "cuda"], "get no GPU; train on it with federation.client-trainer = batched"),
 ])
-def test_bad_input_is_a_clear_error_before_anything_starts(data, tmp_path, capsys, flags, message):
+def test_bad_input_is_a_clear_error_before_anything_starts(tiny_sim, tmp_path, capsys, flags, message):
     run = tmp_path / "run"
-    assert main(["federate", "--data", str(data), "--out", str(run), *flags]) == 2
+    assert main(["federate", "--data", str(tiny_sim), "--out", str(run), *flags]) == 2
     import re
 
     got = capsys.readouterr()
@@ -244,26 +233,26 @@ def test_bad_input_is_a_clear_error_before_anything_starts(data, tmp_path, capsy
     assert not run.exists()
 
 
-def test_missing_files_and_unknown_config_keys(data, tmp_path, capsys):
+def test_missing_files_and_unknown_config_keys(tiny_sim, tmp_path, capsys):
     partial = tmp_path / "partial"
     partial.mkdir()
-    for f in data.iterdir():
+    for f in tiny_sim.iterdir():
         if f.name != "spiral_p60_t70.csv":
             (partial / f.name).symlink_to(f)
     assert main(["federate", "--data", str(partial), "--out", str(tmp_path / "r")]) == 2
     assert "missing spiral_p60_t70.csv needed by the pool" in capsys.readouterr().err
-    cfg = _toml(tmp_path / "bad.toml", **{"data-dir": str(data), "local-epoch": 3})
+    cfg = _toml(tmp_path / "bad.toml", **{"data-dir": str(tiny_sim), "local-epoch": 3})
     assert main(["federate", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
     assert "unknown key 'local-epoch'" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="online-segments must be an integer >= 1"):
-        validate(federated_config(data_dir=str(data), out=str(tmp_path / "r"), online_segments=0))
+        validate(federated_config(data_dir=str(tiny_sim), out=str(tmp_path / "r"), online_segments=0))
 
 
-def test_client_round_online_growth_and_fedprox(data):
-    pool = build_pool("all", data)
-    spec, index = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(data))
+def test_client_round_online_growth_and_fedprox(tiny_sim):
+    pool = build_pool("all", tiny_sim)
+    spec, index = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(tiny_sim))
     assert spec == pool.clients[0] and index == 0
-    robot, _ = resolve_client({"data-dir": str(data), "client-name": "robot1"}, None, None)
+    robot, _ = resolve_client({"data-dir": str(tiny_sim), "client-name": "robot1"}, None, None)
     assert robot.name == "robot1" and len(robot.pieces) == 24
     from ifl_hybrid.federated.local import client_split, load_arm_cached
     from ifl_hybrid.models.hybrid import ModelConfig, build_model
@@ -297,7 +286,7 @@ def test_client_round_online_growth_and_fedprox(data):
     assert dist(prox.arrays) < dist(full.arrays)
 
 
-def test_batched_round_equals_each_clients_own_round(data):
+def test_batched_round_equals_each_clients_own_round(tiny_sim):
     """``train_round_batched`` (client-trainer batched): 3 clients of different sizes, hybrid, 2 epochs,
     one with a kept Adam state: every reply (weights, windows, cube, loss, Adam state) equals the client's
     own ``train_round`` to float32 rounding."""
@@ -307,7 +296,7 @@ def test_batched_round_equals_each_clients_own_round(data):
     from ifl_hybrid.robot import load_arm
     from ifl_hybrid.training import TrainConfig
 
-    pool = build_pool("all", data)
+    pool = build_pool("all", tiny_sim)
     specs = [pool.clients[i] for i in (0, 5, 11)]
     base = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(), validate=False,
                      train=TrainConfig(epochs=2, batch_size=128, threads=1).to_dict())
@@ -329,7 +318,7 @@ def test_batched_round_equals_each_clients_own_round(data):
             np.testing.assert_allclose(b.optimizer_state[k], a.optimizer_state[k], rtol=1e-4, atol=1e-9)
 
 
-def test_fault_instructions_only_in_simulation_or_with_an_opt_in(data, caplog):
+def test_fault_instructions_only_in_simulation_or_with_an_opt_in(tiny_sim, caplog):
     """A deployed robot (data-dir) ignores the server's fault instruction and logs it; a simulated node,
     or a robot whose operator opted in, obeys it (here: NaN in its first array)."""
     from ifl_hybrid.federated.local import faults_allowed
@@ -342,7 +331,7 @@ def test_fault_instructions_only_in_simulation_or_with_an_opt_in(data, caplog):
     assert not faults_allowed({"data-dir": "/data/robot1"})
     assert not faults_allowed({"data-dir": "/data/robot1", "partition-id": 0})
     assert faults_allowed({"data-dir": "/data/robot1", "allow-fault-injection": "true"})
-    spec, _ = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(data))
+    spec, _ = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(tiny_sim))
     task = LocalTask(model=ModelConfig("brnn", hidden=4).to_dict(), fault="nan",
                      train=TrainConfig(epochs=1, batch_size=512, threads=1).to_dict(), validate=False)
     g = {k: v.numpy() for k, v in build_model(ModelConfig("brnn", hidden=4), paper_scaling(load_arm("baxter")), 0)
@@ -355,7 +344,7 @@ def test_fault_instructions_only_in_simulation_or_with_an_opt_in(data, caplog):
     assert not np.isfinite(next(iter(obeyed.arrays.values()))).all()
 
 
-def test_a_simulation_with_fewer_supernodes_than_clients_fails_fast(data, tmp_path, monkeypatch):
+def test_a_simulation_with_fewer_supernodes_than_clients_fails_fast(tiny_sim, tmp_path, monkeypatch):
     """``flwr run .`` with Flower's default federation (2 simulated SuperNodes) and pool all (18 clients):
     refused naming --federation-config, instead of waiting round-timeout for nodes that never come."""
     from ifl_hybrid.federated import server_app
@@ -366,17 +355,17 @@ def test_a_simulation_with_fewer_supernodes_than_clients_fails_fast(data, tmp_pa
             return [11, 12]
 
     monkeypatch.setattr(server_app, "SIMULATED_NODES_WAIT_S", 0.2)
-    coord = Coordinator(federated_config(data_dir=str(data), out=str(tmp_path / "r")))
+    coord = Coordinator(federated_config(data_dir=str(tiny_sim), out=str(tmp_path / "r")))
     with pytest.raises(FederatedRunError, match=r'has 18 clients but the simulation runs 2 SuperNodes: give flwr run '
                                                 r'--federation-config "num-supernodes=18"'):
         server_app.identify_clients(TwoNodes(), coord)  # type: ignore[arg-type]
 
 
-def test_round_lines_stay_short_with_long_client_names(data, tmp_path, capsys):
+def test_round_lines_stay_short_with_long_client_names(tiny_sim, tmp_path, capsys):
     from ifl_hybrid.federated.coordinator import Coordinator, short_name
 
     assert short_name("sin_XYZ_12_5s_T2_5_Tz_5T_r15_ang_vel_torq") == "sin_XYZ_12_5s_T2_5_Tz_5~"
-    coord = Coordinator(federated_config(data_dir=str(data), out=str(tmp_path / "r")))
+    coord = Coordinator(federated_config(data_dir=str(tiny_sim), out=str(tmp_path / "r")))
     names = [f"sin_XYZ_1{i}_5s_T2_5_Tz_5T_r15_ang_vel_torq" for i in range(4)]
     coord._progress({"round": 3, "clients": names, "weights": [0.25] * 4, "train_loss": 0.0123, "round_s": 1.5,
                      "client_busy_s": 1.2, "client_train_busy_s": 1.0, "test_mean_mae": 0.5})
@@ -407,7 +396,7 @@ def test_ray_noise_is_filtered_and_colours_stripped_off_a_terminal():
 
 
 @pytest.mark.slow
-def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(data, tmp_path):
+def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(tiny_sim, tmp_path):
     """`ifl-hybrid federate ... 2>&1 | tee log` and Ctrl-C: the signal ends tee too, so the interrupt
     hint meets a broken pipe; the command must still leave with 130 at once (it used to hang ~90 s)."""
     import os
@@ -416,7 +405,7 @@ def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(data, tmp_path)
     import sys
     import time
 
-    cmd = [sys.executable, "-m", "ifl_hybrid", "federate", "--data", str(data), "--pool", "o70", "--rounds", "50",
+    cmd = [sys.executable, "-m", "ifl_hybrid", "federate", "--data", str(tiny_sim), "--pool", "o70", "--rounds", "50",
            "--clients-per-round", "2", "--out", str(tmp_path / "run"), *TINY]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -442,7 +431,7 @@ def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(data, tmp_path)
 
 
 @pytest.mark.slow
-def test_persistent_optimizer_state_global_validation_and_regime(data, tmp_path):
+def test_persistent_optimizer_state_global_validation_and_regime(tiny_sim, tmp_path):
     """optimizer-state persistent: a client's round-2
     reply equals training from the round-1 global weights with the Adam state of its own round 1 (and
     differs from a fresh Adam); the global validation MAE in metrics.csv equals the clients' validation
@@ -451,13 +440,13 @@ def test_persistent_optimizer_state_global_validation_and_regime(data, tmp_path)
     from ifl_hybrid.federated.local import validate_global
     from ifl_hybrid.federated.runner import run_federated
 
-    cfg = federated_config(data_dir=str(data), pool="scal4", strategy="fedavg", model="hybrid", hidden=4, rounds=2,
+    cfg = federated_config(data_dir=str(tiny_sim), pool="scal4", strategy="fedavg", model="hybrid", hidden=4, rounds=2,
                            local_epochs=1, batch_size=256, validate=False, client_cpus=1, threads=1, seed=5,
                            eval_every=1, clients_per_round=4, out=str(tmp_path / "run"), save_replies=True,
                            optimizer_state="persistent", prior="nominal", linear_stage=False)
     summary = run_federated(cfg)
     coord = Coordinator(cfg)
-    pool = build_pool("scal4", data)
+    pool = build_pool("scal4", tiny_sim)
     coord.names = [c.name for c in pool.clients]
     ups1, g1 = _load(tmp_path / "run" / "replies" / "round_0001.npz")
     ups2, g2 = _load(tmp_path / "run" / "replies" / "round_0002.npz")
@@ -524,7 +513,7 @@ def _ray_cpus(ray: str, address: str) -> float:
 
 
 @pytest.mark.slow
-def test_loopback_ray_cluster_of_two_nodes_runs_sequential_and_batched_clients_alike(data, tmp_path, monkeypatch):
+def test_loopback_ray_cluster_of_two_nodes_runs_sequential_and_batched_clients_alike(tiny_sim, tmp_path, monkeypatch):
     """``ray-address``: a real two-node Ray cluster on loopback (``ray start --head`` plus a second
     ``ray start --address``, each 1 CPU, node address 127.0.0.1 so that Ray does not swap in the
     machine's outward address), and two 2-round runs on it in one simulation: the clients on the
@@ -564,7 +553,7 @@ def test_loopback_ray_cluster_of_two_nodes_runs_sequential_and_batched_clients_a
             assert time.time() < deadline and procs[1].poll() is None, (tmp_path / "ray.log").read_text()[-3000:]
             time.sleep(1)
         monkeypatch.setenv("RAY_ADDRESS", address)
-        base = {"data_dir": str(data), "pool": "scal4", "strategy": "fedavg", "model": "hybrid", "hidden": 4,
+        base = {"data_dir": str(tiny_sim), "pool": "scal4", "strategy": "fedavg", "model": "hybrid", "hidden": 4,
                 "rounds": 2, "local_epochs": 1, "batch_size": 256, "validate": False, "client_cpus": 1, "threads": 1,
                 "seed": 3, "eval_every": 2, "clients_per_round": 2, "ray_address": address}
         cfgs = [federated_config(**base, client_trainer=t, out=str(tmp_path / t)) for t in ("sequential", "batched")]

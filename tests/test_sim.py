@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +22,6 @@ from ifl_hybrid.sim.generator import RECORD_HZ, pack_lanes, pieces, plan, simula
 from ifl_hybrid.sim.ik import IKConfig, free_last_joint, rest_posture
 from ifl_hybrid.sim.plant import PlantParams, SEAPlant
 from ifl_hybrid.sim.workspaces import PAPER_CENTRES, R_CENTRE, R_WORKSPACE, Workspace, paper_workspaces
-
-
-@pytest.fixture(scope="module")
-def left() -> object:
-    return load_arm("baxter", side="left")
 
 
 @pytest.fixture(scope="module")
@@ -129,44 +125,44 @@ def test_circle_and_square_geometry() -> None:
 
 
 # ---------------------------------------------------------------- IK
-def test_ik_reaches_paths_within_limits(left: Arm) -> None:
+def test_ik_reaches_paths_within_limits(left_arm: Arm) -> None:
     cfg = SimConfig(workspaces=("p60_t70", "p15_t140"))
-    planned = plan(cfg, left)
+    planned = plan(cfg, left_arm)
     assert any(p.motion == "random" and p.t_real[-1] > p.path.duration + 0.5 for p in planned)  # retimed
     for p in planned:
         t = np.arange(0, p.joint.duration, 1 / 500)
         q, dq, _ = p.joint.sample(t)
-        tip = left.fk(q[::5])
+        tip = left_arm.fk(q[::5])
         want = p.workspace.to_base(np.array([np.interp(t[::5], p.t_real, p.path.p[:, i]) for i in range(3)]).T)
         assert np.linalg.norm(tip - want, axis=1).max() < 1e-3, p.name
-        assert np.all(q >= left.q_lower) and np.all(q <= left.q_upper), p.name
-        assert np.all(np.abs(dq) <= left.v_max * (1 + 1e-6)), p.name
+        assert np.all(q >= left_arm.q_lower) and np.all(q <= left_arm.q_upper), p.name
+        assert np.all(np.abs(dq) <= left_arm.v_max * (1 + 1e-6)), p.name
         assert p.workspace.contains(tip, tol=1e-3).all(), p.name
-    assert free_last_joint(left)
+    assert free_last_joint(left_arm)
 
 
-def test_retime_slows_only_where_too_fast(left: Arm) -> None:
+def test_retime_slows_only_where_too_fast(left_arm: Arm) -> None:
     from ifl_hybrid.sim.ik import retime
 
     t = np.arange(0, 8.0, 0.02)
     speed = np.where((t > 4) & (t < 5), 3.0, 0.5)                  # s0's limit is 1.5 rad/s
-    q = np.zeros((len(t), left.n))
+    q = np.zeros((len(t), left_arm.n))
     q[:, 0] = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
-    real = retime(left, t, q, IKConfig())
+    real = retime(left_arm, t, q, IKConfig())
     dq = np.gradient(q[:, 0], real)
     assert np.all(np.diff(real) > 0)
-    assert np.abs(dq).max() <= 0.9 * left.v_max[0] + 1e-9
+    assert np.abs(dq).max() <= 0.9 * left_arm.v_max[0] + 1e-9
     early = t < 3.0                                                 # far from the fast stretch: untouched
     np.testing.assert_allclose(real[early], t[early], atol=1e-12)
     assert real[-1] - t[-1] > 0.5                                   # the fast second took longer
 
 
-def test_ik_refuses_what_it_cannot_follow(left: Arm) -> None:
+def test_ik_refuses_what_it_cannot_follow(left_arm: Arm) -> None:
     with pytest.raises(ConfigError, match="out of reach"):
-        rest_posture(left, np.array([2.0, 0.0, 0.0]), 0.18)
+        rest_posture(left_arm, np.array([2.0, 0.0, 0.0]), 0.18)
     strict = SimConfig(workspaces=("p15_t70",), motions=("circle",), ik=IKConfig(tolerance=1e-9))
     with pytest.raises(ConfigError, match=r"circle in workspace p15_t70"):
-        plan(strict, left)
+        plan(strict, left_arm)
 
 
 # ---------------------------------------------------------------- as-built URDF
@@ -259,8 +255,8 @@ def assert_same_inertials(a: Path, b: Path) -> None:
 
 
 # ---------------------------------------------------------------- plant
-def test_plant_static_pose_and_energy(left: Arm) -> None:
-    arm = left.with_urdf(asbuilt_urdf_path("left"))
+def test_plant_static_pose_and_energy(left_arm: Arm) -> None:
+    arm = left_arm.with_urdf(asbuilt_urdf_path("left"))
     q0 = np.array([[0.2, -0.6, 0.3, 1.4, 0.2, 0.6, 0.0]])
     # holding torque = spring torque at the static state: nothing moves
     plant = SEAPlant(arm, PlantParams())
@@ -352,7 +348,7 @@ def test_bad_input_errors(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------- the whole quick profile
-def test_quick_profile_one_arm(quick_left: Path, left: Arm) -> None:
+def test_quick_profile_one_arm(quick_left: Path, left_arm: Arm) -> None:
     info = json.loads(quick_left.read_text())
     files = info["files"]
     assert len(files) == 24
@@ -370,7 +366,7 @@ def test_quick_profile_one_arm(quick_left: Path, left: Arm) -> None:
     from ifl_hybrid.prior.spring import S1Spring
 
     traj = load_trajectory(quick_left.parent / "random_p15_t70.csv")
-    prior = RigidBodyPrior(left, S1Spring()).torque_trajectory(traj)
+    prior = RigidBodyPrior(left_arm, S1Spring()).torque_trajectory(traj)
     entry = next(f for f in files if f["file"] == "random_p15_t70.csv")
     assert np.allclose(np.abs(traj.tau - prior).mean(0), entry["prior_spring_mae_nm"], rtol=1e-3, atol=1e-4)
     # train ~80 % of the samples in the paper's split (random + spiral)
@@ -398,20 +394,9 @@ if os.environ.get("IFL_HYBRID_CALIBRATION_SIM_DIR"):
     REALISM_DATASETS.append(pytest.param(os.environ["IFL_HYBRID_CALIBRATION_SIM_DIR"], id="given-dir"))
 
 
-@pytest.fixture(scope="module")
-def valencia_calibration(real_sets: object, left: Arm) -> dict:
-    """The calibration figures of the whole Valencia training set (3 folds, 100 Hz)."""
-    from ifl_hybrid.sim.calibration import dataset_statistics, load_for_calibration
-
-    rs: object = real_sets
-    folds = rs.make_folds(rs.training_files("valencia"), 3)  # type: ignore[attr-defined]
-    rate = rs.RATE_HZ  # type: ignore[attr-defined]
-    return dataset_statistics(left, [[load_for_calibration(p, rate, file_rate_hz=rate) for p in f] for f in folds])
-
-
 @pytest.mark.parametrize("dataset", REALISM_DATASETS)
 def test_realism_goal(dataset: str, request: pytest.FixtureRequest,
-                      valencia_calibration: dict, left: Arm) -> None:
+                      valencia_calibration: Callable[..., tuple[list, dict]], left_arm: Arm) -> None:
     from ifl_hybrid.data import expand_paths
     from ifl_hybrid.sim.calibration import GOAL_BAND, compare, dataset_statistics, load_for_calibration
 
@@ -421,8 +406,8 @@ def test_realism_goal(dataset: str, request: pytest.FixtureRequest,
         trajs = [t for ts in request.getfixturevalue(f"{dataset}_as_learned").values() for t in ts]
     trajs.sort(key=lambda t: t.source)
     folds = [trajs[i::3] for i in range(3)]  # real_sets.make_folds: file i of the sorted list in fold i mod 3
-    sim = dataset_statistics(left, folds)
-    comp = compare(sim, valencia_calibration)
+    sim = dataset_statistics(left_arm, folds)
+    comp = compare(sim, valencia_calibration()[1])  # the whole Valencia training set
     ratios = comp["goal"]["ratios"]
     assert sim["samples"] > 10_000 and all(r is not None and r > 0 for r in ratios.values()), ratios
     assert comp["goal"]["met"], (f"held-out identified MAE sim/real outside {GOAL_BAND} on "
@@ -444,7 +429,7 @@ def quick_left_as_learned(quick_left: Path) -> dict[str, list]:
 # the big joints s0..e1, recorded data at 100 Hz: p99 |dq| >= the square's and >= 0.8 x the circle's
 # (the circle runs s0 at 85-90 % of its limit all the time; random reaches 0.84-0.93 x on s0, more
 # than the circle on s1, e0, e1), p99 |ddq| >= both.
-def test_random_motion_covers_the_test_motions(quick_left_as_learned: dict[str, list], left: Arm) -> None:
+def test_random_motion_covers_the_test_motions(quick_left_as_learned: dict[str, list], left_arm: Arm) -> None:
     by = quick_left_as_learned
 
     def p99(motion: str, what: str) -> np.ndarray:
@@ -457,7 +442,7 @@ def test_random_motion_covers_the_test_motions(quick_left_as_learned: dict[str, 
     # the planned paths stay below 0.9 x the URDF limits (the generator slows them); the logged velocity of the
     # default plant overshoots that by its tracking error and the velocity estimate (measured: s1 1.51 rad/s, 1.01 x)
     dq = np.abs(np.concatenate([t.dq for t in by["random"]]))
-    assert np.all(dq.max(0) <= 1.05 * left.v_max), dq.max(0)
+    assert np.all(dq.max(0) <= 1.05 * left_arm.v_max), dq.max(0)
 
 
 def test_subset_gives_the_same_trajectory(quick_left: Path, tmp_path: Path) -> None:
@@ -486,10 +471,10 @@ def test_quick_profile_is_small() -> None:
     assert SimConfig(profile="paper").params("random")["duration_s"] > 100
 
 
-def test_simulate_core_matches_lanes(left: Arm) -> None:
+def test_simulate_core_matches_lanes(left_arm: Arm) -> None:
     """Packing trajectories into shared lanes does not change any trajectory's records."""
     cfg = SimConfig(workspaces=("p60_t140",), motions=("random", "square", "circle"))
-    planned = plan(cfg, left)
+    planned = plan(cfg, left_arm)
     assert len(pack_lanes([p.joint.duration for p in planned])) == 2      # square and circle share a lane
     together = simulate(cfg, planned)
     alone = simulate(cfg, planned[2:])
@@ -497,11 +482,11 @@ def test_simulate_core_matches_lanes(left: Arm) -> None:
     assert np.allclose(together[2].q, alone[0].q, atol=1e-12)
 
 
-def test_pieces_join_like_a_continuous_run(left: Arm) -> None:
+def test_pieces_join_like_a_continuous_run(left_arm: Arm) -> None:
     """A trajectory cut into pieces (each after the first with a 4 s warm-up) joins seamlessly."""
     cfg = SimConfig(workspaces=("p15_t70",), motions=("random",), motion_params={"random": {"duration_s": 20.0}},
                     noise=Noise(0.0, 0.0, 0.0), record_hz=500.0)
-    planned = plan(cfg, left)
+    planned = plan(cfg, left_arm)
     cut_cfg = SimConfig(**{**cfg.__dict__, "piece_s": planned[0].joint.duration / 3 + 0.1})  # random: retimed
     items = pieces(cut_cfg, planned)
     whole, cut = simulate(cfg, planned)[0], simulate(cut_cfg, planned)[0]

@@ -17,20 +17,10 @@ from ifl_hybrid.sim.calibration import (
     compare,
     dataset_statistics,
     format_markdown,
-    load_for_calibration,
     plot_ratios,
 )
 
-ROWS = 1500  # per file: the first 15 s of each training file keeps these checks fast
-
-
-@pytest.fixture(scope="module")
-def valencia_calibration(real_sets, left_arm):
-    """The calibration figures of the first ROWS rows of each Valencia training file, 3 folds, 100 Hz."""
-    folds = real_sets.make_folds(real_sets.training_files("valencia"), 3)
-    trajs = [[load_for_calibration(p, real_sets.RATE_HZ, file_rate_hz=real_sets.RATE_HZ).slice(0, ROWS) for p in f]
-             for f in folds]
-    return trajs, dataset_statistics(left_arm, trajs)
+ROWS = 1500  # per file: the first 15 s of each training file keeps these checks fast (valencia_calibration(ROWS))
 
 
 def _ar1(a: float, n: int, seed: int) -> np.ndarray:
@@ -61,7 +51,7 @@ def test_autocorrelation_time_of_known_processes() -> None:
 
 
 def test_statistics_match_a_direct_cross_validation(valencia_calibration, left_arm, real_sets) -> None:
-    folds, stats = valencia_calibration
+    folds, stats = valencia_calibration(ROWS)
     assert len([t for f in folds for t in f]) == 9
     assert not {t.source.split("/")[-1].split("[")[0] for f in folds for t in f} & set(real_sets.SETS["valencia"][2])
     assert stats["rate_hz"] == 100.0 and stats["samples"] == sum(len(t) for f in folds for t in f)
@@ -82,7 +72,7 @@ def test_statistics_match_a_direct_cross_validation(valencia_calibration, left_a
 
 
 def test_compare_ratios_and_goal(valencia_calibration, tmp_path) -> None:
-    _, real = valencia_calibration
+    _, real = valencia_calibration(ROWS)
     same = compare(real, real)
     assert same["goal"]["met"]
     assert all(v["ratio"] == pytest.approx(1.0) for m in same["metrics"].values() for v in m.values()
@@ -103,7 +93,7 @@ def test_compare_ratios_and_goal(valencia_calibration, tmp_path) -> None:
 
 
 def test_needs_two_folds(valencia_calibration, left_arm) -> None:
-    folds, _ = valencia_calibration
+    folds, _ = valencia_calibration(ROWS)
     with pytest.raises(ConfigError, match="2 non-empty folds"):
         dataset_statistics(left_arm, [folds[0]])
 
@@ -111,7 +101,7 @@ def test_needs_two_folds(valencia_calibration, left_arm) -> None:
 def test_motion_ranges_are_percentiles(valencia_calibration, left_arm) -> None:
     from ifl_hybrid.sim.calibration import format_ranges, motion_ranges
 
-    folds, _ = valencia_calibration
+    folds, _ = valencia_calibration(ROWS)
     ranges = motion_ranges(left_arm, {"a": folds[0], "b": folds[1] + folds[2]})
     ddq = np.abs(np.concatenate([t.ddq for t in folds[1] + folds[2]]))
     np.testing.assert_allclose(list(ranges["b"]["ddq_p99"].values()), np.percentile(ddq, 99, axis=0), rtol=1e-12)
