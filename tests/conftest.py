@@ -19,9 +19,29 @@ if "IFL_HYBRID_DATA_CACHE" not in os.environ:  # the clients' prepared-data cach
     os.environ["IFL_HYBRID_DATA_CACHE"] = _CACHE = tempfile.mkdtemp(prefix="ifl-prepared-")
     atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared"
-VALENCIA = SHARED / "data" / "baxter-real-valencia2023"
-POLYDOROS = SHARED / "data" / "baxter-real-polydoros2016"
+ROOT = Path(__file__).resolve().parents[1]
+SHARED_DATA = Path(os.environ.get("IFL_HYBRID_SHARED_DATA") or ROOT.parent / "shared" / "data")
+"""The full real sets: ../shared/data beside the checkout (CI has it), or $IFL_HYBRID_SHARED_DATA."""
+VALENCIA = SHARED_DATA / "baxter-real-valencia2023"
+POLYDOROS = SHARED_DATA / "baxter-real-polydoros2016"
+SLICES = ROOT / "tests" / "data"
+"""The slices of both sets shipped with the tests (a few files, their first few hundred rows; see
+tests/data/make_slices.py and each slice's README): what a clone of the project alone runs on."""
+VALENCIA_SLICE = SLICES / "baxter-real-valencia2023-slice"
+POLYDOROS_SLICE = SLICES / "baxter-real-polydoros2016-slice"
+REQUIRE_SHARED = "IFL_HYBRID_REQUIRE_SHARED_DATA"
+"""Set (to anything but empty) where the full sets must be there, as in CI: their absence then fails."""
+
+
+def _full_set(folder: Path) -> Path:
+    """``folder`` when it holds a full real set; otherwise the test is skipped, saying where it looked."""
+    if folder.is_dir():
+        return folder
+    why = (f"needs the full real Baxter set at {folder} (../shared/data beside the checkout, or "
+           f"$IFL_HYBRID_SHARED_DATA): not there")
+    if os.environ.get(REQUIRE_SHARED):
+        pytest.fail(f"{why}, and ${REQUIRE_SHARED} is set")
+    pytest.skip(why)
 
 
 @pytest.fixture(scope="session")
@@ -39,17 +59,34 @@ def right_arm():
 
 
 @pytest.fixture(scope="session")
-def valencia_dir() -> Path:
-    if not VALENCIA.is_dir():
-        pytest.fail(f"real Baxter data expected at {VALENCIA} (../shared/data beside the checkout)")
-    return VALENCIA
+def valencia_full() -> Path:
+    """The whole Valencia set (12 files): for figures measured on it, file counts and folds; skipped without it."""
+    return _full_set(VALENCIA)
 
 
 @pytest.fixture(scope="session")
-def polydoros_dir() -> Path:
-    if not POLYDOROS.is_dir():
-        pytest.fail(f"real Baxter data expected at {POLYDOROS} (../shared/data beside the checkout)")
-    return POLYDOROS
+def polydoros_full() -> Path:
+    """The whole Polydoros set (10 files): for figures measured on it, file counts and folds; skipped without it."""
+    return _full_set(POLYDOROS)
+
+
+@pytest.fixture(scope="session")
+def valencia_slice() -> Path:
+    """The Valencia slice in tests/data (8 files, their first 300-500 rows): always there."""
+    return VALENCIA_SLICE
+
+
+@pytest.fixture(scope="session")
+def polydoros_slice() -> Path:
+    """The Polydoros slice in tests/data (2 files, their first 300 rows): always there."""
+    return POLYDOROS_SLICE
+
+
+@pytest.fixture(scope="session")
+def valencia_dir() -> Path:
+    """The whole Valencia set where it is there, else its slice: for checks that hold on any real rows
+    but gain from more of them (e.g. a whole recording free of NaN)."""
+    return VALENCIA if VALENCIA.is_dir() else VALENCIA_SLICE
 
 
 @pytest.fixture(scope="session")
@@ -61,18 +98,21 @@ def plant(left_arm):
 
 
 @pytest.fixture(scope="session")
-def valencia_training(valencia_dir):
-    """Six Valencia training files (never the real-data studies' test files), as trajectories at 100 Hz."""
+def valencia_training(valencia_slice):
+    """The first six Valencia training files by name (never the real-data studies' test files), from the
+    slice (their first 500 rows), as trajectories at 100 Hz: for identities that hold on any data
+    (federated equals centralised, statistics equal the fits)."""
     from ifl_hybrid.data import load_trajectory
 
     test = {"sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv", "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
             "sin_XYZ_8s_T2_Tz_4T_r5_ang_vel_torq.csv"}
-    files = sorted(p for p in valencia_dir.glob("*.csv") if p.name not in test)[:6]
+    files = sorted(p for p in valencia_slice.glob("*.csv") if p.name not in test)[:6]
+    assert len(files) == 6
     return [load_trajectory(p, rate_hz=100.0) for p in files]
 
 
 @pytest.fixture(scope="session")
-def valencia_calibration(real_sets, left_arm):
+def valencia_calibration(real_sets, left_arm, valencia_full):
     """The calibration figures of the whole Valencia training set (3 folds, 100 Hz): ``valencia_calibration(rows)``
     gives the folds of trajectories (each file's first ``rows`` rows; None: whole files) and their
     ``dataset_statistics``, computed once per ``rows``."""
@@ -82,7 +122,7 @@ def valencia_calibration(real_sets, left_arm):
 
     def figures(rows: int | None = None) -> tuple[list[list[Any]], dict[str, Any]]:
         if rows not in done:
-            files = real_sets.training_files("valencia")
+            files = real_sets.training_files("valencia", valencia_full.parent)
             rate = real_sets.RATE_HZ
             folds = real_sets.make_folds(files, 3)
             trajs = [[load_for_calibration(p, rate, file_rate_hz=rate) for p in f] for f in folds]

@@ -13,9 +13,9 @@ from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
 
 
-def test_both_real_baxter_sets_load(valencia_dir, polydoros_dir):
-    val = [load_trajectory(p) for p in expand_paths([valencia_dir])]
-    pol = [load_trajectory(p) for p in expand_paths([polydoros_dir])]
+def test_both_real_baxter_sets_load(valencia_full, polydoros_full):
+    val = [load_trajectory(p) for p in expand_paths([valencia_full])]
+    pol = [load_trajectory(p) for p in expand_paths([polydoros_full])]
     assert len(val) == 12 and len(pol) == 10
     assert sum(len(t) for t in pol) == 19295
     assert 60000 < sum(len(t) for t in val) < 70000
@@ -27,6 +27,29 @@ def test_both_real_baxter_sets_load(valencia_dir, polydoros_dir):
     raw = np.loadtxt(first.source, skiprows=1)
     np.testing.assert_array_equal(first.q, raw[:, :7])
     np.testing.assert_array_equal(first.tau, raw[:, 14:])
+
+
+def test_both_real_layouts_load_from_the_slices(valencia_slice, polydoros_slice):
+    """The slices shipped in tests/data (what a clone alone runs on): every file of both layouts loads, the
+    header names (ang_left_s0 ... and q_s0 ...) put the values in the right columns, at the 100 Hz declared."""
+    for folder, files in ((valencia_slice, 8), (polydoros_slice, 2)):
+        trajs = [load_trajectory(p) for p in expand_paths([folder])]  # README.md is not a trajectory file
+        assert len(trajs) == files
+        for t in trajs:
+            raw = np.loadtxt(t.source, skiprows=1)
+            assert raw.shape == (len(t), 21) and len(t) >= 300 and t.rate_hz == 100.0
+            assert t.joint_names == ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+            np.testing.assert_array_equal(np.hstack([t.q, t.dq, t.tau]), raw)
+
+
+def test_slices_are_the_first_rows_of_the_full_sets(valencia_full, polydoros_full, valencia_slice, polydoros_slice):
+    """Each slice file is its full file's header and first rows, byte for byte (tests/data/make_slices.py)."""
+    for full, cut in ((valencia_full, valencia_slice), (polydoros_full, polydoros_slice)):
+        files = sorted(cut.glob("*.csv"))
+        assert files and (cut / "README.md").is_file()
+        for f in files:
+            lines = f.read_bytes().splitlines(keepends=True)
+            assert (full / f.name).read_bytes().splitlines(keepends=True)[:len(lines)] == lines, f.name
 
 
 def _traj(T=300, rate=500.0, seed=0):
@@ -176,7 +199,7 @@ def test_file_of_the_other_arm_is_refused(tmp_path, left_arm, right_arm):
         RigidBodyPrior(left_arm).torque_trajectory(traj)
 
 
-def test_binary_headerless_and_comma_separated_paper_files(valencia_dir, tmp_path):
+def test_binary_headerless_and_comma_separated_paper_files(valencia_slice, tmp_path):
     """Rough edges a new user hits: a binary file is one clear error naming it; a paper-layout file
     without header is read whole (its first row kept); the paper layout exported with commas is read."""
     from ifl_hybrid.data import load_trajectory
@@ -185,7 +208,7 @@ def test_binary_headerless_and_comma_separated_paper_files(valencia_dir, tmp_pat
     binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe" * 10)
     with pytest.raises(DataFormatError, match=r"log.csv: not a text file \(byte \d+ is not UTF-8 text\)"):
         load_trajectory(binary)
-    src = sorted(valencia_dir.glob("*.csv"))[0]
+    src = sorted(valencia_slice.glob("*.csv"))[0]
     ref = load_trajectory(src)
     lines = src.read_text().splitlines()
     headerless = tmp_path / "headerless.csv"

@@ -27,11 +27,14 @@ def test_demo_end_to_end(tmp_path):
     assert float(rows["plant"]) < 0.1 * float(rows["pd"])
 
 
-def test_readme_snippet_runs(valencia_dir, monkeypatch):
+def test_readme_snippet_runs(valencia_full, monkeypatch):
     code = re.search(r"```python\n(.*?)```", README.read_text(), flags=re.S)
     assert code is not None
     monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    readme_path = "../shared/data/baxter-real-valencia2023/"  # the README's path: the full set beside the checkout
+    assert readme_path in code.group(1)
+    snippet = code.group(1).replace(readme_path, f"{valencia_full}/")  # the same place unless $IFL_HYBRID_SHARED_DATA
     scope: dict[str, object] = {}
-    exec(compile(code.group(1), "README.md", "exec"), scope)  # the README's own snippet
+    exec(compile(snippet, "README.md", "exec"), scope)  # the README's own snippet
     tau = scope["tau_prior"]
     assert tau.shape[1] == 7 and tau.shape[0] > 1000  # type: ignore[attr-defined]

@@ -255,7 +255,7 @@ def _study():
     return mod
 
 
-def test_selection_never_touches_the_test_files(valencia_dir, polydoros_dir):
+def test_selection_never_touches_the_test_files(valencia_full, polydoros_full):
     study = _study()
     test_files = {
         "valencia": {"sin_XYZ_12s_T2_Tz_6T_r10_ang_vel_torq.csv", "sin_XYZ_15s_T2_5_Tz_6T_r18_ang_vel_torq.csv",
@@ -263,8 +263,8 @@ def test_selection_never_touches_the_test_files(valencia_dir, polydoros_dir):
         "polydoros": {"pickplace_09.csv", "pickplace_10.csv"},
     }
     sizes = {"valencia": (9, 3), "polydoros": (8, 4)}
-    root = valencia_dir.parent
-    assert polydoros_dir.parent == root
+    root = valencia_full.parent
+    assert polydoros_full.parent == root
     committed = json.loads((STUDY / "results" / "cv.json").read_text())
     for name, test in test_files.items():
         assert set(study.SETS[name][2]) == test

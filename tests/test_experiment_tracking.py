@@ -38,12 +38,12 @@ def _artifacts(client, run_id: str, path: str | None = None) -> set[str]:
     return out
 
 
-def test_train_run_is_logged_with_config_epochs_and_checkpoint(store, valencia_dir, tmp_path, monkeypatch, capsys):
+def test_train_run_is_logged_with_config_epochs_and_checkpoint(store, valencia_slice, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("MLFLOW_EXPERIMENT_NAME", "train")
     data = tmp_path / "data"
     data.mkdir()
     for name in ("Random_ang_vel_torq.csv", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq.csv"):
-        write_paper_file(data / name, load_trajectory(valencia_dir / name).slice(1000, 1400))
+        write_paper_file(data / name, load_trajectory(valencia_slice / name).slice(0, 400))
     out = tmp_path / "hyb"
     assert main(["train", "--data", str(data), "--model", "hybrid", "--hidden", "4", "--epochs", "3", "--seed", "2",
                  "--threads", "1", "--no-progress", "--out", str(out), "--tracking-uri", store]) == 0

@@ -53,10 +53,10 @@ def _run(tmp: Path, left_arm, prior_feature: bool = False, seed: int = 3, stage_
                            data=DataConfig())
 
 
-def _real_windows(left_arm, valencia_dir, model):
+def _real_windows(left_arm, valencia_slice, model):
     """Every window of the first ROWS rows of a real recording, prepared as training does (prior, ddq by
     the run's estimator on the whole file), and the torch model's torque there in float64 (prior + residual)."""
-    traj = load_trajectory(valencia_dir / "Random_ang_vel_torq.csv").slice(0, ROWS)
+    traj = load_trajectory(valencia_slice / "Random_ang_vel_torq.csv").slice(0, ROWS)
     prep = prepare_trajectory(traj, left_arm, 100.0, model.make_prior(left_arm))
     h = L // 2
     idx = np.arange(h, ROWS - h)[:, None] + np.arange(-h, h + 1)[None, :]   # (N, L) rows of each window
@@ -90,10 +90,10 @@ def _evaluate(f, q, dq) -> np.ndarray:
 
 @pytest.mark.parametrize("stage,gain", [(False, 0.0), (True, 0.0), (True, 10.0)],
                          ids=["prior", "prior+stage", "prior+stage+history"])
-def test_idm_equals_torch_on_real_windows(tmp_path, left_arm, valencia_dir, stage, gain):
-    recording = valencia_dir / "Random_ang_vel_torq.csv"
+def test_idm_equals_torch_on_real_windows(tmp_path, left_arm, valencia_slice, stage, gain):
+    recording = valencia_slice / "Random_ang_vel_torq.csv"
     ckpt = load_checkpoint(_run(tmp_path, left_arm, stage_on=recording if stage else None, gain=gain))
-    q, dq, prior, ref = _real_windows(left_arm, valencia_dir, ckpt.model)
+    q, dq, prior, ref = _real_windows(left_arm, valencia_slice, ckpt.model)
     f = idm_function(ckpt.model, ckpt.model.make_prior(left_arm), ckpt.data.ddq, 100.0)
     assert f.name_in() == ["q_window", "dq_window"] and f.size_in(0) == (7, L) and f.size_out(0) == (7, 1)
     tau = _evaluate(f, q, dq)
@@ -121,7 +121,7 @@ def test_idm_refuses_what_it_cannot_serve(tmp_path, left_arm):
 
 
 @pytest.mark.slow
-def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm, valencia_dir):
+def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm, valencia_slice):
     run = _run(tmp_path, left_arm, gain=10.0)   # the kernel reads the relative history too (F = 28)
     out = tmp_path / "export"
     assert main(["export", str(run), "--format", "c", "--out", str(out), "--cflags=-O0"]) == 0
@@ -136,7 +136,7 @@ def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm
     subprocess.run([cc, "-O0", "-fPIC", "-shared", "-o", "libidm.so", f"{C_NAME}.c", f"{C_NAME}_jac.c",
                     f"{KERNEL_NAME}.c", "-lm"], cwd=clean, check=True, env={"PATH": "/usr/bin:/bin"})
     ckpt = load_checkpoint(run)
-    q, dq, _, ref = _real_windows(left_arm, valencia_dir, ckpt.model)
+    q, dq, _, ref = _real_windows(left_arm, valencia_slice, ckpt.model)
     for lib in (clean / "libidm.so", out / f"lib{C_NAME}.so"):
         idm = ca.external("idm", str(lib))
         err = np.abs(_evaluate(idm, q, dq) - ref).max()
@@ -166,13 +166,13 @@ def test_exported_c_builds_in_a_clean_folder_and_equals_torch(tmp_path, left_arm
             np.testing.assert_allclose(J[:, col], fd, atol=2e-3 * max(1.0, np.abs(fd).max()))
 
 
-def test_onnx_residual_equals_torch(tmp_path, left_arm, valencia_dir):
+def test_onnx_residual_equals_torch(tmp_path, left_arm, valencia_slice):
     ort = pytest.importorskip("onnxruntime")
     run = _run(tmp_path, left_arm, prior_feature=True, gain=10.0)
     out = tmp_path / "onnx"
     assert main(["export", str(run), "--format", "onnx", "--out", str(out)]) == 0
     ckpt = load_checkpoint(run)
-    q, dq, prior, ref = _real_windows(left_arm, valencia_dir, ckpt.model)
+    q, dq, prior, ref = _real_windows(left_arm, valencia_slice, ckpt.model)
     sess = ort.InferenceSession(str(out / "residual.onnx"), providers=["CPUExecutionProvider"])
     feed = {"q": q.astype(np.float32), "dq": dq.astype(np.float32), "prior": prior.astype(np.float32)}
     res = sess.run(["residual"], feed)[0]

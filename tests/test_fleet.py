@@ -35,12 +35,12 @@ def _write_log(path: Path, traj, rate_hz: float) -> None:
 
 
 @pytest.fixture(scope="module")
-def fleet(valencia_dir, tmp_path_factory) -> Path:
+def fleet(valencia_full, tmp_path_factory) -> Path:
     """3 robots holding 3, 2 and 4 real recordings (their own names), and test/ with 2 more.
     arm_c.lab2's last one is a named-column CSV logged at 200.04 Hz with jittered stamps (the real
     recording's cubic spline): its client resamples it to the 100 Hz model rate."""
     root = tmp_path_factory.mktemp("fleet") / "fleet"
-    files = sorted(valencia_dir.glob("*.csv"))
+    files = sorted(valencia_full.glob("*.csv"))
     for robot, n in ROBOTS.items():
         (root / robot).mkdir(parents=True)
         for f in files[:n]:

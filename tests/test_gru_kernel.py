@@ -61,7 +61,7 @@ def _torch_reference(net: BRNN):
 
 
 @pytest.fixture(scope="module")
-def real_features(left_arm, valencia_dir):
+def real_features(left_arm, valencia_full):
     """A 64-unit hybrid (random weights x 2: residuals up to 11 N m) and the features its network reads
     on every window of a whole real recording (the model's own encoding), shape (N, L, F)."""
     model = build_model(ModelConfig("hybrid", hidden=64), paper_scaling(left_arm), seed=5)
@@ -73,7 +73,7 @@ def real_features(left_arm, valencia_dir):
         gen = torch.Generator().manual_seed(7)
         model.net.head.weight.uniform_(-0.25, 0.25, generator=gen)
         model.net.head.bias.uniform_(-0.25, 0.25, generator=gen)
-    traj = load_trajectory(valencia_dir / "Random_ang_vel_torq.csv")
+    traj = load_trajectory(valencia_full / "Random_ang_vel_torq.csv")
     ws = make_windows([prepare_trajectory(traj, left_arm, 100.0, model.make_prior(left_arm))], model.window)
     enc = model.encode(ws)
     h = model.window // 2

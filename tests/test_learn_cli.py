@@ -13,16 +13,17 @@ from ifl_hybrid.data import load_trajectory, write_paper_file
 
 
 @pytest.fixture(scope="module")
-def small_data(valencia_dir, tmp_path_factory):
-    """Two 400-sample slices of real recordings, and one file shorter than a window."""
+def small_data(valencia_slice, tmp_path_factory):
+    """Two 400-sample slices of real recordings (the first rows of two files of the slice in tests/data),
+    and one file shorter than a window."""
     root = tmp_path_factory.mktemp("data")
     train = root / "train"
     train.mkdir()
     for name in ("Random_ang_vel_torq.csv", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq.csv"):
-        t = load_trajectory(valencia_dir / name)
-        write_paper_file(train / name, t.slice(1000, 1400))
+        t = load_trajectory(valencia_slice / name)
+        write_paper_file(train / name, t.slice(0, 400))
     short = root / "short.csv"
-    write_paper_file(short, load_trajectory(valencia_dir / "Random_ang_vel_torq.csv").slice(0, 20))
+    write_paper_file(short, load_trajectory(valencia_slice / "Random_ang_vel_torq.csv").slice(0, 20))
     return train, short
 
 

@@ -18,10 +18,10 @@ ROWS = 3000  # 30 s of each recording
 
 
 @pytest.fixture(scope="module")
-def real(valencia_dir, left_arm):
+def real(valencia_full, left_arm):
     """Three training recordings and one held-out one (none of the real studies' test files), with the
     nominal prior+spring torque."""
-    files = [f for f in sorted(valencia_dir.glob("*.csv")) if "Tz_6T_r10" not in f.name][:4]
+    files = [f for f in sorted(valencia_full.glob("*.csv")) if "Tz_6T_r10" not in f.name][:4]
     model = build_model(ModelConfig("hybrid", hidden=16), paper_scaling(left_arm), seed=0)
     prior = model.make_prior(left_arm)
     prepared = [prepare_trajectory(load_trajectory(f).slice(0, ROWS), left_arm, 100.0, prior) for f in files]

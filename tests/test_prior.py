@@ -70,8 +70,8 @@ def test_identification_recovers_known_friction_and_spring(left_arm):
     np.testing.assert_allclose(ident.torque_trajectory(traj), tau, atol=1e-6)
 
 
-def test_real_baseline_shows_what_a_rigid_body_prior_should(valencia_dir, polydoros_dir):
-    for folder in (valencia_dir, polydoros_dir):
+def test_real_baseline_shows_what_a_rigid_body_prior_should(valencia_full, polydoros_full):
+    for folder in (valencia_full, polydoros_full):
         res = run_baseline(RobotSpec("baxter", "left"), [folder], fit_on=[folder])
         m = res["models"]
         # s1 is offset by tens of N m without the spring model; the spring removes most of it

@@ -30,10 +30,12 @@ def test_make_folds_round_robin_on_sorted_names():
 
 
 @pytest.mark.parametrize("name", list(cv.SETS))
-def test_folds_exclude_test_files_and_cover_training_files_once(name):
+def test_folds_exclude_test_files_and_cover_training_files_once(name, valencia_full, polydoros_full):
     folder, k, test = cv.SETS[name]
-    root = cv.DATA_ROOT / folder
-    folds = cv.set_folds(name)
+    data_root = valencia_full.parent  # the full sets (../shared/data, cv.DATA_ROOT, unless $IFL_HYBRID_SHARED_DATA)
+    assert polydoros_full.parent == data_root
+    root = data_root / folder
+    folds = cv.set_folds(name, data_root)
     assert len(folds) == k
     names = [p.name for f in folds for p in f]
     assert not set(names) & set(test)

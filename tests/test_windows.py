@@ -117,8 +117,8 @@ def test_prepare_downsamples_with_native_rate_accelerations(left_arm):
     assert odd.slice(10, 20).resampled_from_hz == 500.0
 
 
-def test_nan_in_training_data_is_a_clear_error(valencia_dir, tmp_path):
-    src = (valencia_dir / "Random_ang_vel_torq.csv").read_text().splitlines()
+def test_nan_in_training_data_is_a_clear_error(valencia_slice, tmp_path):
+    src = (valencia_slice / "Random_ang_vel_torq.csv").read_text().splitlines()
     row = src[5].split()
     row[3] = "nan"
     bad = tmp_path / "bad.csv"
