@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, re
 from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.runner import federated_config
 from ifl_hybrid.federated.setup import validate
-from ifl_hybrid.federated.state import load_state
+from ifl_hybrid.federated.state import STATE_FILE, ServerState, load_state, save_state
 from ifl_hybrid.federated.strategies import CUBE_CAP, ClientUpdate, aggregate, sample_clients
 
 TINY = ["--model", "hybrid", "--hidden", "4", "--local-epochs", "1", "--batch-size", "256", "--no-validate",
@@ -231,6 +232,49 @@ def test_bad_input_is_a_clear_error_before_anything_starts(tiny_sim, tmp_path, c
     assert re.search(message, got.err)
     assert "federate:" not in got.out  # refused before the banner
     assert not run.exists()
+
+
+def _finished_run(run: Path, tiny_sim: Path, rounds: int) -> dict[str, bytes]:
+    """A run folder as a federated run that finished ``rounds`` rounds leaves it (its config.json as the
+    runner writes it, a server state after ``rounds``, metrics and summary); returns its files' bytes."""
+    from ifl_hybrid.federated.setup import prepare_run_dir
+
+    cfg = federated_config(data_dir=str(tiny_sim), out=str(run), rounds=rounds)
+    prepare_run_dir(cfg, resume=False)
+    rows = [{"round": r} for r in range(1, rounds + 1)]
+    save_state(run, ServerState(rounds, {"w": np.arange(3.0)}, "fingerprint", rows))
+    (run / "metrics.csv").write_text("round\n1\n2\n")
+    (run / "summary.json").write_text('{"rounds": 2}\n')
+    return {p.name: p.read_bytes() for p in run.iterdir()}
+
+
+def test_a_new_run_over_a_finished_one_is_refused_and_loses_nothing(tiny_sim, tmp_path):
+    """Without --resume or --force, a run folder holding a federated run is refused before Ray starts,
+    naming both ways on; its state, metrics, summary and config are left as they were."""
+    from ifl_hybrid.federated.runner import run_federated
+
+    run = tmp_path / "run"
+    before = _finished_run(run, tiny_sim, 2)
+    assert STATE_FILE in before
+    message = f"{run} already holds a federated run: --resume {run} continues it, --force replaces it"
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        run_federated(federated_config(data_dir=str(tiny_sim), out=str(run), rounds=3, strategy="fedavg"))
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+
+
+def test_resuming_a_run_that_already_ran_its_rounds_is_refused_and_loses_nothing(tiny_sim, tmp_path, capsys):
+    """--resume with --rounds no larger than the rounds done is refused (naming the rounds done and what to
+    give) before Ray starts and before anything in the run folder is rewritten."""
+    from ifl_hybrid.federated.runner import resume_config, run_federated
+
+    run = tmp_path / "run"
+    before = _finished_run(run, tiny_sim, 2)
+    for rounds in (2, 1):
+        with pytest.raises(ConfigError, match=re.escape(f"{run} already ran 2 rounds; give --rounds > 2 to continue")):
+            run_federated(resume_config(run, {"rounds": rounds}), resume=True)
+    assert main(["federate", "--resume", str(run)]) == 2  # its own 2 rounds: nothing left to run
+    assert f"{run} already ran 2 rounds; give --rounds > 2 to continue" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
 
 
 def test_missing_files_and_unknown_config_keys(tiny_sim, tmp_path, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -95,6 +96,23 @@ def test_oracle_feedforward_tracks_and_pd_does_not(cplant, circle, left_arm):
     assert max(m_or["joint_rms_rad"].values()) < 2e-5
     assert m_pd["ee_rms_mm"] > 5.0 and m_pd["ee_rms_mm"] > 300 * m_or["ee_rms_mm"]
     assert m_or["real_time_factor"] > 1.0
+
+
+def test_dt_above_1_ms_is_refused_and_an_earlier_result_is_kept(cplant, left_arm, tmp_path, capsys):
+    """``--dt`` is the loop step in ms, <= 1 (docs/tracking.md): 2 ms is refused, by the loop and by
+    ``ifl-hybrid track`` (exit 2), before anything is written over an earlier result in --out."""
+    message = "loop step dt must be in (0, 1 ms], got 2 ms"
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        TrackingLoop(cplant, left_arm.effort_max, dt=2e-3)
+    out = tmp_path / "track"
+    out.mkdir()
+    earlier = {name: f"an earlier run's {name}\n".encode() for name in ("config.json", "results.json", "tracking.png")}
+    for name, data in earlier.items():
+        (out / name).write_bytes(data)
+    code = main(["track", "--motion", "circle", "--duration", "2", "--settle", "0", "--model", "pd", "--dt", "2",
+                 "--out", str(out)])
+    assert code == 2 and message in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == earlier
 
 
 def test_ik_failure_is_a_clear_error(left_arm):
