@@ -19,7 +19,7 @@ from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.federated import PAPER_HIGH, PAPER_LOW, fedcube_weights
 from ifl_hybrid.federated.strategies import aggregation_weights
 
-FAST = settings(max_examples=60, deadline=None, database=None)  # no .hypothesis/ folder in the checkout
+FAST = settings(max_examples=60, deadline=None, database=None)  # no failing examples replayed from .hypothesis/
 EPS = np.finfo(float).eps
 
 # ---------------------------------------------------------------- FedCube / FedCubeNQ weights
@@ -161,6 +161,12 @@ def test_the_resampled_grid_is_uniform_at_the_rate_and_inside_the_recording(rec,
 RATES = st.floats(50.0, 1000.0)
 
 
+def coefficients(top):
+    """Reals in [-top, top], 0 or at least 1e-3 in size: a relative error bound means nothing for a
+    subnormal slope (hypothesis found 2e-309, whose roundings are all relative error)."""
+    return st.just(0.0) | st.floats(1e-3, top) | st.floats(-top, -1e-3)
+
+
 @FAST
 @given(st.data())
 def test_savgol_is_exact_on_polynomials_of_its_order(data):
@@ -175,7 +181,7 @@ def test_savgol_is_exact_on_polynomials_of_its_order(data):
     assert est.samples(rate) == w
     T = data.draw(st.integers(w, 200))
     deg = data.draw(st.integers(0, order))
-    c = np.array(data.draw(st.lists(st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+    c = np.array(data.draw(st.lists(st.lists(coefficients(1.0), min_size=3, max_size=3),
                                     min_size=deg + 1, max_size=deg + 1)))
     t = np.arange(T) / rate
     span = t[-1]
@@ -190,16 +196,17 @@ def test_savgol_is_exact_on_polynomials_of_its_order(data):
 @given(RATES, st.integers(5, 300), st.data())
 def test_spline_and_central_are_exact_on_straight_lines(rate, T, data):
     """dq = a + b t: the smoothing spline's penalty on f'' is zero for a line, so the line itself is its
-    minimiser; central differences of a line are b, and a low-pass of a constant keeps it. Measured worst
-    (1,000 random cases and the corners 50/200/1000 Hz x cutoff 0.5 Hz .. 0.45 rate x 5-300 rows):
-    spline 3.5e-7 (1000 Hz, 0.5 Hz, 5 rows: a badly conditioned solve), central 1.9e-14, of |b| + |a| rate;
-    bounds 1e-5 and 1e-12."""
+    minimiser; central differences of a line are b, and a low-pass of a constant keeps it. Exact but for
+    rounding, which a low cutoff at a high rate amplifies (poles near 1, a stiff spline solve). Measured worst,
+    of |b| + |a| rate, over 2,500 log-uniform cases and the grid 50/123/488/1000 Hz x cutoff 0.5, 0.7, 1, 2,
+    5 Hz, 0.2 and 0.45 x rate x 5-300 rows: spline 8.4e-6 (1000 Hz, 0.5 Hz, 20 rows), central 3.3e-11
+    (1000 Hz, 0.5 Hz, 50 rows); bounds 1e-4 and 1e-9, about 10 and 30 times those."""
     cutoff = data.draw(st.floats(0.5, 0.45 * rate))
-    a = np.array(data.draw(st.lists(st.floats(-1, 1), min_size=3, max_size=3)))
-    b = np.array(data.draw(st.lists(st.floats(-5, 5), min_size=3, max_size=3)))
+    a = np.array(data.draw(st.lists(coefficients(1.0), min_size=3, max_size=3)))
+    b = np.array(data.draw(st.lists(coefficients(5.0), min_size=3, max_size=3)))
     t = np.arange(T) / rate
     scale = np.abs(b).max() + np.abs(a).max() * rate
-    for method, bound in (("spline", 1e-5), ("central", 1e-12)):
+    for method, bound in (("spline", 1e-4), ("central", 1e-9)):
         got = DdqEstimator(method, cutoff_hz=cutoff).estimate(a + b * t[:, None], rate_hz=rate)
         assert np.abs(got - b).max() <= bound * scale, method
 
