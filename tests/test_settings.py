@@ -4,6 +4,7 @@ through flags, a TOML file, dotted keys, study.toml, the client's task and the c
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -41,7 +42,9 @@ def test_every_field_declares_its_setting_and_the_reference_is_current():
 
 def test_every_declared_flag_is_a_flag_of_train_and_federate():
     for command in ("train", "federate"):
-        sub = build_parser()._subparsers._group_actions[0].choices[command]  # type: ignore[union-attr]
+        parsers = build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+        assert isinstance(parsers, dict)
+        sub = parsers[command]
         known = {o for a in sub._actions for o in a.option_strings}
         for table in FLAG_TABLES:
             for f in fields(TABLES[table]):
@@ -102,7 +105,7 @@ def run_tables(draw: st.DrawFn) -> dict[str, dict[str, Any]]:
         for f in fields(TABLES[table]):
             if (table, f.name) in SKIP or not draw(st.booleans()):
                 continue
-            value = draw(_values(table, f).filter(lambda v, t=table, n=f.name: _valid(t, n, v)))
+            value = draw(_values(table, f).filter(functools.partial(_valid, table, f.name)))
             out.setdefault(table, {})[f.name] = value
     return out
 
