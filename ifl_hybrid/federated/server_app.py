@@ -278,7 +278,7 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
             counts.update(samples=sum(int(s.samples) for s in stats), groups=len(stats), replies=len(replies))
         return solve_identification(stats, coord.arm, kind, **coord.cfg.prior.solve_options)
 
-    prior = robust_identification(solve(None), coord.cfg.prior.huber_passes, solve)
+    prior = robust_identification(solve(None), solve, **coord.cfg.prior.robust_options)
     coord.set_prior_fit(prior.to_dict())
     per_file = f", {counts['groups']} files" if counts["groups"] != counts["replies"] else ""
     robust = f", {coord.cfg.prior.huber_passes} robust passes" if coord.cfg.prior.huber_passes else ""

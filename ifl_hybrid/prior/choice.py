@@ -18,7 +18,7 @@ least-squares statistics, ``prior.identification_statistics``), and its fitted p
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -78,14 +78,20 @@ class PriorConfig:
 
     @property
     def fit_options(self) -> dict[str, Any]:
-        """The identification options, as ``fit_identified_prior`` takes them."""
-        return {**self.solve_options, "huber_passes": self.huber_passes}
+        """The identification options, as ``fit_identified_prior`` takes them: every field but the kind
+        and the spring (``solve_options`` and ``robust_options``)."""
+        return {**self.solve_options, **self.robust_options}
 
     @property
     def solve_options(self) -> dict[str, Any]:
-        """The options of one solve from statistics, as ``solve_identification`` takes them (``fit_options``
-        less the robust passes, which solve again from reweighted statistics)."""
-        return {"weighting": self.weighting, "ridge_cv": self.ridge_cv, "guard": self.guard}
+        """The options of one solve from statistics, as ``solve_identification`` takes them."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if f.name not in ("kind", "spring") and not f.name.startswith("huber_")}
+
+    @property
+    def robust_options(self) -> dict[str, Any]:
+        """The robust fit's options (the ``huber_*`` fields), as ``robust_identification`` takes them."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name.startswith("huber_")}
 
     @property
     def needs_folds(self) -> bool:

@@ -369,15 +369,17 @@ def huber_weights(prior: IdentifiedPrior) -> RowWeights:
     return weights
 
 
-def robust_identification(first: IdentifiedPrior, passes: int,
-                          refit: Callable[[IdentifiedPrior], IdentifiedPrior]) -> IdentifiedPrior:
-    """Huber's loss by ``passes`` of iteratively reweighted least squares from the plain fit ``first``.
+def robust_identification(first: IdentifiedPrior, refit: Callable[[IdentifiedPrior], IdentifiedPrior], *,
+                          huber_passes: int = 0) -> IdentifiedPrior:
+    """Huber's loss by ``huber_passes`` of iteratively reweighted least squares from the plain fit ``first``.
 
     The thresholds are fixed by the plain fit, ``HUBER_DELTA`` x each joint's residual RMS
     (``fit_info["rms_residual_Nm"]``), and travel in the fit report; ``refit(prior)`` solves the
     identification (same options) from the statistics weighted by ``huber_weights(prior)``: in one
     process, or the clients' weighted statistics, one query per pass (a federated fit equals the pooled one).
+    The keyword options are ``PriorConfig.robust_options``.
     """
+    passes = huber_passes
     if isinstance(passes, bool) or not isinstance(passes, int) or passes < 0:
         raise ConfigError(f"prior.huber-passes must be a whole number of passes >= 0, got {passes!r}")
     if passes == 0:
@@ -420,4 +422,4 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
         stats_list = [statistics_of_design(design, g, weights) for g in groups]
         return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard)
 
-    return robust_identification(solve(None), huber_passes, lambda prior: solve(huber_weights(prior)))
+    return robust_identification(solve(None), lambda prior: solve(huber_weights(prior)), huber_passes=huber_passes)

@@ -80,7 +80,7 @@ def fit_all(arm, stats: dict[str, dict[Path, Any]], trajs: dict[Path, Any], trai
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             prior = solve_identification([stats[kind][p] for p in train], arm, kind, **opts)
-            prior = robust_identification(prior, passes, refit)
+            prior = robust_identification(prior, refit, huber_passes=passes)
         out[label] = (prior, [str(w.message) for w in caught])
     return out
 
