@@ -252,3 +252,23 @@ def test_huber_passes_are_checked(left_arm):
             PriorConfig("identified-rbd", huber_passes=bad)  # type: ignore[arg-type]
     assert PriorConfig("identified-rbd", huber_passes=3).fit_options["huber_passes"] == 3
     assert "huber_passes" not in PriorConfig("identified-rbd", huber_passes=3).solve_options
+
+
+def test_huber_delta_scales_the_thresholds(left_arm, plant):
+    rng = np.random.default_rng(41)
+    q, dq, ddq = sines(left_arm, 600, seed=42)
+    tau = nominal_torque(plant, q, dq, ddq) + rng.normal(size=q.shape) * NOISE * 0.1
+    traj = traj_of(left_arm, q, dq, ddq, tau)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = fit_identified_prior(left_arm, [traj], "identified-rbd")
+        a, b = (fit_identified_prior(left_arm, [traj], "identified-rbd", huber_passes=1, huber_delta=d)
+                for d in (0.5, 2.0))
+    for j in left_arm.short_joint_names:  # the thresholds: delta x the plain fit's residual RMS, exactly
+        assert a.fit_info["huber_delta_Nm"][j] == 0.5 * plain.fit_info["rms_residual_Nm"][j]
+        assert b.fit_info["huber_delta_Nm"][j] == 2.0 * plain.fit_info["rms_residual_Nm"][j]
+    assert not np.array_equal(a.torque(q, dq, ddq), b.torque(q, dq, ddq))
+    from ifl_hybrid.prior.choice import PriorConfig
+
+    with pytest.raises(ConfigError, match=r"prior\.huber-delta must be a number > 0"):
+        PriorConfig("identified-rbd", huber_delta=0.0)

@@ -64,6 +64,8 @@ class PriorConfig:
                           "or friction-only model where the fit loses on the folds")
     huber_passes: int = setting(0, flag="--huber-passes", help="identification: passes of Huber reweighting after "
                                 "the least-squares fit (a robust loss; 0: least squares)")
+    huber_delta: float = setting(0.5, flag="--huber-delta", help="identification: the Huber threshold, in units of "
+                                 "each joint's residual RMS under the least-squares fit")
 
     def __post_init__(self) -> None:
         if self.kind not in PRIOR_KINDS:
@@ -71,6 +73,9 @@ class PriorConfig:
         for name in ("spring", "ridge_cv", "guard"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"prior.{name.replace('_', '-')} must be true or false, got {getattr(self, name)!r}")
+        if isinstance(self.huber_delta, bool) or not isinstance(self.huber_delta, int | float) or \
+                not self.huber_delta > 0:
+            raise ConfigError(f"prior.huber-delta must be a number > 0, got {self.huber_delta!r}")
         for name in ("weighting", "huber_passes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:

@@ -54,7 +54,8 @@ __all__ = ["COULOMB_SMOOTHING", "DEFAULT_RIDGE", "HUBER_DELTA", "IdentifiedPrior
            "huber_weights", "robust_identification", "solve_identification"]
 
 HUBER_DELTA = 0.5
-"""The robust fit's Huber threshold per joint, in units of that joint's residual RMS under the plain fit:
+"""The robust fit's default Huber threshold per joint (``prior.huber-delta``), in units of that joint's residual
+RMS under the plain fit:
 a row whose residual exceeds it weighs delta / |r| (chosen on the real training files' CV folds,
 studies/identification_cv: 0.5 and 1.0 within 0.3 %, 0.5 the better on both sets)."""
 DEFAULT_RIDGE = 0.1
@@ -370,10 +371,10 @@ def huber_weights(prior: IdentifiedPrior) -> RowWeights:
 
 
 def robust_identification(first: IdentifiedPrior, refit: Callable[[IdentifiedPrior], IdentifiedPrior], *,
-                          huber_passes: int = 0) -> IdentifiedPrior:
+                          huber_passes: int = 0, huber_delta: float = HUBER_DELTA) -> IdentifiedPrior:
     """Huber's loss by ``huber_passes`` of iteratively reweighted least squares from the plain fit ``first``.
 
-    The thresholds are fixed by the plain fit, ``HUBER_DELTA`` x each joint's residual RMS
+    The thresholds are fixed by the plain fit, ``huber_delta`` x each joint's residual RMS
     (``fit_info["rms_residual_Nm"]``), and travel in the fit report; ``refit(prior)`` solves the
     identification (same options) from the statistics weighted by ``huber_weights(prior)``: in one
     process, or the clients' weighted statistics, one query per pass (a federated fit equals the pooled one).
@@ -385,7 +386,7 @@ def robust_identification(first: IdentifiedPrior, refit: Callable[[IdentifiedPri
     if passes == 0:
         return first
     joints = first.arm.short_joint_names
-    delta = {j: HUBER_DELTA * float(first.fit_info["rms_residual_Nm"][j]) for j in joints}
+    delta = {j: huber_delta * float(first.fit_info["rms_residual_Nm"][j]) for j in joints}
     prior = first
     for k in range(passes):
         prior.fit_info["huber_delta_Nm"] = delta
@@ -397,7 +398,8 @@ def robust_identification(first: IdentifiedPrior, refit: Callable[[IdentifiedPri
 
 def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str = "identified",
                          spring: bool | None = None, ridge: float = DEFAULT_RIDGE, *, weighting: int = 0,
-                         ridge_cv: bool = False, guard: bool = False, huber_passes: int = 0) -> IdentifiedPrior:
+                         ridge_cv: bool = False, guard: bool = False, huber_passes: int = 0,
+                         huber_delta: float = HUBER_DELTA) -> IdentifiedPrior:
     """Fit an identified prior on training trajectories (their ddq is derived from dq when absent).
 
     Args:
@@ -412,6 +414,7 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
             as each file of a federated client is.
         guard: per joint, keep a simpler model where the fit loses on those folds (``solve_identification``).
         huber_passes: passes of Huber reweighting after the plain fit (``robust_identification``; 0: least squares).
+        huber_delta: the Huber threshold, x each joint's residual RMS under the plain fit.
     """
     if not trajectories:
         raise DataFormatError("identification needs at least one training trajectory (--fit-on)")
@@ -422,4 +425,5 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
         stats_list = [statistics_of_design(design, g, weights) for g in groups]
         return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard)
 
-    return robust_identification(solve(None), lambda prior: solve(huber_weights(prior)), huber_passes=huber_passes)
+    return robust_identification(solve(None), lambda prior: solve(huber_weights(prior)), huber_passes=huber_passes,
+                                 huber_delta=huber_delta)
