@@ -12,10 +12,10 @@ import pytest
 
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.cli import build_parser
+from ifl_hybrid.cli.config_flags import config_from_flags
+from ifl_hybrid.cli.federate import _federation_flags
 from ifl_hybrid.config import ConfigKeyDeprecated, RunConfig, flatten, nest
-from ifl_hybrid.config_flags import config_from_flags
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.federated.commands import _federation_flags
 from ifl_hybrid.federated.coordinator import Coordinator
 from ifl_hybrid.federated.local import LocalTask
 from ifl_hybrid.models.hybrid import build_model

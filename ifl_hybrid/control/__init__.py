@@ -5,8 +5,9 @@
 - ``plant_casadi``: the simulator's as-built series-elastic plant in CasADi (RK4 step) and its
   own inverse dynamics;
 - ``tracking``: feedforward, the 1 kHz loop (``mapaccum``), metrics and plots;
-- ``experiment``: a motion planned or read, the models loaded, each tracked: the core of ``track``;
-- ``commands``: ``ifl-hybrid track``.
+- ``experiment``: a motion planned or read, the models loaded, each tracked: the core of ``track``.
+
+(``ifl-hybrid track`` and ``export`` are ``ifl_hybrid/cli/track.py`` and ``cli/export.py``.)
 """
 
 from ifl_hybrid.control.casadi_model import CasadiModel, model_function, prior_function, s1_spring_expr

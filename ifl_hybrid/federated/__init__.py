@@ -35,7 +35,7 @@ _LAZY = {
     "load_state": "ifl_hybrid.federated.state",
     "LocalTask": "ifl_hybrid.federated.local",
     "train_round": "ifl_hybrid.federated.local",
-    "make_credentials": "ifl_hybrid.federated.credentials",
+    "make_credentials": "ifl_hybrid.federated.certificates",
 }
 
 __all__ = [

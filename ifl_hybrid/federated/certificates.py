@@ -1,6 +1,6 @@
 """The credentials of a secure deployment, made and kept: a CA, the SuperLink's TLS certificate, one
 key pair per SuperNode (``make_credentials``), written atomically, private keys mode 0600.
-``ifl-hybrid credentials`` (credentials.py) is its command; the files and who gets each are in its
+``ifl-hybrid credentials`` (cli/credentials.py) is its command; the files and who gets each are in its
 help and in docs/deployment.md.
 """
 

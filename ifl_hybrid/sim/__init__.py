@@ -12,8 +12,9 @@
 - ``generator``: profiles, files in the paper's layout, cube sidecars and the manifest;
 - ``describe``: rows, rate, duration and cube of each file of a dataset folder;
 - ``calibration``: per joint figures of a dataset (identified prior's held-out residual, its
-  autocorrelation time, speed and torque ranges) and sim / real against the real recordings;
-- ``commands``: ``ifl-hybrid dataset generate|describe``.
+  autocorrelation time, speed and torque ranges) and sim / real against the real recordings.
+
+(``ifl-hybrid dataset generate|describe`` is ``ifl_hybrid/cli/dataset.py``.)
 
 See docs/simulator.md for the protocol as implemented and its measured figures.
 """

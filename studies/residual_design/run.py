@@ -68,7 +68,7 @@ def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
 
 def variant_tables(name: str) -> dict[str, Any]:
     if name == TRAIN_DEFAULTS_VARIANT or name in DEFAULTS_VARIANTS:
-        from ifl_hybrid.learn_commands import TRAIN_DEFAULTS
+        from ifl_hybrid.cli.learn import TRAIN_DEFAULTS
 
         return merge(json.loads(json.dumps(TRAIN_DEFAULTS)), DEFAULTS_VARIANTS.get(name, {}))
     return merge(BASE, VARIANTS[name])

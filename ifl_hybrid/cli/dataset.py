@@ -8,8 +8,8 @@ import json
 import time
 from pathlib import Path
 
+from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.sim.describe import describe_dataset
 from ifl_hybrid.sim.generator import (
     PLANTS,

@@ -1,8 +1,10 @@
-"""``ifl-hybrid``: the toolkit's command line.
+"""``ifl-hybrid``: the toolkit's command line, one module per command.
 
-Each command lives beside the code it drives: a module in ``COMMAND_MODULES``
-defines ``register(subparsers)``, which adds its sub-command with
-``set_defaults(func=handler)``; ``handler(args) -> int`` returns the exit status.
+Each module in ``COMMAND_MODULES`` defines ``register(subparsers)``, which adds its
+sub-command with ``set_defaults(func=handler)``; ``handler(args) -> int`` returns the exit
+status. The flags several commands share are beside them (``robot_flags``: which arm;
+``config_flags``: a run's tables). The commands parse flags and print; the work is done by
+the library (``ifl_hybrid.*`` outside this package), which imports nothing from here.
 Errors the toolkit raises on purpose (``IflHybridError``) are printed as one line
 ``error: ...`` on stderr, exit status 2, no traceback.
 """
@@ -18,13 +20,14 @@ from ifl_hybrid import __version__
 from ifl_hybrid.errors import IflHybridError
 
 COMMAND_MODULES = (
-    "ifl_hybrid.sim.commands",
-    "ifl_hybrid.baseline",
-    "ifl_hybrid.learn_commands",
-    "ifl_hybrid.federated.commands",
-    "ifl_hybrid.federated.credentials",
-    "ifl_hybrid.control.commands",
-    "ifl_hybrid.studies.commands",
+    "ifl_hybrid.cli.dataset",
+    "ifl_hybrid.cli.baseline",
+    "ifl_hybrid.cli.learn",
+    "ifl_hybrid.cli.federate",
+    "ifl_hybrid.cli.credentials",
+    "ifl_hybrid.cli.export",
+    "ifl_hybrid.cli.track",
+    "ifl_hybrid.cli.study",
 )
 
 

@@ -13,10 +13,6 @@ is the centre (15, 70), label p15_t70), planned by the simulator's IK exactly as
 generator does (same paths, the same seeded wrist roll), or a trajectory FILE whose q, dq
 are the desired motion (ddq by the toolkit's Savitzky-Golay derivative).
 With ``--out DIR``: results.json (per model figures), config.json (+ run metadata), tracking.png.
-
-``ifl-hybrid export RUN --format c|onnx --out DIR`` (control/export.py, docs/export.md): the
-checkpoint as generated C, header and shared library (``idm(q_window, dq_window) -> tau`` and
-its Jacobian), or its BRNN residual as ONNX.
 """
 
 from __future__ import annotations
@@ -25,6 +21,7 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.control.experiment import BUILTIN, file_motion, plan_motion, track
 from ifl_hybrid.control.rigid_casadi import rigid_pd_gains
 from ifl_hybrid.control.tracking import PDGains, format_table, plot_tracking
@@ -32,7 +29,6 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import RobotSpec, load_arm
-from ifl_hybrid.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.sim.any_arm import arm_workspaces, asbuilt_arm_urdf
 from ifl_hybrid.sim.asbuilt import asbuilt_urdf_path
 from ifl_hybrid.sim.motions import MOTIONS
@@ -122,45 +118,8 @@ def _track(args: argparse.Namespace) -> int:
     return 0
 
 
-EXPORT_HELP = """Export a trained model (a checkpoint folder or a federated run folder) out of Python.
-
-  --format c     DIR/ifl_hybrid_idm.c, .h: the whole model as idm(q_window, dq_window) -> tau;
-                 DIR/ifl_hybrid_idm_jac.c, .h: its Jacobian jac_idm (CasADi's code generator);
-                 DIR/ifl_hybrid_gru.c: the BRNN as a generated float32 kernel both call;
-                 DIR/libifl_hybrid_idm.so of all, compiled with gcc (-O2, the Jacobian -O1);
-                 DIR/idm.json (joints, window, rate, ddq filter, the compile commands)
-  --format onnx  DIR/residual.onnx: the BRNN residual (inputs q, dq [, prior] of shape (B, L, n)),
-                 DIR/residual.json
-See docs/export.md."""
-
-
-def _export(args: argparse.Namespace) -> int:
-    from ifl_hybrid.control.export import export_c, export_onnx
-
-    if args.format == "c":
-        meta = export_c(args.run, args.out, args.cc, tuple(args.cflags.split()) if args.cflags else None,
-                        kernel=not args.no_kernel, double=args.kernel_double)
-    else:
-        meta = export_onnx(args.run, args.out)
-    files = meta.get("files", [meta.get("file")])
-    print(f"wrote {', '.join(str(Path(args.out) / f) for f in files)}")
-    return 0
-
-
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``track`` and ``export`` subcommands to ``sub``."""
-    e = sub.add_parser("export", help="a trained model as generated C + shared library, or its residual as ONNX",
-                       description=EXPORT_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    e.add_argument("run", metavar="RUN", help="checkpoint folder (train) or federated run folder")
-    e.add_argument("--format", required=True, choices=("c", "onnx"), help="c (C + .so) or onnx (the residual)")
-    e.add_argument("--out", required=True, help="output folder (created)")
-    e.add_argument("--cc", default="gcc", help="C compiler for --format c (default gcc)")
-    e.add_argument("--cflags", help="compiler flags for every source, e.g. '-O3 -march=native' (default -O2 for "
-                   "idm, -O1 for its Jacobian)")
-    e.add_argument("--no-kernel", action="store_true", help="the BRNN as CasADi's generated code (float64, "
-                   "~10x slower) instead of the generated GRU kernel")
-    e.add_argument("--kernel-double", action="store_true", help="the GRU kernel in float64 (default float32)")
-    e.set_defaults(func=_export)
+    """Add the ``track`` subcommand to ``sub``."""
     p = sub.add_parser("track", help="tracking on the simulated as-built arm with a model as feedforward",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", nargs="+", default=["prior"], metavar="RUN|prior|pd|plant",

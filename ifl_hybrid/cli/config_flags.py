@@ -8,10 +8,10 @@ import argparse
 import sys
 from typing import Any
 
+from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_flags
 from ifl_hybrid.config import FLAT_KEYS, RunConfig, load_config_file, merge, nest
 from ifl_hybrid.models.hybrid import MODEL_KINDS
 from ifl_hybrid.prior.choice import PRIOR_KINDS
-from ifl_hybrid.robot_flags import add_robot_flags, robot_flags
 
 TABLE_FLAGS = tuple(k for k, (table, _) in FLAT_KEYS.items() if table in ("data", "prior", "model", "train"))
 """The flags of the data, prior, model and train tables (their names are the flat keys)."""

@@ -23,10 +23,10 @@ import signal
 import sys
 from typing import Any
 
+from ifl_hybrid.cli.config_flags import add_config_flags, config_from_flags, table_flags
 from ifl_hybrid.config import flatten, nest
 from ifl_hybrid.config.federation import FIELDS as FEDERATION_FIELDS
 from ifl_hybrid.config.federation import POOL_NAMES, STRATEGIES
-from ifl_hybrid.config_flags import add_config_flags, config_from_flags, table_flags
 from ifl_hybrid.tracking import add_tracking_flag, resolve
 
 

@@ -25,7 +25,7 @@ from typing import Any
 
 from ifl_hybrid.analytic import format_joint_table
 from ifl_hybrid.centralised import evaluate_checkpoint, train_checkpoint
-from ifl_hybrid.config_flags import add_config_flags, config_from_flags
+from ifl_hybrid.cli.config_flags import add_config_flags, config_from_flags
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic

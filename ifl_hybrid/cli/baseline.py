@@ -20,10 +20,10 @@ import argparse
 from pathlib import Path
 
 from ifl_hybrid.analytic import format_joint_table, plot_mae_bars, run_baseline
+from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.io import write_json_atomic
-from ifl_hybrid.robot_flags import add_robot_flags, robot_spec_from_flags
 
 
 def register(sub: argparse._SubParsersAction) -> None:
