@@ -22,12 +22,12 @@ from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data import expand_paths, load_trajectory
 from ifl_hybrid.data.windows import Split, make_windows, prepare_files, prepare_trajectory, split_windows, with_ddq
+from ifl_hybrid.experiment_log import Tracking, report_metrics, start_run
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, build_model
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import fit_prior
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import Arm
-from ifl_hybrid.tracking import Tracking, report_metrics, start_run
 from ifl_hybrid.training import TrainResult, evaluate, prior_report, resolve_device, train_local
 
 
@@ -81,7 +81,7 @@ def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.
 
     ``tracking``: an MLflow run named after ``out`` gets the config, each epoch's ``train_loss`` and
     ``val_mean_mae`` (N m), the final validation figures (``val.KEY``, ``val_prior.KEY``) and the
-    checkpoint folder as artifacts (``ifl_hybrid.tracking``)."""
+    checkpoint folder as artifacts (``ifl_hybrid.experiment_log``)."""
     with start_run(tracking, Path(out).name, kind="train", config=cfg,
                    tags={"ifl_hybrid.run_folder": Path(out).resolve()}) as tracked:
         run = train_on_files(cfg, paths, progress=progress, on_epoch=tracked.log_epoch)

@@ -12,7 +12,7 @@ A checkpoint folder holds:
 - ``metrics.json``: what training measured (history, validation figures).
 
 Everything is written into a temporary folder beside ``<out>`` and renamed into place
-(``io.atomic_path``; an older checkpoint there is moved aside, then deleted), so a crash
+(``atomic_io.atomic_path``; an older checkpoint there is moved aside, then deleted), so a crash
 never leaves a folder that does not load. Loading rebuilds the model from the
 config and loads the weights strictly (the prior rebuilt from its parameters);
 ``Checkpoint.check_arm`` refuses an arm whose joints or scaling differ from the model's,
@@ -29,9 +29,9 @@ from typing import Any
 
 import torch
 
+from ifl_hybrid.atomic_io import atomic_path, json_default
 from ifl_hybrid.data.windows import DataConfig
 from ifl_hybrid.errors import ConfigError, DataFormatError
-from ifl_hybrid.io import atomic_path, json_default
 from ifl_hybrid.models.hybrid import BRNNModel, ModelConfig, build_model
 from ifl_hybrid.models.scaling import MinMaxScaling, paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig

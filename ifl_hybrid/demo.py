@@ -32,11 +32,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ifl_hybrid.analytic import plot_mae_bars, run_baseline
+from ifl_hybrid.atomic_io import write_json_atomic, write_text_atomic
+from ifl_hybrid.baseline_report import plot_mae_bars, run_baseline
 from ifl_hybrid.cli import main as cli
 from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
 from ifl_hybrid.errors import IflHybridError
-from ifl_hybrid.io import write_json_atomic, write_text_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import RobotSpec
 

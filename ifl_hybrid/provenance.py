@@ -2,7 +2,7 @@
 
 Every command that writes results writes, beside them, the resolved config with
 ``run_metadata()`` (package version, git commit, Python, platform, time). The result
-files themselves are written atomically by ``ifl_hybrid.io``.
+files themselves are written atomically by ``ifl_hybrid.atomic_io``.
 """
 
 from __future__ import annotations

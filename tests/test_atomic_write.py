@@ -1,4 +1,4 @@
-"""The one atomic writer (ifl_hybrid.io.atomic_path): a failed write leaves the old file byte for byte
+"""The one atomic writer (ifl_hybrid.atomic_io.atomic_path): a failed write leaves the old file byte for byte
 and no temporary behind, a finished one replaces it, and every writer of the package goes through it."""
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ifl_hybrid import io
+from ifl_hybrid import atomic_io
 
-PACKAGE = Path(io.__file__).resolve().parent
+PACKAGE = Path(atomic_io.__file__).resolve().parent
 
 
 class Interrupted(Exception):
@@ -28,13 +28,13 @@ def _only(folder: Path) -> list[str]:
 def test_a_failure_mid_write_leaves_the_old_file_and_no_temporary(tmp_path):
     target = tmp_path / "out.bin"
     target.write_bytes(b"old \x00 bytes")
-    with pytest.raises(Interrupted), io.atomic_open(target, "wb") as fh:
+    with pytest.raises(Interrupted), atomic_io.atomic_open(target, "wb") as fh:
         fh.write(b"half of the new")
         raise Interrupted
     assert target.read_bytes() == b"old \x00 bytes"
     assert _only(tmp_path) == ["out.bin"]
     # a folder written at the temporary path goes too
-    with pytest.raises(Interrupted), io.atomic_path(target) as tmp:
+    with pytest.raises(Interrupted), atomic_io.atomic_path(target) as tmp:
         tmp.mkdir()
         (tmp / "part").write_text("x")
         raise Interrupted
@@ -43,31 +43,31 @@ def test_a_failure_mid_write_leaves_the_old_file_and_no_temporary(tmp_path):
 
 def test_a_finished_write_replaces_the_file_and_a_folder(tmp_path):
     target = tmp_path / "sub" / "out.txt"
-    io.write_text_atomic(target, "one\n")
-    io.write_text_atomic(target, "two\n")
+    atomic_io.write_text_atomic(target, "one\n")
+    atomic_io.write_text_atomic(target, "two\n")
     assert target.read_text() == "two\n" and _only(target.parent) == ["out.txt"]
-    io.write_bytes_atomic(target, b"\x01\x02")
+    atomic_io.write_bytes_atomic(target, b"\x01\x02")
     assert target.read_bytes() == b"\x01\x02"
-    io.write_json_atomic(target, {"a": np.arange(2), "p": Path("x")})
+    atomic_io.write_json_atomic(target, {"a": np.arange(2), "p": Path("x")})
     assert target.read_text() == '{\n  "a": [\n    0,\n    1\n  ],\n  "p": "x"\n}\n'
     # a folder over a folder: the old one is moved aside, then deleted
     folder = tmp_path / "ck"
     for text in ("first", "second"):
-        with io.atomic_path(folder) as tmp:
+        with atomic_io.atomic_path(folder) as tmp:
             tmp.mkdir()
             (tmp / "f.txt").write_text(text)
     assert (folder / "f.txt").read_text() == "second" and _only(folder) == ["f.txt"]
     assert _only(tmp_path) == ["ck", "sub"]
     # a private file is never readable by others
     key = tmp_path / "k.key"
-    io.write_text_atomic(key, "secret", mode=0o600)
+    atomic_io.write_text_atomic(key, "secret", mode=0o600)
     assert key.stat().st_mode & 0o777 == 0o600
 
 
 def test_a_block_that_writes_nothing_leaves_the_target(tmp_path):
     target = tmp_path / "t"
     target.write_text("kept")
-    with pytest.raises(FileNotFoundError, match="nothing was written"), io.atomic_path(target):
+    with pytest.raises(FileNotFoundError, match="nothing was written"), atomic_io.atomic_path(target):
         pass
     assert target.read_text() == "kept" and _only(tmp_path) == ["t"]
 
@@ -115,7 +115,7 @@ def _writers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, tuple
 
         fig = plt.figure(figsize=(1, 1))
         try:
-            return io.save_figure_atomic(fig, tmp_path / "fig.png", dpi=20, colors=8)
+            return atomic_io.save_figure_atomic(fig, tmp_path / "fig.png", dpi=20, colors=8)
         finally:
             plt.close(fig)
 
@@ -128,9 +128,11 @@ def _writers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict[str, tuple
         "federated.state.save_state": (tmp_path / "run" / "state.npz", lambda: save_state(
             tmp_path / "run", ServerState(1, {"w": np.ones(3, np.float32)}, "f"))),
         "federated.prepared_cache._save": (tmp_path / "cache" / "k.npz", prepared),
-        "io.write_text_atomic": (tmp_path / "t.txt", lambda: io.write_text_atomic(tmp_path / "t.txt", "new")),
-        "io.write_json_atomic": (tmp_path / "j.json", lambda: io.write_json_atomic(tmp_path / "j.json", [1])),
-        "io.save_figure_atomic": (tmp_path / "fig.png", figure),
+        "atomic_io.write_text_atomic": (tmp_path / "t.txt",
+                                        lambda: atomic_io.write_text_atomic(tmp_path / "t.txt", "new")),
+        "atomic_io.write_json_atomic": (tmp_path / "j.json",
+                                        lambda: atomic_io.write_json_atomic(tmp_path / "j.json", [1])),
+        "atomic_io.save_figure_atomic": (tmp_path / "fig.png", figure),
         "native.build": (tmp_path / "native" / "bigru-test.so", library),
     }
 
@@ -150,34 +152,34 @@ def test_every_writer_goes_through_the_one_writer(tmp_path, monkeypatch):
     before = {name: _snapshot(target) for name, (target, _) in writers.items()}
     listing = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
     published = []
-    real = io._publish
+    real = atomic_io._publish
 
     def failing(tmp: Path, target: Path) -> None:
         published.append(target)
         raise Interrupted(target)
 
-    monkeypatch.setattr(io, "_publish", failing)
+    monkeypatch.setattr(atomic_io, "_publish", failing)
     for name, (target, write) in writers.items():
         with pytest.raises(Interrupted):
             write()
         assert published[-1] == target, name
         assert _snapshot(target) == before[name], name
     assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == listing
-    monkeypatch.setattr(io, "_publish", real)
+    monkeypatch.setattr(atomic_io, "_publish", real)
     for _, write in writers.values():
         write()
     assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == listing
 
 
 def test_no_module_renames_files_itself():
-    """Nothing in the package but io.py replaces or renames a file. The one exception is the study
+    """Nothing in the package but atomic_io.py replaces or renames a file. The one exception is the study
     cache's dataset folder, generated under a fixed ``.partial`` name that the next run clears after
     a crash (studies/execute.py)."""
     allowed = {("studies/execute.py", "tmp.rename(folder)")}
     found = []
     for f in sorted(PACKAGE.rglob("*.py")):
         rel = f.relative_to(PACKAGE).as_posix()
-        if rel == "io.py":
+        if rel == "atomic_io.py":
             continue
         for line in f.read_text().splitlines():
             renames = re.search(r"\bos\.(replace|rename)\(|\.rename\(|shutil\.move\(|\.replace\((tmp|old)\b", line)
@@ -187,7 +189,7 @@ def test_no_module_renames_files_itself():
 
 
 def test_temporary_names_are_hidden_and_of_this_process(tmp_path):
-    with io.atomic_path(tmp_path / "x.csv") as tmp:
+    with atomic_io.atomic_path(tmp_path / "x.csv") as tmp:
         assert tmp.parent == tmp_path and tmp.name.startswith(".x.csv.") and not tmp.exists()
         assert f".{os.getpid()}." in tmp.name and tmp.suffix == ".tmp"
         tmp.write_text("1")

@@ -20,8 +20,8 @@ from ifl_hybrid.cli import main
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, resolve_client, train_round
 from ifl_hybrid.federated.pools import build_pool
+from ifl_hybrid.federated.preflight import validate
 from ifl_hybrid.federated.runner import federated_config
-from ifl_hybrid.federated.setup import validate
 from ifl_hybrid.federated.state import load_state
 from ifl_hybrid.federated.strategies import CUBE_CAP, ClientUpdate, aggregate, sample_clients
 

@@ -15,8 +15,8 @@ from ifl_hybrid.data import load_trajectory, write_paper_file
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.federated.local import resolve_client
 from ifl_hybrid.federated.pools import build_pool
+from ifl_hybrid.federated.preflight import validate
 from ifl_hybrid.federated.runner import federated_config
-from ifl_hybrid.federated.setup import validate
 from ifl_hybrid.models import HybridModel
 
 ROBOTS = {"arm-b": 3, "arm-a": 2, "arm_c.lab2": 4}  # robot -> files; name order: arm-a, arm-b, arm_c.lab2

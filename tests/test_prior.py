@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ifl_hybrid.analytic import run_baseline
+from ifl_hybrid.baseline_report import run_baseline
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.prior import RigidBodyPrior, S1Spring, fit_identified_prior
 from ifl_hybrid.prior.identified import COULOMB_SMOOTHING

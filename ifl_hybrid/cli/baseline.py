@@ -19,11 +19,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ifl_hybrid.analytic import format_joint_table, plot_mae_bars, run_baseline
+from ifl_hybrid.atomic_io import write_json_atomic
+from ifl_hybrid.baseline_report import format_joint_table, plot_mae_bars, run_baseline
 from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import write_json_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:

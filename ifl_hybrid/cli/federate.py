@@ -27,7 +27,7 @@ from ifl_hybrid.cli.config_flags import add_config_flags, config_from_flags, tab
 from ifl_hybrid.config import flatten, nest
 from ifl_hybrid.config.federation import FIELDS as FEDERATION_FIELDS
 from ifl_hybrid.config.federation import POOL_NAMES, STRATEGIES
-from ifl_hybrid.tracking import add_tracking_flag, resolve
+from ifl_hybrid.experiment_log import add_tracking_flag, resolve
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -98,8 +98,8 @@ def _federation_flags(args: argparse.Namespace) -> dict[str, Any]:
 
 def _federate(args: argparse.Namespace) -> int:
     from ifl_hybrid.config import load_config_file
+    from ifl_hybrid.federated.preflight import validate
     from ifl_hybrid.federated.runner import resume_config, run_federated
-    from ifl_hybrid.federated.setup import validate
 
     fed_flags = _federation_flags(args)
     if args.resume:

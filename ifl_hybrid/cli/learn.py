@@ -23,13 +23,13 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ifl_hybrid.analytic import format_joint_table
+from ifl_hybrid.atomic_io import write_json_atomic
+from ifl_hybrid.baseline_report import format_joint_table
 from ifl_hybrid.centralised import evaluate_checkpoint, train_checkpoint
 from ifl_hybrid.cli.config_flags import add_config_flags, config_from_flags
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import write_json_atomic
-from ifl_hybrid.tracking import add_tracking_flag, resolve
+from ifl_hybrid.experiment_log import add_tracking_flag, resolve
 
 TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
     "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 10, "threads": os.cpu_count() or 1}}

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ifl_hybrid.tracking import add_tracking_flag, resolve, start_run
+from ifl_hybrid.experiment_log import add_tracking_flag, resolve, start_run
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -21,12 +21,12 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_spec_from_flags
 from ifl_hybrid.control.experiment import BUILTIN, file_motion, plan_motion, track
 from ifl_hybrid.control.rigid_casadi import rigid_pd_gains
 from ifl_hybrid.control.tracking import PDGains, format_table, plot_tracking
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import RobotSpec, load_arm
 from ifl_hybrid.sim.any_arm import arm_workspaces, asbuilt_arm_urdf

@@ -36,10 +36,10 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from ifl_hybrid.atomic_io import save_figure_atomic
 from ifl_hybrid.control.casadi_model import CasadiModel
 from ifl_hybrid.control.plant_casadi import CasadiPlant, plant_inverse_dynamics
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import save_figure_atomic
 from ifl_hybrid.robot import Arm
 from ifl_hybrid.sim.controller import Gains
 from ifl_hybrid.sim.plant import PlantParams

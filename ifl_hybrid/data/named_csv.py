@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import atomic_open
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import atomic_open
 
 KINDS = ("q", "dq", "ddq", "tau")
 
@@ -117,7 +117,7 @@ def read_named_csv(path: str | os.PathLike[str], rate_hz: float | None = None) -
 
 
 def write_named_csv(path: str | os.PathLike[str], traj: Trajectory, include_ddq: bool = True) -> Path:
-    """Write a trajectory as a named-column CSV with a time column (atomically: ``io.atomic_open``)."""
+    """Write a trajectory as a named-column CSV with a time column (atomically: ``atomic_io.atomic_open``)."""
     p = Path(path)
     names = ["time"]
     blocks = [np.arange(len(traj))[:, None] / traj.rate_hz]

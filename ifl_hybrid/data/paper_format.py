@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import atomic_open, write_text_atomic
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import atomic_open, write_text_atomic
 
 PAPER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 N_COLUMNS = 3 * len(PAPER_JOINTS)
@@ -147,7 +147,7 @@ def read_paper_file(
 
 
 def write_paper_file(path: str | os.PathLike[str], traj: Trajectory, header_prefix: str = "") -> Path:
-    """Write a trajectory in the paper's layout (atomically: ``io.atomic_open``)."""
+    """Write a trajectory in the paper's layout (atomically: ``atomic_io.atomic_open``)."""
     if traj.n_joints != len(PAPER_JOINTS):
         raise DataFormatError(f"{traj.source}: the paper layout holds 7 joints, this trajectory has {traj.n_joints}")
     p = Path(path)

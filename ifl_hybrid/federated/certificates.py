@@ -17,8 +17,8 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
+from ifl_hybrid.atomic_io import write_text_atomic
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import write_text_atomic
 
 ALWAYS_HOSTS = ("localhost", "127.0.0.1")
 CA_DAYS = 3650

@@ -33,10 +33,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from ifl_hybrid.atomic_io import write_json_atomic, write_text_atomic
 from ifl_hybrid.checkpoint import save_checkpoint
 from ifl_hybrid.config.federation import parse_faults
 from ifl_hybrid.data.windows import WindowSet, make_windows, prepare_files
 from ifl_hybrid.errors import ConfigError, IflHybridError
+from ifl_hybrid.experiment_log import RUN_ID_FILE, TrackedRun, Tracking, report_metrics, start_run
 from ifl_hybrid.federated.faults import fault_for
 from ifl_hybrid.federated.local import LocalTask, load_arm_cached
 from ifl_hybrid.federated.pools import build_pool
@@ -59,12 +61,10 @@ from ifl_hybrid.federated.strategies import (
     sample_clients,
 )
 from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
-from ifl_hybrid.io import write_json_atomic, write_text_atomic
 from ifl_hybrid.models.hybrid import HybridModel, build_model
 from ifl_hybrid.models.linear_stage import StageFit
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
-from ifl_hybrid.tracking import RUN_ID_FILE, TrackedRun, Tracking, report_metrics, start_run
 from ifl_hybrid.training import evaluate, prior_report
 
 LEARNING_CURVE_FILE = "learning_curve.png"
@@ -137,7 +137,7 @@ class Coordinator:
         self.tracked = self._start_tracking(tracking, resume)
 
     def _start_tracking(self, tracking: Tracking | None, resume: bool) -> TrackedRun:
-        """The run's MLflow run (``ifl_hybrid.tracking``; RUN/mlflow_run_id keeps its id, so ``--resume``
+        """The run's MLflow run (``ifl_hybrid.experiment_log``; RUN/mlflow_run_id keeps its id, so ``--resume``
         continues it), or one that logs nothing."""
         saved = self.out / RUN_ID_FILE
         run_id = saved.read_text().strip() if resume and saved.is_file() else None

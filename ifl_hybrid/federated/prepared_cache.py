@@ -13,7 +13,7 @@ kept as ``<key>.npz`` under ``$IFL_HYBRID_DATA_CACHE`` (default ``~/.cache/ifl_h
 - the source of the modules that decide the preparation (``ifl_hybrid/data``, ``ifl_hybrid/prior``,
   ``robot.py``): a changed algorithm never reads an old entry.
 
-An entry is written to a temporary name and renamed (``io.atomic_open``), so a reader never sees half of one; an
+An entry is written to a temporary name and renamed (``atomic_io.atomic_open``), so a reader never sees half of one; an
 unreadable entry is prepared again and replaced. Entries are never evicted (about 80 MB per
 paper-profile arm and prior): delete the folder to reclaim the space.
 """
@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import atomic_open
 from ifl_hybrid.data.windows import PreparedTrajectory
-from ifl_hybrid.io import atomic_open
 
 FORMAT = "ifl_hybrid.prepared/1"
 ENV = "IFL_HYBRID_DATA_CACHE"

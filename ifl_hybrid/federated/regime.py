@@ -78,7 +78,7 @@ def plot_learning_curves(path: str | Path, curves: Mapping[str, Sequence[Sequenc
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ifl_hybrid.io import save_figure_atomic
+    from ifl_hybrid.atomic_io import save_figure_atomic
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]

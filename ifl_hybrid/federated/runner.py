@@ -27,9 +27,9 @@ from typing import Any
 from ifl_hybrid.config import RunConfig, nest
 from ifl_hybrid.config.federation import RUN_SETTINGS
 from ifl_hybrid.errors import ConfigError, DataFormatError, IflHybridError
-from ifl_hybrid.federated.setup import prepare_run_dir, validate
+from ifl_hybrid.experiment_log import Tracking
+from ifl_hybrid.federated.preflight import prepare_run_dir, validate
 from ifl_hybrid.federated.state import load_state
-from ifl_hybrid.tracking import Tracking
 
 
 def federated_config(**flat: Any) -> RunConfig:
@@ -90,7 +90,7 @@ def backend_config(cfg: RunConfig) -> dict[str, Any]:
 def run_federated(cfg: RunConfig, resume: bool = False, force: bool = False,
                   tracking: Tracking | None = None) -> dict[str, Any]:
     """Validate, run on the simulation engine, check the run completed; returns RUN/summary.json.
-    ``tracking``: log the run to MLflow (``ifl_hybrid.tracking``)."""
+    ``tracking``: log the run to MLflow (``ifl_hybrid.experiment_log``)."""
     result = run_federated_batch([(cfg, resume)], force=force, tracking=[tracking])[0]
     if isinstance(result, Exception):
         raise result

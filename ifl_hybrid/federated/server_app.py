@@ -45,12 +45,12 @@ from flwr.serverapp import Grid, ServerApp
 from flwr.serverapp.strategy import FedAvg
 
 from ifl_hybrid.errors import IflHybridError
+from ifl_hybrid.experiment_log import Tracking
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
 from ifl_hybrid.federated.local import LocalTask
 from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
 from ifl_hybrid.federated.strategies import ClientUpdate
 from ifl_hybrid.federated.validation import Rejection
-from ifl_hybrid.tracking import Tracking
 
 TASK_KEY = "task"
 SIMULATED_NODES_WAIT_S = 10.0
@@ -374,8 +374,8 @@ def main(grid: Grid, context: Context) -> None:
     """``flwr run``: the run config is the nested RunConfig (dotted keys, plus ``resume``, ``force`` and
     ``tracking-uri``: the MLflow store, else ``$MLFLOW_TRACKING_URI`` of the ServerApp's process, else none)."""
     from ifl_hybrid.config import RunConfig
-    from ifl_hybrid.federated.setup import prepare_run_dir, validate
-    from ifl_hybrid.tracking import resolve
+    from ifl_hybrid.experiment_log import resolve
+    from ifl_hybrid.federated.preflight import prepare_run_dir, validate
 
     run_config = dict(context.run_config)
     resume = bool(run_config.pop("resume", False))

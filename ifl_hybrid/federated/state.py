@@ -4,7 +4,7 @@
 sent) and ``meta``: a JSON string with the round, the resolved config's fingerprint and
 the per-round metric rows so far. Nothing else is needed to resume: client sampling,
 client seeds and online-learning segment counts derive from (seed, round). The file is
-written to a temporary name, fsynced and renamed (``io.write_bytes_atomic``), so an interrupted
+written to a temporary name, fsynced and renamed (``atomic_io.write_bytes_atomic``), so an interrupted
 run leaves the previous round's state, never a half-written one. ``RUN/metrics.csv`` is rewritten from the rows
 after every round the same way.
 """
@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import json_default, write_bytes_atomic, write_text_atomic
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import json_default, write_bytes_atomic, write_text_atomic
 
 STATE_FILE = "state.npz"
 METRICS_FILE = "metrics.csv"

@@ -12,7 +12,7 @@ headers and libraries, for this CPU (``-march=native``), into ``$IFL_HYBRID_NATI
 (default ``~/.cache/ifl_hybrid/native``) under a name that hashes the source, the flags, the
 torch and Python versions and the CPU's model and flags, so another torch or another CPU
 builds its own copy. The build compiles in a temporary folder and links to a temporary name
-that is renamed onto the library (``io.atomic_path``), so processes that start together (a
+that is renamed onto the library (``atomic_io.atomic_path``), so processes that start together (a
 Flower simulation's clients) never load a half-written library; a build takes about 10 s here.
 ``python -m ifl_hybrid.native`` builds it now (``make setup`` does).
 """
@@ -34,7 +34,7 @@ from typing import Any
 
 import torch
 
-from ifl_hybrid.io import atomic_path
+from ifl_hybrid.atomic_io import atomic_path
 from ifl_hybrid.native.bigru_source import BIGRU_CPP
 
 log = logging.getLogger(__name__)

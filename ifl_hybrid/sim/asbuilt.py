@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import atomic_path
 from ifl_hybrid.errors import ConfigError, MissingDependencyError
-from ifl_hybrid.io import atomic_path
 from ifl_hybrid.robot import load_arm
 from ifl_hybrid.sim.workspaces import check_side
 

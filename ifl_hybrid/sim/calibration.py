@@ -28,12 +28,12 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import save_figure_atomic
 from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
 from ifl_hybrid.data.windows import with_ddq
 from ifl_hybrid.errors import ConfigError, DataFormatError
-from ifl_hybrid.io import save_figure_atomic
 from ifl_hybrid.prior.identified import solve_identification
 from ifl_hybrid.prior.statistics import identification_statistics
 from ifl_hybrid.robot import Arm

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.cubes import BoundingCube
 from ifl_hybrid.data import Trajectory, write_cube_sidecar, write_named_csv, write_paper_file
 from ifl_hybrid.data.paper_format import PAPER_JOINTS
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.prior.rnea import RigidBodyPrior
 from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.provenance import run_metadata

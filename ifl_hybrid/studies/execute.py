@@ -24,11 +24,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.errors import ConfigError, IflHybridError
-from ifl_hybrid.io import write_json_atomic
+from ifl_hybrid.experiment_log import TrackedRun, report_metrics, start_run
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.studies.spec import STUDY_KEYS, Study, Variant, study_config
-from ifl_hybrid.tracking import TrackedRun, report_metrics, start_run
 
 RESULT_FILE = "result.json"
 
@@ -204,7 +204,7 @@ def run_study(study: Study, only: list[str] | None = None, device: str = "auto",
 
     ``ray_address``: the federated runs' clients on that running Ray cluster (``federation.ray-address``).
     ``tracked``: the study's MLflow run; each run done here is its child run ``VARIANT/seedK``
-    (``ifl_hybrid.tracking``)."""
+    (``ifl_hybrid.experiment_log``)."""
     parent = tracked or TrackedRun()
 
     def child(v: Variant, seed: int, kind: str) -> TrackedRun:

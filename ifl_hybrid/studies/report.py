@@ -39,8 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.federated.regime import PAPER_REGIME, REGIME_LABELS, plot_learning_curves
-from ifl_hybrid.io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.studies.execute import load_results
 from ifl_hybrid.studies.spec import Study

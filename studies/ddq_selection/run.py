@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.data import Trajectory, load_trajectory
 from ifl_hybrid.data.derivatives import default_ddq, parse_ddq
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.metrics import error_report
 from ifl_hybrid.prior import fit_identified_prior
 from ifl_hybrid.provenance import run_metadata

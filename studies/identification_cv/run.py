@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
-from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.prior import identification_statistics, solve_identification
 from ifl_hybrid.prior.identified import huber_weights, robust_identification
 from ifl_hybrid.prior.rnea import RigidBodyPrior

@@ -36,10 +36,10 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import butter, sosfiltfilt, sosfreqz
 
+from ifl_hybrid.atomic_io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.data import Trajectory, load_trajectory
 from ifl_hybrid.data.derivatives import default_ddq
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.provenance import run_metadata
 
 HERE = Path(__file__).resolve().parent

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid import centralised
+from ifl_hybrid.atomic_io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data import load_trajectory
 from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
-from ifl_hybrid.io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.metrics import error_report
 from ifl_hybrid.prior.choice import PRIOR_KINDS, PriorConfig, build_prior, fit_prior
 from ifl_hybrid.provenance import run_metadata

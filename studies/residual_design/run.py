@@ -30,10 +30,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from real_sets import DATA_ROOT, SETS, set_folds, training_files
 
+from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data.windows import make_windows, prepare_files
-from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.training import evaluate, prior_report
 

@@ -23,8 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from ifl_hybrid.atomic_io import write_json_atomic, write_text_atomic
 from ifl_hybrid.data import expand_paths
-from ifl_hybrid.io import write_json_atomic, write_text_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.robot import load_arm
 from ifl_hybrid.sim.calibration import (

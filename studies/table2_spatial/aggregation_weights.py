@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import write_json_atomic, write_text_atomic
 from ifl_hybrid.errors import DataFormatError
-from ifl_hybrid.io import write_json_atomic, write_text_atomic
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_PAIRS = [(f"all-{state}/fedavg/{model}", f"all-{state}/fedcubenq/{model}")

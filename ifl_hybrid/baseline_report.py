@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from ifl_hybrid.atomic_io import save_figure_atomic
 from ifl_hybrid.data import expand_paths, load_trajectory
 from ifl_hybrid.data.columns import trajectory_columns
 from ifl_hybrid.data.trajectory import Trajectory
-from ifl_hybrid.io import save_figure_atomic
 from ifl_hybrid.metrics import error_report
 from ifl_hybrid.prior.design import KINDS as IDENTIFICATION_KINDS
 from ifl_hybrid.prior.identified import IdentifiedPrior, fit_identified_prior

@@ -13,7 +13,7 @@ import pytest
 from ifl_hybrid.cli import main
 from ifl_hybrid.data import load_trajectory, write_paper_file
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.tracking import Tracking, resolve, round_metrics, start_run
+from ifl_hybrid.experiment_log import Tracking, resolve, round_metrics, start_run
 
 mlflow_tracking = pytest.importorskip("mlflow.tracking")
 

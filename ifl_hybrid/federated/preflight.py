@@ -1,4 +1,4 @@
-"""A federated run's setup, shared by ``ifl-hybrid federate`` (runner.py) and ``flwr run`` (server_app.py):
+"""A federated run's preflight, shared by ``ifl-hybrid federate`` (runner.py) and ``flwr run`` (server_app.py):
 every setting checked before anything starts, and the run folder prepared (RUN/config.json).
 
 Its own module so that the runner (which starts the ServerApp) and the ServerApp (which, under
@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.federated.local import load_arm_cached
 from ifl_hybrid.federated.pools import FLEET_TEST, build_pool
 from ifl_hybrid.federated.state import STATE_FILE
-from ifl_hybrid.io import write_json_atomic
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.training import resolve_device
 

@@ -3,7 +3,7 @@
 Off unless asked: ``--tracking-uri URI`` on ``train``, ``federate`` and ``study run`` (the flag
 alone means ``DEFAULT_URI``, a SQLite store ``mlflow.db`` in the working directory), or the
 ``MLFLOW_TRACKING_URI`` environment variable; under ``flwr run`` the run config's top-level key
-``tracking-uri`` (docs/tracking-experiments.md). A relative SQLite path is made absolute where
+``tracking-uri`` (docs/experiment-log.md). A relative SQLite path is made absolute where
 it is resolved, and a new experiment keeps its artifacts beside the database
 (``mlartifacts/``), so threads and processes that start elsewhere write to the same store.
 
