@@ -39,19 +39,20 @@ Two paths, chosen by ``every_kth(traj, rate_hz)``:
   of ``meta`` are dropped.
 
 Shapes: every array (T, n) in, (T', n) out, T' ~ T * rate_hz / native rate; times in s.
+
+The module works on rows and stamps (``every_kth_rows``, ``resample_rows``) and knows no
+``Trajectory``: ``Trajectory.resample`` (data/trajectory.py) picks the path and builds the result,
+so the trajectory module imports this one and not the other way round.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from typing import Protocol, TypeVar
 
 import numpy as np
 
 from ifl_hybrid.errors import DataFormatError
-
-if TYPE_CHECKING:
-    from ifl_hybrid.data.trajectory import Trajectory
 
 BUTTER_ORDER = 4
 """Order of the Butterworth anti-aliasing filter (run twice: zero phase, effective order 8)."""
@@ -70,26 +71,45 @@ def antialias_cutoff_hz(rate_hz: float) -> float:
     return ANTIALIAS_FRACTION * rate_hz / 2
 
 
-def _time(traj: Trajectory) -> np.ndarray | None:
-    t = traj.meta.get("time")
-    return np.asarray(t, dtype=float) if isinstance(t, np.ndarray) and t.shape == (len(traj),) else None
+class Sampled(Protocol):
+    """What ``every_kth`` reads of a trajectory: its rate (Hz), its ``meta`` (the time column) and its rows."""
+
+    @property
+    def rate_hz(self) -> float: ...  # noqa: D102
+
+    @property
+    def meta(self) -> Mapping[str, object]: ...  # noqa: D102
+
+    def __len__(self) -> int: ...
 
 
-def every_kth(traj: Trajectory, rate_hz: float) -> int | None:
-    """The k for which keeping every k-th row brings ``traj`` to ``rate_hz`` exactly, else None.
+def time_column(meta: Mapping[str, object], rows: int) -> np.ndarray | None:
+    """``meta["time"]`` as float stamps (s) when it is one stamp per row of ``rows``, else None."""
+    t = meta.get("time")
+    return np.asarray(t, dtype=float) if isinstance(t, np.ndarray) and t.shape == (rows,) else None
 
-    See the module docstring.
+
+def every_kth_rows(native_hz: float, time: np.ndarray | None, rate_hz: float) -> int | None:
+    """The k for which keeping every k-th row of rows at ``native_hz`` (stamps ``time``, or None)
+    gives ``rate_hz`` exactly, else None. See the module docstring.
     """
-    ratio = traj.rate_hz / rate_hz
+    ratio = native_hz / rate_hz
     k = round(ratio)
     if k < 1:
         return None
-    time = _time(traj)
     if time is None or len(time) < 2:
         return k if abs(ratio - k) <= RATE_TOLERANCE * ratio else None
     kept = time[::k]
     grid = kept[0] + np.arange(len(kept)) / rate_hz
-    return k if float(np.max(np.abs(kept - grid))) <= DRIFT_TOLERANCE / traj.rate_hz else None
+    return k if float(np.max(np.abs(kept - grid))) <= DRIFT_TOLERANCE / native_hz else None
+
+
+def every_kth(traj: Sampled, rate_hz: float) -> int | None:
+    """The k for which keeping every k-th row brings ``traj`` to ``rate_hz`` exactly, else None.
+
+    See the module docstring.
+    """
+    return every_kth_rows(traj.rate_hz, time_column(traj.meta, len(traj)), rate_hz)
 
 
 def _spline(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -98,30 +118,24 @@ def _spline(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
     return np.asarray(CubicSpline(x, y, axis=0)(at))
 
 
-def resample(traj: Trajectory, rate_hz: float) -> Trajectory:
-    """``traj`` at ``rate_hz`` (Hz): every k-th row when exact, else anti-aliased resampling (module docstring).
+def resample_rows(block: np.ndarray, time: np.ndarray | None, native_hz: float, rate_hz: float,
+                  source: str = "<array>") -> tuple[np.ndarray, np.ndarray, float | None]:
+    """Rows ``block`` (T, m) sampled at ``native_hz`` (stamps ``time`` (T,), or None: uniform from 0)
+    brought to ``rate_hz`` by anti-aliased resampling (the module docstring's second path).
 
-    Raises DataFormatError (naming the source) when the rate is not > 0 or the file is too short
-    for the filter.
+    Returns ``(rows (T', m), grid (T',) s, the filter's cutoff in Hz or None)``. Raises
+    DataFormatError (naming ``source``) when there are too few rows for the spline or the filter.
     """
-    if not (rate_hz > 0 and np.isfinite(rate_hz)):
-        raise DataFormatError(f"{traj.source}: resampling rate must be > 0 Hz, got {rate_hz}")
-    k = every_kth(traj, rate_hz)
-    if k is not None:
-        return traj.downsample(k)
-    native = float(traj.rate_hz)
-    time = _time(traj)
-    t = time if time is not None else np.arange(len(traj)) / native
-    if len(traj) < 4:
-        raise DataFormatError(f"{traj.source}: {len(traj)} rows are too few to resample from {native:g} Hz")
-    names = ("q", "dq", "tau") + (("ddq",) if traj.ddq is not None else ())
-    block = np.concatenate([getattr(traj, k) for k in names], axis=1)  # (T, n * len(names))
+    native = float(native_hz)
+    t = time if time is not None else np.arange(len(block)) / native
+    if len(block) < 4:
+        raise DataFormatError(f"{source}: {len(block)} rows are too few to resample from {native:g} Hz")
     dt = 1.0 / native
     if time is not None and np.ptp(np.diff(time)) > UNIFORM_TOLERANCE * dt:
         u = t[0] + np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1) * dt
         block = _spline(t, block, u)
     else:
-        u = t[0] + np.arange(len(traj)) * dt
+        u = t[0] + np.arange(len(block)) * dt
     cutoff = None
     if rate_hz < native:
         from scipy.signal import butter, sosfiltfilt
@@ -130,15 +144,20 @@ def resample(traj: Trajectory, rate_hz: float) -> Trajectory:
         sos = butter(BUTTER_ORDER, cutoff, fs=native, output="sos")
         pad = 3 * (2 * len(sos) + 1)  # sosfiltfilt's default odd padding
         if len(u) <= pad:
-            raise DataFormatError(f"{traj.source}: {len(u)} rows at {native:g} Hz are too few for the "
+            raise DataFormatError(f"{source}: {len(u)} rows at {native:g} Hz are too few for the "
                                   f"anti-aliasing filter (more than {pad} needed)")
         block = sosfiltfilt(sos, block, axis=0)
     grid = t[0] + np.arange(int(np.floor((u[-1] - u[0]) * rate_hz + 1e-9)) + 1) / rate_hz
-    block = _spline(u, block, grid)
-    n = traj.n_joints
-    parts = {key: np.ascontiguousarray(block[:, i * n:(i + 1) * n]) for i, key in enumerate(names)}
-    meta = {key: v for key, v in traj.meta.items() if not (isinstance(v, np.ndarray) and v.shape[:1] == (len(traj),))}
-    meta |= {"time": grid if time is not None else traj.meta.get("time"), "resampled_from_hz": native,
-             "antialias_hz": cutoff}
-    return replace(traj, q=parts["q"], dq=parts["dq"], tau=parts["tau"], ddq=parts.get("ddq"),
-                   rate_hz=float(rate_hz), meta=meta)
+    return _spline(u, block, grid), grid, cutoff
+
+
+class _Resamplable(Protocol):
+    def resample(self, rate_hz: float) -> _Resamplable: ...
+
+
+_T = TypeVar("_T", bound=_Resamplable)
+
+
+def resample(traj: _T, rate_hz: float) -> _T:
+    """``traj.resample(rate_hz)``: a trajectory at ``rate_hz`` (Hz), by the path the module docstring chooses."""
+    return traj.resample(rate_hz)  # type: ignore[return-value]

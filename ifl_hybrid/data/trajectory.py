@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ifl_hybrid.data.resample import every_kth, resample_rows, time_column
 from ifl_hybrid.errors import DataFormatError
 
 if TYPE_CHECKING:
@@ -114,9 +115,23 @@ class Trajectory:
         (``meta["time"]``) or the rate: see :mod:`ifl_hybrid.data.resample`. A resampled result
         records ``meta["resampled_from_hz"]`` and ``meta["antialias_hz"]``.
         """
-        from ifl_hybrid.data.resample import resample
-
-        return resample(self, rate_hz)
+        if not (rate_hz > 0 and np.isfinite(rate_hz)):
+            raise DataFormatError(f"{self.source}: resampling rate must be > 0 Hz, got {rate_hz}")
+        k = every_kth(self, rate_hz)
+        if k is not None:
+            return self.downsample(k)
+        names = ("q", "dq", "tau") + (("ddq",) if self.ddq is not None else ())
+        time = time_column(self.meta, len(self))
+        block, grid, cutoff = resample_rows(np.concatenate([getattr(self, key) for key in names], axis=1),
+                                            time, float(self.rate_hz), rate_hz, self.source)
+        n = self.n_joints
+        parts = {key: np.ascontiguousarray(block[:, i * n:(i + 1) * n]) for i, key in enumerate(names)}
+        meta = {key: v for key, v in self.meta.items()
+                if not (isinstance(v, np.ndarray) and v.shape[:1] == (len(self),))}  # per-row entries dropped
+        meta |= {"time": grid if time is not None else self.meta.get("time"),
+                 "resampled_from_hz": float(self.rate_hz), "antialias_hz": cutoff}
+        return replace(self, q=parts["q"], dq=parts["dq"], tau=parts["tau"], ddq=parts.get("ddq"),
+                       rate_hz=float(rate_hz), meta=meta)
 
     def slice(self, start: int, stop: int, label: str | None = None) -> Trajectory:
         """Rows [start, stop) as a new trajectory."""
