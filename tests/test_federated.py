@@ -21,8 +21,8 @@ from ifl_hybrid.cli import main
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, resolve_client, train_round
 from ifl_hybrid.federated.pools import build_pool
+from ifl_hybrid.federated.preflight import validate
 from ifl_hybrid.federated.runner import federated_config
-from ifl_hybrid.federated.setup import validate
 from ifl_hybrid.federated.state import STATE_FILE, ServerState, load_state, save_state
 from ifl_hybrid.federated.strategies import CUBE_CAP, ClientUpdate, aggregate, sample_clients
 
@@ -237,7 +237,7 @@ def test_bad_input_is_a_clear_error_before_anything_starts(tiny_sim, tmp_path, c
 def _finished_run(run: Path, tiny_sim: Path, rounds: int) -> dict[str, bytes]:
     """A run folder as a federated run that finished ``rounds`` rounds leaves it (its config.json as the
     runner writes it, a server state after ``rounds``, metrics and summary); returns its files' bytes."""
-    from ifl_hybrid.federated.setup import prepare_run_dir
+    from ifl_hybrid.federated.preflight import prepare_run_dir
 
     cfg = federated_config(data_dir=str(tiny_sim), out=str(run), rounds=rounds)
     prepare_run_dir(cfg, resume=False)

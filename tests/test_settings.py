@@ -16,10 +16,10 @@ from hypothesis import strategies as st
 
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.cli import build_parser
+from ifl_hybrid.cli.config_flags import config_from_flags
+from ifl_hybrid.cli.federate import _federation_flags
 from ifl_hybrid.config import FLAG_TABLES, FLAT_KEYS, TABLES, RunConfig, flatten, settings_markdown
-from ifl_hybrid.config_flags import config_from_flags
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.federated.commands import _federation_flags
 from ifl_hybrid.federated.local import LocalTask
 from ifl_hybrid.models.hybrid import build_model
 from ifl_hybrid.models.scaling import paper_scaling

@@ -1,6 +1,6 @@
 """The credentials of a secure deployment, made and kept: a CA, the SuperLink's TLS certificate, one
 key pair per SuperNode (``make_credentials``), written atomically, private keys mode 0600.
-``ifl-hybrid credentials`` (credentials.py) is its command; the files and who gets each are in its
+``ifl-hybrid credentials`` (cli/credentials.py) is its command; the files and who gets each are in its
 help and in docs/deployment.md.
 """
 
@@ -17,8 +17,8 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
+from ifl_hybrid.atomic_io import write_text_atomic
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.io import write_text_atomic
 
 ALWAYS_HOSTS = ("localhost", "127.0.0.1")
 CA_DAYS = 3650

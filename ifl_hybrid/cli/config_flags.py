@@ -8,8 +8,8 @@ import argparse
 import sys
 from typing import Any
 
+from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_flags
 from ifl_hybrid.config import FLAG_TABLES, FLAT_KEYS, TABLES, RunConfig, load_config_file, merge, nest
-from ifl_hybrid.robot_flags import add_robot_flags, robot_flags
 from ifl_hybrid.settings import add_setting_flags
 
 TABLE_FLAGS = tuple(k for k, (table, _) in FLAT_KEYS.items() if table in ("data", "prior", "model", "train"))

@@ -1,6 +1,6 @@
 """Experiment tracking asked for where MLflow is not installed: one clear error naming the extra to install,
-before any run starts (ifl_hybrid/tracking.py, docs/tracking-experiments.md). Outside
-tests/test_experiment_tracking.py, which is skipped as a whole without MLflow: this runs either way."""
+before any run starts (ifl_hybrid/experiment_log.py, docs/experiment-log.md). Outside
+tests/test_experiment_log.py, which is skipped as a whole without MLflow: this runs either way."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 from ifl_hybrid.cli import main
 from ifl_hybrid.data import load_trajectory, write_paper_file
 from ifl_hybrid.errors import ConfigError
-from ifl_hybrid.tracking import resolve
+from ifl_hybrid.experiment_log import resolve
 
 NEEDS = "needs MLflow: pip install 'ifl-hybrid[tracking]'"
 
