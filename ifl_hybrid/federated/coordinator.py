@@ -198,9 +198,11 @@ class Coordinator:
         """Number of clients in the run (the pool's, else ``expected-clients``)."""
         return len(self.pool) if self.pool is not None else int(self.fed.expected_clients)
 
-    def query_task(self) -> LocalTask:
-        """What a query (who are you; round 0: your identification statistics) sends: the run's tables."""
-        return self.base_task()
+    def query_task(self, prior_fit: dict[str, Any] | None = None) -> LocalTask:
+        """What a query (who are you; round 0: your identification statistics) sends: the run's tables;
+        ``prior_fit``: a fit to send instead of the run's (a robust pass of the identification)."""
+        task = self.base_task()
+        return task if prior_fit is None else replace(task, prior={**task.prior, "fit": prior_fit})
 
     def base_task(self) -> LocalTask:
         """The run's sub-configs as a client receives them (no per-round values yet)."""

@@ -34,7 +34,7 @@ import json
 import re
 import time
 from collections.abc import Iterable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from logging import INFO
 from typing import Any
 
@@ -263,8 +263,7 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     counts = {"samples": 0, "groups": 0, "replies": 0}
 
     def solve(fit: IdentifiedPrior | None) -> IdentifiedPrior:
-        task = None if fit is None else replace(coord.query_task(), prior={"config": coord.cfg.prior.to_dict(),
-                                                                           "fit": fit.to_dict()})
+        task = None if fit is None else coord.query_task(fit.to_dict())
         what = f"round 0 (identification of the {kind} prior" + ("" if fit is None else
                                                                  f", robust pass {fit.fit_info['huber_passes'] + 1}")
         replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify", what + ")", "clients",
