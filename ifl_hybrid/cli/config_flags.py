@@ -12,7 +12,7 @@ from ifl_hybrid.cli.robot_flags import add_robot_flags, robot_flags
 from ifl_hybrid.config import FLAG_TABLES, FLAT_KEYS, TABLES, RunConfig, load_config_file, merge, nest
 from ifl_hybrid.settings import add_setting_flags
 
-TABLE_FLAGS = tuple(k for k, (table, _) in FLAT_KEYS.items() if table in ("data", "prior", "model", "train"))
+TABLE_FLAGS = tuple(k for k, (table, _) in FLAT_KEYS.items() if table in FLAG_TABLES and table != "robot")
 """The flags of the data, prior, model and train tables (their names are the flat keys; the robot's:
 ``robot_flags``)."""
 
