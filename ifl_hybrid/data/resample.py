@@ -48,7 +48,7 @@ so the trajectory module imports this one and not the other way round.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Protocol, TypeVar
+from typing import Protocol
 
 import numpy as np
 
@@ -150,14 +150,3 @@ def resample_rows(block: np.ndarray, time: np.ndarray | None, native_hz: float, 
     grid = t[0] + np.arange(int(np.floor((u[-1] - u[0]) * rate_hz + 1e-9)) + 1) / rate_hz
     return _spline(u, block, grid), grid, cutoff
 
-
-class _Resamplable(Protocol):
-    def resample(self, rate_hz: float) -> _Resamplable: ...
-
-
-_T = TypeVar("_T", bound=_Resamplable)
-
-
-def resample(traj: _T, rate_hz: float) -> _T:
-    """``traj.resample(rate_hz)``: a trajectory at ``rate_hz`` (Hz), by the path the module docstring chooses."""
-    return traj.resample(rate_hz)  # type: ignore[return-value]
