@@ -44,7 +44,8 @@ def _torch_float64(model, q, dq, ddq, prior):
         base = P[:, L // 2]
         if model.config.linear_stage:  # the stage's features of each window, by hand (models/linear_stage.py)
             c = L // 2
-            phi = np.concatenate([P[:, c], q[:, c], dq[:, c], np.tanh(dq[:, c] / 0.02), np.tanh(dq[:, c] / 0.2)]
+            angles = [np.sin(q[:, c]), np.cos(q[:, c])] if model.config.stage_angles == "sincos" else [q[:, c]]
+            phi = np.concatenate([P[:, c], *angles, dq[:, c], np.tanh(dq[:, c] / 0.02), np.tanh(dq[:, c] / 0.2)]
                                  + [dq[:, c + k] - dq[:, c] for k in range(-c, c + 1) if k != 0]
                                  + [np.ones((q.shape[0], 1))], axis=1)
             base = base + phi @ model.stage_coef.numpy()
@@ -55,10 +56,11 @@ def _torch_float64(model, q, dq, ddq, prior):
 
 @pytest.mark.parametrize("kind,prior_feature,stage,gain", [
     ("brnn", False, False, 0.0), ("hybrid", False, False, 0.0), ("hybrid", True, False, 0.0),
-    ("hybrid", False, True, 0.0), ("hybrid", False, True, 10.0), ("hybrid", True, False, 10.0)])
+    ("hybrid", False, "linear", 0.0), ("hybrid", False, "sincos", 10.0), ("hybrid", True, False, 10.0)])
 def test_casadi_model_equals_torch(left_arm, kind, prior_feature, stage, gain):
-    model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature, linear_stage=stage,
-                                    history_gain=gain), paper_scaling(left_arm), seed=3)
+    angles = {"stage_angles": stage} if stage else {}
+    model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature, linear_stage=bool(stage),
+                                    history_gain=gain, **angles), paper_scaling(left_arm), seed=3)
     with torch.no_grad():  # random weights of a useful size: the outputs span tens of N m
         for p in model.parameters():
             p.mul_(4.0)

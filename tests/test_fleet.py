@@ -150,8 +150,9 @@ def test_federate_a_fleet_end_to_end(fleet, tmp_path, capfd):
     assert rc == 0, out
     assert "\x1b[" not in out + err and "task_manager" not in err and "terminate failed" not in err, err
     assert "done: 2 rounds" in out and "round 0: identified-rbd prior identified from 3 clients' statistics" in out
-    assert "round 0: linear stage from 3 clients' statistics" in out
+    assert "round 0: linear stage from 3 clients' statistics" in out and "3 robust passes" in out
     stage = json.loads((run / "linear_stage.json").read_text())
+    assert stage["huber_passes"] == 3 and len(stage["huber_delta"]) == 7   # the default: Huber by reweighting
     assert len(stage["ridge"]) == 7 and all(np.isfinite(stage["cv_rms"]))  # 3 clients: leave-one-client-out CV
     from ifl_hybrid.checkpoint import load_checkpoint
     from ifl_hybrid.prior.choice import PriorConfig, fit_prior

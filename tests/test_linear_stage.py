@@ -14,7 +14,10 @@ from ifl_hybrid.models import HybridModel, ModelConfig, build_model, paper_scali
 from ifl_hybrid.models.linear_stage import (
     RIDGE_GRID,
     StageStatistics,
+    StageWeighting,
     n_stage_features,
+    plain_rms,
+    robust_stage,
     solve_stage,
     stage_features,
     stage_statistics,
@@ -60,6 +63,123 @@ def test_features_by_hand() -> None:
     np.testing.assert_allclose(row[35:42], ws.dq[c - 2] - ws.dq[c])          # k = -2, the first history block
     np.testing.assert_allclose(row[-8:-1], ws.dq[c + 2] - ws.dq[c])          # k = +2, the last
     assert row[-1] == 1.0
+
+
+def test_sincos_angles_by_hand() -> None:
+    ws = make_windows(_trajectories(1, 40), 5)
+    phi = stage_features(ws.q, ws.dq, _prior(ws), ws.centres[:2], 5, "sincos")
+    assert phi.shape == (2, n_stage_features(7, 5, "sincos")) == (2, 7 * (4 + 2 + 4) + 1)
+    c, row = ws.centres[1], phi[1]
+    np.testing.assert_array_equal(row[:7], _prior(ws)[c])
+    np.testing.assert_array_equal(row[7:14], np.sin(np.asarray(ws.q[c], np.float64)))
+    np.testing.assert_array_equal(row[14:21], np.cos(np.asarray(ws.q[c], np.float64)))
+    np.testing.assert_array_equal(row[21:28], ws.dq[c])
+    np.testing.assert_allclose(row[-8:-1], ws.dq[c + 2] - ws.dq[c])
+    with pytest.raises(ConfigError, match="stage-angles"):
+        stage_features(ws.q, ws.dq, _prior(ws), ws.centres[:2], 5, "polar")
+
+
+def _spiky(count: int = 4, T: int = 500, seed: int = 7) -> tuple[list[PreparedTrajectory], np.ndarray]:
+    """Trajectories whose residual is linear in the sincos stage's features (the coefficients returned,
+    (p, 7)) plus small noise, and large spikes on 3 % of the samples (contacts)."""
+    rng = np.random.default_rng(seed)
+    p = n_stage_features(7, 25, "sincos")
+    truth = np.zeros((p, 7))
+    truth[7:14] = 0.4 * np.eye(7)      # sin q
+    truth[21:28] = 0.8 * np.eye(7)     # dq
+    truth[-1] = 0.1
+    out = []
+    for i in range(count):
+        t = np.arange(T) / 100.0
+        phase = rng.uniform(0, 2 * np.pi, 7)
+        q = 0.8 * np.sin(1.3 * t[:, None] + phase)
+        dq = 1.04 * np.cos(1.3 * t[:, None] + phase)
+        prior = 6 * np.sin(q)
+        tau = prior + 0.4 * np.sin(q) + 0.8 * dq + 0.1 + rng.normal(0, 0.02, q.shape)
+        spikes = rng.random(q.shape) < 0.03
+        tau = tau + spikes * rng.choice([-1.0, 1.0], q.shape) * rng.uniform(3, 6, q.shape)
+        out.append(PreparedTrajectory(f"f{i}", q, dq, tau, 100.0, prior))
+    return out, truth
+
+
+def test_weighted_statistics_equal_hand_stacked_weighted_normal_equations() -> None:
+    trajs, _ = _spiky(2, 120)
+    ws = make_windows(trajs, 25)
+    groups = np.searchsorted([s[1] for s in ws.segments], ws.centres, side="right") - 1
+    plain = stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres, groups, 25, "sincos")
+    fit = solve_stage(plain)
+    around = StageWeighting(fit.coef, 0.5 * fit.residual_scale)
+    stats = stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres, groups, 25, "sincos", around)
+    assert stats.weighted and stats.gram.shape == (2, 7, plain.gram.shape[1], plain.gram.shape[1])
+    phi = stage_features(ws.q, ws.dq, _prior(ws), ws.centres, 25, "sincos")
+    r = np.asarray(ws.tau[ws.centres], np.float64) - np.asarray(_prior(ws)[ws.centres], np.float64)
+    w = np.minimum(1.0, around.delta / np.abs(r - phi @ fit.coef))
+    assert 0.01 < (w < 1).mean() < 0.9                                      # some windows are down-weighted
+    for g in range(2):
+        m = groups == g
+        for j in (0, 6):
+            np.testing.assert_allclose(stats.gram[g, j], (phi[m] * w[m, j:j + 1]).T @ phi[m], rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(stats.moment[g, :, j], phi[m].T @ (w[m, j] * r[m, j]), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(stats.count[g], w[m].sum(0), rtol=1e-12)
+        np.testing.assert_allclose(stats.energy[g], (w[m] * r[m] ** 2).sum(0), rtol=1e-12)
+    # thresholds so large that every weight is 1: the weighted statistics are the plain ones
+    ones = stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres, groups, 25, "sincos",
+                            StageWeighting(fit.coef, np.full(7, 1e9)))
+    for j in range(7):
+        np.testing.assert_allclose(ones.gram[:, j], plain.gram, rtol=1e-12, atol=1e-9)
+        np.testing.assert_array_equal(ones.count[:, j], plain.count)
+    again = StageStatistics.from_arrays(stats.to_arrays())                  # the federated message's round trip
+    assert again.weighted and np.array_equal(again.gram, stats.gram)
+    with pytest.raises(ConfigError, match="shape"):
+        stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres, groups, 25, "linear", around)
+
+
+def test_robust_stage_resists_spikes_and_federated_equals_centralised() -> None:
+    trajs, truth = _spiky()
+    ws = make_windows(trajs, 25)
+    groups = np.searchsorted([s[1] for s in ws.segments], ws.centres, side="right") - 1
+
+    def stats(around=None, sel=None):
+        m = np.ones(len(ws), bool) if sel is None else groups == sel
+        g = groups[m] if sel is None else np.zeros(m.sum(), np.int64)
+        return stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres[m], g, 25, "sincos", around)
+
+    phi = stage_features(ws.q, ws.dq, _prior(ws), ws.centres, 25, "sincos")
+    clean = phi @ truth
+    fixed = (1e-4,)  # one ridge: the spikes' effect alone (cross-validated on spiky folds, the ridge shrinks both)
+    err_plain = np.abs(phi @ solve_stage(stats(), fixed).coef - clean).mean()
+    err_robust = np.abs(phi @ robust_stage(stats(), stats, huber_passes=3, ridge_grid=fixed).coef - clean).mean()
+    print(f"stage vs the truth under spikes: least squares {err_plain:.4f}, Huber {err_robust:.4f} N m")
+    assert err_robust < 0.2 * err_plain                                     # measured 0.078 -> 0.007
+    plain = solve_stage(stats())
+    robust = robust_stage(stats(), stats, huber_passes=3, huber_delta=0.5)
+    assert robust.huber_passes == 3 and robust.huber_delta is not None
+    np.testing.assert_allclose(robust.huber_delta, 0.5 * plain.residual_scale, rtol=1e-12)
+    # the figures are plain: the final coefficients' unweighted RMS on the training windows, by hand
+    r = ws.tau[ws.centres] - _prior(ws)[ws.centres]
+    np.testing.assert_allclose(robust.residual_scale, np.sqrt(((r - phi @ robust.coef) ** 2).mean(0)), rtol=1e-7)
+    np.testing.assert_allclose(robust.rms_before, plain.rms_before, rtol=1e-12)
+    np.testing.assert_allclose(plain_rms(stats(), plain.coef), plain.residual_scale, rtol=1e-9)
+    # federated: each client one group, every pass's statistics concatenated by the server
+    def fed(around=None):
+        return StageStatistics.concat([StageStatistics.from_arrays(stats(around, k).to_arrays()) for k in range(4)])
+
+    fed_fit = robust_stage(fed(), fed, huber_passes=3, huber_delta=0.5)
+    assert fed_fit.ridge.tolist() == robust.ridge.tolist()
+    np.testing.assert_allclose(phi @ fed_fit.coef, phi @ robust.coef, rtol=0, atol=1e-9)
+    with pytest.raises(ConfigError, match="stage-huber-passes"):
+        robust_stage(stats(), stats, huber_passes=-1)
+    with pytest.raises(ConfigError, match="malformed"):
+        StageWeighting.from_dict({"coef": [[1.0]]})
+    rt = StageWeighting.from_dict(json_round_trip(robust_stage(stats(), stats, huber_passes=1)))
+    assert rt.coef.shape == robust.coef.shape
+
+
+def json_round_trip(fit) -> dict:
+    """A robust pass's weighting as the federated task carries it (JSON), back to a dict."""
+    import json
+
+    return json.loads(json.dumps(StageWeighting(fit.coef, fit.huber_delta).to_dict()))
 
 
 def test_ridge_from_statistics_equals_a_direct_solve() -> None:

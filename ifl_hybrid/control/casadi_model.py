@@ -252,7 +252,9 @@ def stage_expr(model: HybridModel, q: Any, dq: Any, tau_prior: Any) -> Any:
         return ca.DM.zeros(n, 1)
     h = L // 2
     dqc = dq[:, h]
-    parts = [tau_prior, q[:, h], dqc] + [ca.tanh(dqc / v) for v in TANH_VELOCITIES]
+    qc = q[:, h]
+    angles = [ca.sin(qc), ca.cos(qc)] if model.config.stage_angles == "sincos" else [qc]
+    parts = [tau_prior, *angles, dqc] + [ca.tanh(dqc / v) for v in TANH_VELOCITIES]
     parts += [dq[:, h + k] - dqc for k in range(-h, h + 1) if k != 0]
     phi = ca.vertcat(*parts, ca.DM.ones(1, 1))
     coef = ca.DM(model.stage_coef.detach().cpu().numpy())

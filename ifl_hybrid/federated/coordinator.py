@@ -62,7 +62,7 @@ from ifl_hybrid.federated.strategies import (
 )
 from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
 from ifl_hybrid.models.hybrid import HybridModel, build_model
-from ifl_hybrid.models.linear_stage import StageFit
+from ifl_hybrid.models.linear_stage import StageFit, StageWeighting
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig
 from ifl_hybrid.training import evaluate, prior_report
@@ -177,6 +177,8 @@ class Coordinator:
         write_json_atomic(self.out / STAGE_FIT_FILE, {
             "ridge": fit.ridge.tolist(), "rms_before": fit.rms_before.tolist(),
             "residual_scale": fit.residual_scale.tolist(), "cv_rms": fit.cv_rms.tolist(),
+            "huber_passes": fit.huber_passes,
+            "huber_delta": None if fit.huber_delta is None else fit.huber_delta.tolist(),
             "joints": list(self.model.scaling.joint_names)})
         self._test = None
 
@@ -198,11 +200,15 @@ class Coordinator:
         """Number of clients in the run (the pool's, else ``expected-clients``)."""
         return len(self.pool) if self.pool is not None else int(self.fed.expected_clients)
 
-    def query_task(self, prior_fit: dict[str, Any] | None = None) -> LocalTask:
-        """What a query (who are you; round 0: your identification statistics) sends: the run's tables;
-        ``prior_fit``: a fit to send instead of the run's (a robust pass of the identification)."""
+    def query_task(self, prior_fit: dict[str, Any] | None = None,
+                   stage_pass: StageWeighting | None = None) -> LocalTask:
+        """What a query (who are you; round 0: your identification or stage statistics) sends: the run's
+        tables; ``prior_fit``: a fit to send instead of the run's (a robust pass of the identification);
+        ``stage_pass``: the weighting of a robust pass of the linear stage."""
         task = self.base_task()
-        return task if prior_fit is None else replace(task, prior={**task.prior, "fit": prior_fit})
+        if prior_fit is not None:
+            task = replace(task, prior={**task.prior, "fit": prior_fit})
+        return task if stage_pass is None else replace(task, stage_pass=stage_pass.to_dict())
 
     def base_task(self) -> LocalTask:
         """The run's sub-configs as a client receives them (no per-round values yet)."""

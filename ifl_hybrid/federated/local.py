@@ -44,6 +44,7 @@ from ifl_hybrid.federated.faults import apply_fault
 from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
 from ifl_hybrid.federated.prepared_cache import prepared_files
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, ModelConfig, build_model
+from ifl_hybrid.models.linear_stage import StageWeighting
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import PriorConfig, build_prior, uses_spring
 from ifl_hybrid.robot import Arm, RobotSpec
@@ -62,7 +63,9 @@ class LocalTask:
     ``pool`` and ``data_dir``: how a simulated client finds its pool member; ``prox_mu``: FedProx
     (0: off); ``fault``: an injected fault (``faults.py``; "" for none); ``optimizer_state``: ``fresh``
     (a new Adam each round) or ``persistent`` (the client keeps its Adam between the rounds it is sampled);
-    ``run``: the run's identity (its folder), under which a persistent client keeps its Adam.
+    ``run``: the run's identity (its folder), under which a persistent client keeps its Adam;
+    ``stage_pass``: a robust pass of the linear stage (round 0: the coefficients and Huber thresholds to
+    weigh the stage's statistics around, ``linear_stage.StageWeighting.to_dict``; None otherwise).
     """
 
     robot: dict[str, Any] = field(default_factory=lambda: RobotSpec().as_dict())
@@ -80,6 +83,7 @@ class LocalTask:
     fault: str = ""
     optimizer_state: str = "fresh"
     run: str = ""
+    stage_pass: dict[str, Any] | None = None
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LocalTask:
@@ -219,13 +223,20 @@ def client_statistics(task: LocalTask, spec: ClientSpec) -> list:
 
 
 def client_stage_statistics(task: LocalTask, spec: ClientSpec):
-    """The linear stage's statistics of this client's training windows (one group), on the task's prior."""
+    """The linear stage's statistics of this client's training windows (one group), on the task's prior;
+    a robust pass's (``task.stage_pass``): weighted around the pass's coefficients."""
     robot, data, prior, mcfg, _ = task.configs()
     model = build_model(mcfg, paper_scaling(load_arm_cached(robot), mcfg.residual_fraction),
                         window=data.window, prior=prior, prior_fit=task.prior_fit)
     if not isinstance(model, HybridModel):
         raise ConfigError(f"{spec.name}: the linear stage needs the hybrid model, the task's is {mcfg.kind!r}")
-    return model.stage_statistics(client_split(task, spec).train, by_segment=False)
+    around = None
+    if task.stage_pass is not None:
+        if not mcfg.stage_huber_passes:
+            raise ConfigError(f"{spec.name}: asked for linear-stage statistics around a fit, but the run's stage "
+                              "has no robust passes (model.stage-huber-passes = 0)")
+        around = StageWeighting.from_dict(task.stage_pass)
+    return model.stage_statistics(client_split(task, spec).train, by_segment=False, around=around)
 
 
 def online_stop(n_rows: int, used: int, segments: int) -> int:

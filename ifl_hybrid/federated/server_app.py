@@ -288,18 +288,29 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
 def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     """Round 0 of a hybrid with a linear stage (after the prior's identification): every client sends the
     stage's statistics of its training windows once (``query.stage``), each client one group; the server
-    solves the ridge (chosen by leave-one-client-out CV) and fixes the stage in the global weights."""
-    from ifl_hybrid.models.linear_stage import StageStatistics, solve_stage
+    solves the ridge (chosen by leave-one-client-out CV) and fixes the stage in the global weights. With
+    ``model.stage-huber-passes``, each robust pass queries again with the current coefficients in the task:
+    the clients send their statistics reweighted around them (``robust_stage``), the server solves again."""
+    from ifl_hybrid.models.linear_stage import StageStatistics, StageWeighting, robust_stage
 
     t0 = time.perf_counter()
-    replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.stage", "round 0 (the linear residual stage)",
-                        "clients", dict(zip(nodes, coord.names, strict=True)))
-    ordered = sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id))
-    stats = StageStatistics.concat([StageStatistics.from_arrays(from_arrayrecord(m.content.array_records["stage"]))
-                                    for m in ordered])
-    fit = solve_stage(stats)
+    passes = [0]
+
+    def collect(around: StageWeighting | None = None) -> StageStatistics:
+        task = None if around is None else coord.query_task(stage_pass=around)
+        what = "round 0 (the linear residual stage" + ("" if around is None else f", robust pass {passes[0]}")
+        replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.stage", what + ")", "clients",
+                            dict(zip(nodes, coord.names, strict=True)), task)
+        passes[0] += 1
+        ordered = sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id))
+        return StageStatistics.concat([StageStatistics.from_arrays(from_arrayrecord(m.content.array_records["stage"]))
+                                       for m in ordered])
+
+    stats = collect()
+    fit = robust_stage(stats, collect, **coord.cfg.model.stage_robust_options)
     coord.set_stage(fit)
-    print(f"round 0: linear stage from {stats.groups} clients' statistics ({int(stats.count.sum())} windows): "
+    robust = f", {fit.huber_passes} robust passes" if fit.huber_passes else ""
+    print(f"round 0: linear stage from {stats.groups} clients' statistics ({int(stats.count.sum())} windows{robust}): "
           f"residual RMS {np.mean(fit.rms_before):.4g} -> {np.mean(fit.residual_scale):.4g} N m "
           f"in {time.perf_counter() - t0:.2f} s", flush=True)
 

@@ -38,10 +38,13 @@ from ifl_hybrid.data.windows import DataConfig, WindowSet
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN, HIDDEN
 from ifl_hybrid.models.linear_stage import (
+    HUBER_DELTA,
+    STAGE_ANGLES,
     StageFit,
     StageStatistics,
+    StageWeighting,
     n_stage_features,
-    solve_stage,
+    robust_stage,
     stage_statistics,
     stage_torque,
 )
@@ -72,6 +75,12 @@ class ModelConfig:
                                        "residual scale, fraction of the torque limits")
     linear_stage: bool = setting(False, flag="--linear-stage", negative="--no-linear-stage",
                                  help="hybrid: a ridge stage on window features between the prior and the network")
+    stage_angles: str = setting("linear", flag="--stage-angles", choices=STAGE_ANGLES,
+                                help="hybrid's linear stage: the joint angles as sin q and cos q (bounded), or q")
+    stage_huber_passes: int = setting(0, flag="--stage-huber-passes", help="hybrid's linear stage: passes of Huber "
+                                      "reweighting after the least-squares fit (0: least squares)")
+    stage_huber_delta: float = setting(HUBER_DELTA, flag="--stage-huber-delta", help="hybrid's linear stage: the "
+                                       "Huber threshold, in units of each joint's residual RMS after the plain fit")
     history_gain: float = setting(0.0, flag="--history-gain", help="hybrid: the network also reads each sample's "
                                   "scaled change from the window's centre, times this gain (0: the paper's inputs)")
     """The hybrid network's relative history: beside each sample's scaled inputs x_k, ``history_gain *
@@ -89,12 +98,26 @@ class ModelConfig:
             raise ConfigError("model.prior-feature needs the hybrid model (the pure BRNN has no prior)")
         if not isinstance(self.linear_stage, bool):
             raise ConfigError(f"model.linear-stage must be true or false, got {self.linear_stage!r}")
+        if self.stage_angles not in STAGE_ANGLES:
+            raise ConfigError(f"model.stage-angles: unknown form {self.stage_angles!r}; forms: "
+                              f"{', '.join(STAGE_ANGLES)}")
+        k = self.stage_huber_passes
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ConfigError(f"model.stage-huber-passes must be an integer >= 0, got {k!r}")
+        d = self.stage_huber_delta
+        if isinstance(d, bool) or not isinstance(d, int | float) or not d > 0:
+            raise ConfigError(f"model.stage-huber-delta must be a number > 0, got {d!r}")
         r = self.residual_fraction
         if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r <= 10:
             raise ConfigError(f"model.residual-fraction must be in (0, 10], got {r!r}")
         g = self.history_gain
         if isinstance(g, bool) or not isinstance(g, int | float) or not 0 <= g <= 1e4:
             raise ConfigError(f"model.history-gain must be a number in [0, 1e4] (0: off), got {g!r}")
+
+    @property
+    def stage_robust_options(self) -> dict[str, Any]:
+        """The robust stage's options, as ``linear_stage.robust_stage`` takes them."""
+        return {"huber_passes": int(self.stage_huber_passes), "huber_delta": float(self.stage_huber_delta)}
 
     @property
     def network_history_gain(self) -> float:
@@ -301,7 +324,8 @@ class HybridModel(BRNNModel):
         nn.init.zeros_(self.net.head.bias)
         if config.linear_stage:  # fitted from statistics (fit_stage), not by the optimizer; travel with the weights
             n = scaling.n
-            self.register_buffer("stage_coef", torch.zeros(n_stage_features(n, self.window), n, dtype=torch.float64))
+            self.register_buffer("stage_coef", torch.zeros(n_stage_features(n, self.window, config.stage_angles), n,
+                                                          dtype=torch.float64))
             self.register_buffer("stage_scale", torch.zeros(n, dtype=torch.float64))
 
     # ------------------------------------------------------------------ linear stage
@@ -310,9 +334,11 @@ class HybridModel(BRNNModel):
         """True when the model has no linear stage or its stage has been fitted (``set_stage``)."""
         return not self.config.linear_stage or bool(torch.any(self.stage_scale > 0))
 
-    def stage_statistics(self, ws: WindowSet, by_segment: bool = True) -> StageStatistics:
+    def stage_statistics(self, ws: WindowSet, by_segment: bool = True,
+                         around: StageWeighting | None = None) -> StageStatistics:
         """The linear stage's statistics of ``ws``'s windows: one group per trajectory (``by_segment``,
-        the folds of the ridge's cross-validation) or one group for them all (a federated client's)."""
+        the folds of the ridge's cross-validation) or one group for them all (a federated client's);
+        ``around``: a robust pass's, weighted around its coefficients."""
         self._check(ws)
         assert ws.prior is not None
         if by_segment and ws.segments:
@@ -320,7 +346,8 @@ class HybridModel(BRNNModel):
             groups = np.searchsorted(starts, ws.centres, side="right") - 1
         else:
             groups = np.zeros(len(ws), np.int64)
-        return stage_statistics(ws.q, ws.dq, ws.tau, ws.prior, ws.centres, groups, self.window)
+        return stage_statistics(ws.q, ws.dq, ws.tau, ws.prior, ws.centres, groups, self.window,
+                                self.config.stage_angles, around)
 
     def set_stage(self, fit: StageFit) -> None:
         """Fix the stage's coefficients and the network's residual scale."""
@@ -334,8 +361,10 @@ class HybridModel(BRNNModel):
         self.stage_scale.copy_(torch.as_tensor(np.asarray(fit.residual_scale, np.float64)))
 
     def fit_stage(self, ws: WindowSet) -> StageFit:
-        """Fit the linear stage on the training windows ``ws`` (ridge by leave-one-trajectory-out CV)."""
-        fit = solve_stage(self.stage_statistics(ws))
+        """Fit the linear stage on the training windows ``ws`` (ridge by leave-one-trajectory-out CV; with
+        ``stage-huber-passes``, Huber's loss by reweighting)."""
+        fit = robust_stage(self.stage_statistics(ws), lambda around: self.stage_statistics(ws, around=around),
+                           **self.config.stage_robust_options)
         self.set_stage(fit)
         return fit
 
@@ -350,7 +379,8 @@ class HybridModel(BRNNModel):
         assert ws.prior is not None
         if not self.config.linear_stage:
             return np.zeros((len(ws), self.scaling.n))
-        return stage_torque(ws.q, ws.dq, ws.prior, ws.centres, self.window, self.stage_coef.detach().cpu().numpy())
+        return stage_torque(ws.q, ws.dq, ws.prior, ws.centres, self.window, self.stage_coef.detach().cpu().numpy(),
+                            self.config.stage_angles)
 
     def make_prior(self, arm: Arm) -> TorqueModel:
         """The analytic prior of the residual: the reference prior on ``arm``."""
