@@ -18,6 +18,7 @@ import pytest
 import torch
 
 from ifl_hybrid.cli import main
+from ifl_hybrid.config.federation import FederationConfig
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import LocalTask, grown_windows, online_stop, resolve_client, train_round
 from ifl_hybrid.federated.pools import build_pool
@@ -305,7 +306,8 @@ def test_client_round_online_growth_and_fedprox(tiny_sim):
     from ifl_hybrid.training import TrainConfig
 
     task = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(),
-                     train=TrainConfig(epochs=2, batch_size=64, threads=1).to_dict(), seed=3, validate=False)
+                     train=TrainConfig(epochs=2, batch_size=64, threads=1).to_dict(), seed=3,
+                     federation={**FederationConfig().to_dict(), "validate": False})
     arm = load_arm_cached(RobotSpec.from_dict(task.robot))
     g = {k: v.numpy() for k, v in build_model(ModelConfig("hybrid", hidden=4), paper_scaling(arm), 0)
          .state_dict().items()}
@@ -314,7 +316,8 @@ def test_client_round_online_growth_and_fedprox(tiny_sim):
     assert full.windows == len(split.train) > 0
     assert full.cube.shape == (2, 3) and np.all(full.cube[1] > full.cube[0])
     # online learning: 1 of 4 segments holds the windows inside the first quarter of the rows
-    few = train_round(LocalTask(**{**task.__dict__, "segments_used": 1, "segments": 4}), spec, g)
+    few = train_round(LocalTask(**{**task.__dict__, "segments_used": 1,
+                                   "federation": {**task.federation, "online_segments": 4}}), spec, g)
     stop = online_stop(int(split.train.q.shape[0]), 1, 4)
     assert 0 < few.windows < full.windows
     assert few.windows == int(np.sum(split.train.centres + split.train.half < stop))
@@ -322,7 +325,9 @@ def test_client_round_online_growth_and_fedprox(tiny_sim):
     tiny, rows = grown_windows(split, 1, 10_000)
     assert len(tiny.train) == 1 and rows >= split.train.length
     # FedProx: a large mu keeps the client's weights closer to the global ones
-    prox = train_round(LocalTask(**{**task.__dict__, "prox_mu": 10.0}), spec, g)
+    fedprox = LocalTask(**{**task.__dict__, "federation": {**task.federation, "strategy": "fedprox", "mu": 10.0}})
+    assert fedprox.prox_mu == 10.0 and task.prox_mu == 0.0          # the client's mu: from the federation table
+    prox = train_round(fedprox, spec, g)
 
     def dist(a):
         return sum(float(np.sum((a[k] - g[k]) ** 2)) for k in g)
@@ -342,7 +347,8 @@ def test_batched_round_equals_each_clients_own_round(tiny_sim):
 
     pool = build_pool("all", tiny_sim)
     specs = [pool.clients[i] for i in (0, 5, 11)]
-    base = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(), validate=False,
+    base = LocalTask(model=ModelConfig("hybrid", hidden=4).to_dict(),
+                     federation={**FederationConfig().to_dict(), "validate": False},
                      train=TrainConfig(epochs=2, batch_size=128, threads=1).to_dict())
     tasks = [LocalTask(**{**base.__dict__, "seed": 20 + k}) for k in range(3)]
     g = {k: v.numpy() for k, v in build_model(ModelConfig("hybrid", hidden=4), paper_scaling(load_arm("baxter")), 0)
@@ -377,7 +383,8 @@ def test_fault_instructions_only_in_simulation_or_with_an_opt_in(tiny_sim, caplo
     assert faults_allowed({"data-dir": "/data/robot1", "allow-fault-injection": "true"})
     spec, _ = resolve_client({"partition-id": 0, "num-partitions": 18}, "all", str(tiny_sim))
     task = LocalTask(model=ModelConfig("brnn", hidden=4).to_dict(), fault="nan",
-                     train=TrainConfig(epochs=1, batch_size=512, threads=1).to_dict(), validate=False)
+                     train=TrainConfig(epochs=1, batch_size=512, threads=1).to_dict(),
+                     federation={**FederationConfig().to_dict(), "validate": False})
     g = {k: v.numpy() for k, v in build_model(ModelConfig("brnn", hidden=4), paper_scaling(load_arm("baxter")), 0)
          .state_dict().items()}
     with caplog.at_level("WARNING", logger="ifl_hybrid.client"):

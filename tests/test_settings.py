@@ -158,9 +158,11 @@ def test_every_setting_round_trips(tmp_path, tables):
     # the client's task (JSON on the wire, every table rebuilt and checked on arrival)
     task = LocalTask(robot=want.robot.as_dict(), data=want.data.to_dict(),
                      prior={"config": want.prior.to_dict(), "fit": None}, model=want.model.to_dict(),
-                     train=want.train.to_dict())
-    assert LocalTask.from_dict(json.loads(json.dumps(asdict(task)))).configs() == (
-        want.robot, want.data, want.prior, want.model, want.train)
+                     train=want.train.to_dict(), federation=want.fed.to_dict())
+    arrived = LocalTask.from_dict(json.loads(json.dumps(asdict(task))))
+    assert arrived.configs() == (want.robot, want.data, want.prior, want.model, want.train)
+    assert arrived.fed == want.fed                               # the federation table travels whole too
+    assert arrived.prox_mu == (want.fed.mu if want.fed.strategy == "fedprox" else 0.0)
     # the checkpoint (nominal priors only: an identified one needs its fit)
     if not want.prior.identified:
         event("checkpoint")

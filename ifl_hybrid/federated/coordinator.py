@@ -215,9 +215,7 @@ class Coordinator:
         c = self.cfg
         return LocalTask(robot=c.robot.as_dict(), data=c.data.to_dict(),
                          prior={"config": c.prior.to_dict(), "fit": self.model.prior_fit}, model=c.model.to_dict(),
-                         train=c.train.to_dict(), segments=c.fed.online_segments, validate=c.fed.validate,
-                         pool=c.fed.pool if self.pool is not None else None, data_dir=c.fed.data_dir or None,
-                         optimizer_state=c.fed.optimizer_state, run=str(self.out))
+                         train=c.train.to_dict(), federation=c.fed.to_dict(), run=str(self.out))
 
     def order_clients(self, identities: list[tuple[int, str, int]]) -> list[int]:
         """(index, name, node id) of every node -> node ids in client order; checks the pool's names."""
@@ -244,7 +242,7 @@ class Coordinator:
             for r in range(1, server_round + 1):
                 used[sample_clients(n, c.clients_per_round, seed, r)] += 1
             used = np.minimum(used, c.online_segments)
-        base = replace(self.base_task(), prox_mu=c.mu if c.strategy == "fedprox" else 0.0)
+        base = self.base_task()
         return [(int(i), LocalTask(**{**asdict(base), "seed": client_seed(seed, server_round, int(i)),
                                       "segments_used": int(used[i]),
                                       "fault": fault_for(self.faults, self.names[i], int(i), server_round)}))

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from ifl_hybrid.config.federation import FederationConfig
 from ifl_hybrid.cubes import BoundingCube
 from ifl_hybrid.data import expand_paths
 from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, Split, prepare_files, split_windows
@@ -55,17 +56,17 @@ from ifl_hybrid.training import TrainConfig, TrainResult, evaluate, train_local
 class LocalTask:
     """Everything the server tells a client for one round (sent as JSON in a ConfigRecord).
 
-    The run's sub-configs travel whole, as dicts: ``robot``, ``data``, ``prior`` (``config``: the
-    ``[prior]`` table, ``fit``: an identified prior's fitted parameters or None), ``model`` and
+    The run's config travels whole, as dicts: ``robot``, ``data``, ``prior`` (``config``: the
+    ``[prior]`` table, ``fit``: an identified prior's fitted parameters or None), ``model``,
     ``train`` (its ``seed`` is the run seed; ``seed`` below is this client's training seed this
-    round); each is rebuilt and validated on arrival (``configs()``). ``segments_used`` /
-    ``segments``: online learning (0 = all data); ``validate``: report the validation-block MAE;
-    ``pool`` and ``data_dir``: how a simulated client finds its pool member; ``prox_mu``: FedProx
-    (0: off); ``fault``: an injected fault (``faults.py``; "" for none); ``optimizer_state``: ``fresh``
-    (a new Adam each round) or ``persistent`` (the client keeps its Adam between the rounds it is sampled);
-    ``run``: the run's identity (its folder), under which a persistent client keeps its Adam;
-    ``stage_pass``: a robust pass of the linear stage (round 0: the coefficients and Huber thresholds to
-    weigh the stage's statistics around, ``linear_stage.StageWeighting.to_dict``; None otherwise).
+    round) and ``federation``; each is rebuilt and validated on arrival (``configs()``, ``fed``), and
+    what a client reads of the federation (FedProx's mu, online segments, whether to validate, the
+    pool, the Adam's keeping) is derived from it (``prox_mu``, ``segments``, ...). Per round and client:
+    ``seed``, ``segments_used`` (online learning: segments of its data used, 0 = all), ``fault`` (an
+    injected fault, ``faults.py``; "" for none); per run: ``run``, the run's identity (its folder),
+    under which a persistent client keeps its Adam; per query: ``stage_pass``, a robust pass of the
+    linear stage (round 0: the coefficients and Huber thresholds to weigh the stage's statistics around,
+    ``linear_stage.StageWeighting.to_dict``; None otherwise).
     """
 
     robot: dict[str, Any] = field(default_factory=lambda: RobotSpec().as_dict())
@@ -73,15 +74,10 @@ class LocalTask:
     prior: dict[str, Any] = field(default_factory=lambda: {"config": PriorConfig().to_dict(), "fit": None})
     model: dict[str, Any] = field(default_factory=lambda: ModelConfig().to_dict())
     train: dict[str, Any] = field(default_factory=lambda: TrainConfig().to_dict())
+    federation: dict[str, Any] = field(default_factory=lambda: FederationConfig().to_dict())
     seed: int = 0
-    prox_mu: float = 0.0
     segments_used: int = 0
-    segments: int = 475
-    validate: bool = True
-    pool: str | None = None
-    data_dir: str | None = None
     fault: str = ""
-    optimizer_state: str = "fresh"
     run: str = ""
     stage_pass: dict[str, Any] | None = None
 
@@ -106,6 +102,46 @@ class LocalTask:
             except (TypeError, ValueError) as exc:
                 raise ConfigError(f"the server's task: bad [{table}] table ({exc})") from None
         return tuple(out)  # type: ignore[return-value]
+
+    @property
+    def fed(self) -> FederationConfig:
+        """The run's ``[federation]`` table, validated (ConfigError naming the table on a bad value)."""
+        try:
+            return FederationConfig.from_dict(dict(self.federation))
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"the server's task: bad [federation] table ({exc})") from None
+
+    @property
+    def prox_mu(self) -> float:
+        """FedProx's proximal weight for this client's training (0 unless the strategy is fedprox)."""
+        fed = self.fed
+        return float(fed.mu) if fed.strategy == "fedprox" else 0.0
+
+    @property
+    def segments(self) -> int:
+        """Online learning: the number of contiguous segments a client's data is cut into."""
+        return int(self.fed.online_segments)
+
+    @property
+    def validate(self) -> bool:
+        """Whether the client reports its validation-block MAE after training."""
+        return bool(self.fed.validate)
+
+    @property
+    def pool(self) -> str | None:
+        """A simulated client's pool (None in a deployment, where the node's config names its data)."""
+        fed = self.fed
+        return fed.pool if fed.data_dir else None
+
+    @property
+    def data_dir(self) -> str | None:
+        """A simulated client's dataset folder (None in a deployment)."""
+        return self.fed.data_dir or None
+
+    @property
+    def optimizer_state(self) -> str:
+        """``fresh`` (a new Adam each round) or ``persistent`` (kept between the rounds it is sampled)."""
+        return str(self.fed.optimizer_state)
 
     @property
     def prior_fit(self) -> dict[str, Any] | None:
