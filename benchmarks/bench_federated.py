@@ -82,8 +82,10 @@ def _worker_round(folder: str, epochs: int) -> None:
     from ifl_hybrid.training import TrainConfig
 
     torch.set_num_threads(1)
+    from ifl_hybrid.config.federation import FederationConfig
+
     task = LocalTask(model=ModelConfig("brnn").to_dict(), train=TrainConfig(epochs=epochs, threads=1).to_dict(),
-                     validate=False)
+                     federation=FederationConfig(validate=False).to_dict())
     model = build_model(ModelConfig("brnn"), paper_scaling(load_arm_cached(RobotSpec())), seed=0)
     arrays = {k: v.detach().numpy().copy() for k, v in model.state_dict().items()}
     spec, _ = resolve_client({"data-dir": folder}, None, None)

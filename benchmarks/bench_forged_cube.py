@@ -26,7 +26,7 @@ import argparse
 
 import numpy as np
 
-from ifl_hybrid.config.federation import DEFAULT_MIN_VOLUME
+from ifl_hybrid.config.federation import DEFAULT_MIN_VOLUME, FederationConfig
 from ifl_hybrid.errors import InvalidCubeError
 from ifl_hybrid.federated.fedcube import fedcube_weights
 from ifl_hybrid.federated.local import LocalTask, client_cube, client_split, load_arm_cached
@@ -39,7 +39,7 @@ from ifl_hybrid.robot import RobotSpec
 
 def honest_cubes(data: str, pool: str) -> tuple[list[str], np.ndarray]:
     """Each pool client's cube (C, 2, 3), m, as it would send it (all its training rows)."""
-    task = LocalTask(model=ModelConfig("brnn", hidden=1).to_dict(), validate=False)
+    task = LocalTask(model=ModelConfig("brnn", hidden=1).to_dict(), federation=FederationConfig(validate=False).to_dict())
     arm = load_arm_cached(RobotSpec())
     clients = build_pool(pool, data).clients
     return [c.name for c in clients], np.stack([client_cube(arm, client_split(task, c).train.q, c.name)
