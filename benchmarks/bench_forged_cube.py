@@ -39,7 +39,8 @@ from ifl_hybrid.robot import RobotSpec
 
 def honest_cubes(data: str, pool: str) -> tuple[list[str], np.ndarray]:
     """Each pool client's cube (C, 2, 3), m, as it would send it (all its training rows)."""
-    task = LocalTask(model=ModelConfig("brnn", hidden=1).to_dict(), federation=FederationConfig(validate=False).to_dict())
+    task = LocalTask(model=ModelConfig("brnn", hidden=1).to_dict(),
+                     federation=FederationConfig(validate=False).to_dict())
     arm = load_arm_cached(RobotSpec())
     clients = build_pool(pool, data).clients
     return [c.name for c in clients], np.stack([client_cube(arm, client_split(task, c).train.q, c.name)
