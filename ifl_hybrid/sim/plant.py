@@ -35,6 +35,11 @@ from ifl_hybrid.prior.spring import S1Spring
 from ifl_hybrid.robot import Arm
 from ifl_hybrid.sim.effects import Effects, dead_zone
 
+try:  # np.interp less its Python checks (complex values, period): ~2 us a call, one call per plant step
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - numpy < 2
+    _interp = np.core.multiarray.interp  # type: ignore[attr-defined]
+
 
 def _per_joint(big: float, wrist: float) -> tuple[float, ...]:
     return (big,) * 4 + (wrist,) * 3
@@ -126,6 +131,12 @@ class SEAPlant:
         self._has_cables = bool(self._cab_a.any())
         self.w: np.ndarray | None = None         # LuGre bristle forces sigma0 z (B, n), N m
         self.drift: np.ndarray | float = 1.0     # warm-up factor c(t) per lane (B, 1)
+        self._drifting = bool(e.drift.gain)
+        # the fused step (``step``): the link (LuGre) and motor Stribeck exponentials in one exp call,
+        # their levels in one multiply-add, on buffers kept per lane count
+        self._vel_div = np.array([1.0, self.params.stribeck_velocity])[:, None, None]   # v / 1, w / v_s
+        self._exp_gain = np.array([self._neg_inv_vs2, -1.0])[:, None, None]            # ... squared, x this
+        self._buf_shape: tuple[int, ...] | None = None
         self._scale_levels()
 
     def reset_lanes(self, lanes: np.ndarray | list[int], n_lanes: int) -> None:
@@ -143,6 +154,39 @@ class SEAPlant:
     def _scale_levels(self) -> None:
         # the LuGre level's coefficients with the warm-up factor folded in (one multiply less per step)
         self._lv_c, self._lv_ds, self._lv_mu = (self.drift * x for x in (self._pre_c, self._pre_ds, self._mu))
+        if self._buf_shape is not None:
+            self._fill_levels()
+
+    def _fill_levels(self) -> None:
+        # the fused level coefficients: row 0 the LuGre level's (g = c F_c + c (F_s - F_c) e_l), row 1 the
+        # motor friction's (F_c + (F_s - F_c) e_m); no Stribeck part: a zero gain (exact: F_c + 0 e = F_c)
+        self._lev0[0] = self._lv_c
+        self._lev1[0] = self._lv_ds if self._stribeck else 0.0
+
+    def _buffers(self, shape: tuple[int, ...]) -> None:
+        # work arrays of one step at (B, n) lanes and joints, allocated once per lane count, and every
+        # coefficient broadcast to them (numpy's broadcasting costs more than the arithmetic at this size)
+        two = (2, *shape)
+        self._defl, self._e, self._acc = np.empty(two), np.empty(two), np.empty(two)
+        self._sea, self._tl, self._t1, self._t2, self._fric = (np.empty(shape) for _ in range(5))
+        self._mask = np.empty(shape, dtype=bool)
+        self._cab = np.empty((len(self._cab_k), *shape))
+
+        def full(x: np.ndarray | float, to: tuple[int, ...] = shape) -> np.ndarray:
+            return np.ascontiguousarray(np.broadcast_to(x, to))
+
+        self._fK, self._fD, self._fbl, self._fFv, self._finv_B = (full(x) for x in (self.K, self.D, self.bl, self.Fv,
+                                                                                     self._inv_B))
+        self._fb, self._fnb, self._fgap = full(self.backlash), full(self._neg_backlash), full(~self._no_gap)
+        self._fcab_a, self._fsigma1, self._fneg_s0dt = full(self._cab_a), full(self._sigma1), full(self._neg_s0dt)
+        hs = (len(self._cab_k), *shape)
+        self._fcab_k, self._fcab_phi = full(self._cab_k[:, None], hs), full(self._cab_phi[:, None], hs)
+        self._fvel_div, self._fexp_gain = full(self._vel_div, two), full(self._exp_gain, two)
+        self._fve, self._fdt = full(self.params.smoothing_velocity), full(self.dt, two)
+        self._lev0, self._lev1 = np.empty(two), np.empty(two)
+        self._lev0[1], self._lev1[1] = self.Fc, self._dFs
+        self._buf_shape = shape
+        self._fill_levels()
 
     def transmission(self, defl: np.ndarray, ddefl: np.ndarray | float) -> np.ndarray:
         """Spring torque tau_sea (B, n), N m, at deflection theta - q (rad) and its rate (rad/s): no
@@ -229,23 +273,99 @@ class SEAPlant:
         return np.stack([q, dq, q + self.deflection(tau), dq])
 
     def step(self, S: np.ndarray, tau_motor: np.ndarray) -> None:
-        """Advance the state S (4, B, n), in place, by one step under motor torques tau_motor (B, n), N m."""
-        defl = S[2:] - S[:2]                                    # theta - q, dtheta - dq
-        sea = self.transmission(defl[0], defl[1])
-        tau_link = sea - self.bl * S[1]
-        tau_link[:, self.s1] += self.s1_torque(S[0, :, self.s1])
-        if self._has_cables:
-            tau_link += self.cable_torque(S[0])
-        if self._lugre or self._has_load:
-            tau_link -= self.link_friction(S[1], sea, advance=True)
-        acc = np.empty((2, *sea.shape))
-        pin.abaInParallel(1, self._pool, S[0].T, S[1].T, tau_link.T, acc[0].T)
-        fric = self.friction(S[3])
-        if self.params.effects.drift.gain:
-            fric *= self.drift
-        acc[1] = (tau_motor - sea - fric) * self._inv_B
-        S[1::2] += self.dt * acc                                # velocities first (semi-implicit Euler)
-        S[0::2] += self.dt * S[1::2]
+        """Advance the state S (4, B, n), in place, by one step under motor torques tau_motor (B, n), N m.
+
+        The forces of ``transmission``, ``s1_torque``, ``cable_torque``, ``link_friction`` (advancing the
+        bristles) and ``friction``, fused: the same operations in the same order (the same numbers to
+        the last bit), on preallocated buffers, the two Stribeck exponentials in one call."""
+        shape = S.shape[1:]
+        if self._buf_shape != shape:
+            self._buffers(shape)
+        defl, sea, tl, t1, t2 = self._defl, self._sea, self._tl, self._t1, self._t2
+        np.subtract(S[2:], S[:2], out=defl)                     # theta - q, dtheta - dq
+        if self._has_backlash:                                  # K dz + D ddefl ((dz != 0) | no gap)
+            np.maximum(defl[0], self._fnb, out=t1)
+            np.minimum(t1, self._fb, out=t1)
+            np.subtract(defl[0], t1, out=t1)
+            np.multiply(self._fK, t1, out=sea)
+            np.equal(t1, 0.0, out=self._mask)                   # in the gap: no damper either
+            np.logical_and(self._mask, self._fgap, out=self._mask)
+            np.multiply(self._fD, defl[1], out=t2)
+            np.putmask(t2, self._mask, 0.0)                     # (K 0 = +0, so +0 here gives the same sum)
+        else:                                                   # K defl + D ddefl
+            np.multiply(self._fK, defl[0], out=sea)
+            np.multiply(self._fD, defl[1], out=t2)
+        np.add(sea, t2, out=sea)
+        np.multiply(self._fbl, S[1], out=tl)                      # tau_link = sea - b_l dq + tau_s1 (+ cables)
+        np.subtract(sea, tl, out=tl)
+        tl[:, self.s1] += _interp(S[0, :, self.s1], self._s1_grid, self._s1_table, None, None)
+        if self._has_cables:                                    # a sum_k sin(k q + phi_k)
+            arg = self._cab
+            np.multiply(self._fcab_k, S[0], out=arg)
+            np.add(arg, self._fcab_phi, out=arg)
+            np.sin(arg, out=arg)
+            np.add.reduce(arg, axis=0, out=t1)
+            np.multiply(self._fcab_a, t1, out=t1)
+            np.add(tl, t1, out=tl)
+        e = self._e                                             # e = exp([(dq dq) / -v_s,l^2, -(dtheta / v_s)^2])
+        np.divide(S[1::2], self._fvel_div, out=e)
+        np.multiply(e, e, out=e)
+        np.multiply(e, self._fexp_gain, out=e)
+        np.exp(e, out=e)
+        np.multiply(self._lev1, e, out=e)                       # levels: LuGre g (row 0), motor (row 1)
+        np.add(self._lev0, e, out=e)
+        if self._lugre:
+            self._lugre_step(S[1], sea, e[0], tl)
+        elif self._has_load:
+            tl -= self.link_friction(S[1], sea, advance=True)
+        acc, fric = self._acc, self._fric
+        pin.abaInParallel(1, self._pool, S[0].T, S[1].T, tl.T, acc[0].T)
+        w = S[3]                                                # motor friction: level tanh(w / v_eps) + F_v w
+        np.divide(w, self._fve, out=t1)
+        np.tanh(t1, out=t1)
+        np.multiply(e[1], t1, out=t1)
+        np.multiply(self._fFv, w, out=fric)
+        np.add(t1, fric, out=fric)
+        if self._drifting:
+            np.multiply(fric, self.drift, out=fric)
+        np.subtract(tau_motor, sea, out=t1)                     # (tau_motor - sea - friction) / B
+        np.subtract(t1, fric, out=t1)
+        np.multiply(t1, self._finv_B, out=acc[1])
+        np.multiply(self._fdt, acc, out=acc)                      # velocities first (semi-implicit Euler)
+        np.add(S[1::2], acc, out=S[1::2])
+        np.multiply(self._fdt, S[1::2], out=acc)
+        np.add(S[0::2], acc, out=S[0::2])
+
+    def _lugre_step(self, v: np.ndarray, sea: np.ndarray, g: np.ndarray, tl: np.ndarray) -> None:
+        # link_friction(v, sea, advance=True) subtracted from tl, with g the level's Stribeck part already
+        # in (``step``), the bristles advanced in place
+        if self.w is None or self.w.shape != v.shape:
+            self.w = np.zeros_like(v)
+        t1, t2 = self._t1, self._t2
+        if self._has_load:                                      # g + c mu |sea|
+            np.abs(sea, out=t1)
+            np.multiply(self._lv_mu, t1, out=t1)
+            np.add(g, t1, out=g)
+        if self._may_vanish:
+            np.maximum(g, 1e-9, out=g)
+        w = self.w                                              # bristle force sigma0 z, N m
+        np.abs(v, out=t2)
+        if self._damped:                                        # w + sigma1 (v - |v| w / g)
+            np.multiply(t2, w, out=t1)
+            np.divide(t1, g, out=t1)
+            np.subtract(v, t1, out=t1)
+            np.multiply(self._fsigma1, t1, out=t1)
+            np.add(w, t1, out=t1)
+            np.subtract(tl, t1, out=tl)
+        else:
+            np.subtract(tl, w, out=tl)
+        np.multiply(self._fneg_s0dt, t2, out=t2)                 # w_ss + (w - w_ss) exp(-sigma0 dt |v| / g)
+        np.divide(t2, g, out=t2)
+        np.exp(t2, out=t2)
+        np.copysign(g, v, out=t1)
+        np.subtract(w, t1, out=w)
+        np.multiply(w, t2, out=w)
+        np.add(t1, w, out=w)
 
     def energy(self, S: np.ndarray) -> np.ndarray:
         """Kinetic + gravity + SEA-spring + motor kinetic energy per lane (B,), J (s1 spring left out)."""
