@@ -185,7 +185,7 @@ def simulate_lanes(plant: LanePlant, ff: LaneFeedforward, lanes: list[list[LaneI
     shape = (n_rec, B, n)
     out = LaneResult(np.zeros(shape), np.zeros(shape), np.zeros(shape), np.zeros(shape), np.zeros(shape, np.uint8))
     S = np.zeros((4, B, n))
-    q, dq, dth = S[0], S[1], S[3]
+    q = S[0]
     z = np.zeros((B, n))
     chain = log or LogChain()
     est = VelocityEstimator.start(chain, dt_c, S[0], S[1]) if chain.estimates else None
@@ -208,14 +208,37 @@ def simulate_lanes(plant: LanePlant, ff: LaneFeedforward, lanes: list[list[LaneI
     drifting = plant.drifting
     plant.set_session_time(lane_clock)
 
-    def record(k: int, i: int, tau: np.ndarray, m: slice | np.ndarray) -> None:
+    # the log chain runs per chunk: the tick loop keeps the state (and the command) of the ticks that log
+    # a row; row k of lane b is logged at tick row_tick[k, b] (k per_rec, plus its jitter)
+    row_tick = np.arange(n_rec)[:, None] * per_rec + (np.zeros((1, B), np.int64) if J is None else J)
+    every_tick = J is not None or est is not None       # (the estimator filters every tick)
+    Sb = np.empty((chunk, 4, B, n))
+    Tb = None if sea_effort else np.empty((chunk, B, n))
+
+    def log_chunk(c0: int, c1: int, N: np.ndarray, chunk_resets: dict[int, list[int]]) -> None:
+        T = c1 - c0
+        if est is not None:
+            qq, v = est.run(Sb[:T, 0], Sb[:T, 1], chunk_resets)
+        w0 = max(0, c0 // per_rec - 1)
+        w = row_tick[w0:min(n_rec, -(-c1 // per_rec) + 1)]
+        kr, b = np.nonzero((w >= c0) & (w < c1))
+        kr += w0
+        li = row_tick[kr, b] - c0                       # the rows' ticks in this chunk
+        G = Sb[li, :, b]                                # their states (M, 4, n)
         if est is None:
-            out.q[k, m], out.dq[k, m] = (q + N[0, i])[m], (dq + N[1, i])[m]
+            out.q[kr, b], out.dq[kr, b] = G[:, 0] + N[0, li, b], G[:, 1] + N[1, li, b]
         else:
-            lq, ldq = est.logged()
-            out.q[k, m], out.dq[k, m] = lq[m], ldq[m]
-        eff = plant.sensed_torque(S) if sea_effort else tau
-        out.tau[k, m], out.q_true[k, m] = quantise(eff, e_step)[m], q[m]
+            out.q[kr, b], out.dq[kr, b] = qq[li, b], quantise(v[li, b], chain.velocity_step)
+        eff = plant.sensed_torque(G.transpose(1, 0, 2)) if Tb is None else Tb[li, b]
+        out.tau[kr, b], out.q_true[kr, b] = quantise(eff, e_step), G[:, 0]
+
+    # the control law's arrays at the lanes' shape (numpy's broadcasting costs more than the arithmetic)
+    full = (B, n)
+    kif = np.ascontiguousarray(np.broadcast_to(ki, full))
+    gain4 = np.ascontiguousarray(np.broadcast_to(np.stack([kp, kd, np.zeros(n), dm])[:, None], (4, *full)))
+    dtf = np.full(full, dt_c)
+    prod, err, mag = np.empty((4, *full)), np.empty(full), np.empty(full)
+    sat, tau = np.empty(full, dtype=bool), np.empty(full)
 
     for c0 in range(0, n_tick, chunk):
         c1 = min(n_tick, c0 + chunk)
@@ -242,6 +265,7 @@ def simulate_lanes(plant: LanePlant, ff: LaneFeedforward, lanes: list[list[LaneI
         E0 = Qd[1:-1] - N[0]
         C = FF + kp * E0 + kd * (Vd[1:-1] - N[1]) + dm * (Wd - N[2])
         Qd = Qd[1:-1]
+        chunk_resets: dict[int, list[int]] = {}
         for i, tick in enumerate(range(c0, c1)):
             for b in resets.get(tick, ()):  # a new item starts in lane b: reset its state
                 if offset[b][np.searchsorted(starts[b], tick)] > 0:
@@ -252,34 +276,33 @@ def simulate_lanes(plant: LanePlant, ff: LaneFeedforward, lanes: list[list[LaneI
                     z[b] = np.clip((plant.holding_torque(S[:, b]) - FF[i, b]) / ki, -lim, lim)
                 plant.reset_lanes([b], B)
                 lane_clock[b] = clock[b][np.searchsorted(starts[b], tick)]
-                if est is not None:
-                    est.reset([b], S[0, b], S[1, b])
+                chunk_resets.setdefault(i, []).append(b)
             if drifting and tick % per_rec == 0:
                 plant.set_session_time(lane_clock + tick * dt_c)
-            if est is not None:
-                est.update(q)
-            z += (E0[i] - q) * dt_c
-            np.clip(z, -lim, lim, out=z)
-            tau = C[i] + ki * z
-            tau -= kp * q
-            tau -= kd * dq
-            tau -= dm * dth
-            sat = np.abs(tau) > tmax
-            k = tick // per_rec
+            # z += (e0 - q) dt_c, clipped; tau = C + ki z - kp q - kd dq - dm dtheta
+            np.subtract(E0[i], q, out=err)
+            np.multiply(err, dtf, out=err)
+            np.add(z, err, out=z)
+            np.maximum(z, -lim, out=z)
+            np.minimum(z, lim, out=z)
+            np.multiply(kif, z, out=tau)
+            np.add(C[i], tau, out=tau)
+            np.multiply(gain4, S, out=prod)
+            np.subtract(tau, prod[0], out=tau)
+            np.subtract(tau, prod[1], out=tau)
+            np.subtract(tau, prod[3], out=tau)
+            np.abs(tau, out=mag)
+            np.greater(mag, tmax, out=sat)
             if sat.any():
-                out.saturated[k] += sat
+                out.saturated[tick // per_rec] += sat
                 np.clip(tau, -tmax, tmax, out=tau)
-            if J is None:
-                if tick % per_rec == 0:
-                    record(k, i, tau, slice(None))
-            else:
-                kr = (tick + per_rec // 2) // per_rec
-                if kr < n_rec:
-                    lanes_now = J[kr] == tick - kr * per_rec
-                    if lanes_now.any():
-                        record(kr, i, tau, lanes_now)
+            if every_tick or tick % per_rec == 0:
+                Sb[i] = S
+                if Tb is not None:
+                    Tb[i] = tau
             for _ in range(sub):
                 plant.step(S, tau)
+        log_chunk(c0, c1, N, chunk_resets)
         if progress is not None:
             progress((c1 - c0) * dt_c)
     return out

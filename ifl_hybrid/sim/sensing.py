@@ -133,5 +133,34 @@ class VelocityEstimator:
         """The logged q (rad) and dq (rad/s), (B, n)."""
         return self.q_prev, quantise(self.v, self.chain.velocity_step)
 
+    def run(self, q: np.ndarray, dq: np.ndarray, resets: dict[int, list[int]]) -> tuple[np.ndarray, np.ndarray]:
+        """``update`` over a chunk of T ticks at once: true link angles q (T, B, n) and velocities dq
+        (T, B, n), ``resets`` {tick in the chunk: lanes restarted there at (q, dq) of that tick}, as
+        ``reset`` then ``update`` at that tick. Returns, after each tick's update, the quantised q (T, B, n)
+        and the velocity estimate (T, B, n) (not yet on the velocity grid: ``quantise`` what is logged).
+        The same operations as tick by tick (the same numbers); the encoder and its difference are
+        vectorised over the chunk, only the first-order filter's recursion runs per tick."""
+        qq = quantise(q, self.encoder_step)
+        r = np.empty_like(qq)
+        np.subtract(qq[0], self.q_prev, out=r[0])
+        np.subtract(qq[1:], qq[:-1], out=r[1:])
+        for k, lanes in resets.items():          # reset then update: q_prev = quantise(q) there, no step
+            r[k, lanes] = 0.0
+        r /= self.dt
+        v = np.empty((len(qq) + 1, *qq.shape[1:]))
+        v[0] = self.v
+        g = self.gain
+        for k in range(len(qq)):                 # v += gain (r - v), as update does
+            prev = v[k]
+            if k in resets:
+                prev = prev.copy()
+                prev[resets[k]] = dq[k, resets[k]]
+            nxt = v[k + 1]
+            np.subtract(r[k], prev, out=nxt)
+            np.multiply(g, nxt, out=nxt)
+            np.add(prev, nxt, out=nxt)
+        self.q_prev, self.v = qq[-1].copy(), v[-1].copy()
+        return qq, v[1:]
+
 
 __all__ = ["EFFORTS", "LogChain", "VelocityEstimator", "jitter_ticks", "quantise"]
