@@ -131,6 +131,45 @@ def test_cable_torque_is_outside_the_rigid_body_basis(asbuilt: Arm) -> None:
         CableTorque(harmonics=(1, 2))
 
 
+def _reference_step(plant: SEAPlant, S: np.ndarray, tau_motor: np.ndarray) -> None:
+    """One plant step from the plant's own force methods, composed as the docstring of plant.py writes it."""
+    defl = S[2:] - S[:2]
+    sea = plant.transmission(defl[0], defl[1])
+    tau_link = sea - plant.bl * S[1]
+    tau_link[:, plant.s1] += plant.s1_torque(S[0, :, plant.s1])
+    tau_link += plant.cable_torque(S[0])
+    tau_link -= plant.link_friction(S[1], sea, advance=True)
+    acc = np.stack([plant.arm.aba(S[0], S[1], tau_link),
+                    (tau_motor - sea - plant.drift * plant.friction(S[3])) * plant._inv_B])
+    S[1::2] += plant.dt * acc
+    S[0::2] += plant.dt * S[1::2]
+
+
+@pytest.mark.parametrize("variant", ["default", "hard", "legacy"])
+def test_fused_step_equals_the_force_methods(asbuilt: Arm, variant: str) -> None:
+    """SEAPlant.step (fused, on buffers) gives what its force methods give, to the last bit, across lane
+    counts and warm-up updates (the buffers are rebuilt, the levels refilled)."""
+    fused, ref = (SEAPlant(asbuilt, plant_variant(variant, "left")[0]) for _ in range(2))
+    rng = np.random.default_rng(5)
+    for B in (3, 5, 3):
+        q = asbuilt.q_lower + (asbuilt.q_upper - asbuilt.q_lower) * rng.uniform(0.3, 0.7, (B, 7))
+        S = fused.static_state(q)
+        S[1] = rng.normal(0.0, 0.3, (B, 7))
+        S[3] = S[1] + rng.normal(0.0, 0.01, (B, 7))
+        tau = fused.holding_torque(S) + rng.normal(0.0, 0.5, (B, 7))
+        S_ref = S.copy()
+        for p in (fused, ref):
+            p.reset_lanes(list(range(B)), B)
+        for k in range(60):
+            if k % 20 == 0:
+                t = rng.uniform(0.0, 2000.0, B)
+                for p in (fused, ref):
+                    p.set_session_time(t)
+            fused.step(S, tau)
+            _reference_step(ref, S_ref, tau)
+        assert np.array_equal(S, S_ref) and np.array_equal(fused.w, ref.w), np.abs(S - S_ref).max()
+
+
 def test_effect_parameters_are_checked() -> None:
     with pytest.raises(ConfigError, match=r"presliding\.coulomb"):
         Presliding(coulomb=(-1.0,) * 7)

@@ -154,14 +154,15 @@ class SEAPlant:
     def _scale_levels(self) -> None:
         # the LuGre level's coefficients with the warm-up factor folded in (one multiply less per step)
         self._lv_c, self._lv_ds, self._lv_mu = (self.drift * x for x in (self._pre_c, self._pre_ds, self._mu))
-        if self._buf_shape is not None:
-            self._fill_levels()
+        self._levels_due = True                                 # the step's copies, refilled at its next call
 
     def _fill_levels(self) -> None:
         # the fused level coefficients: row 0 the LuGre level's (g = c F_c + c (F_s - F_c) e_l), row 1 the
         # motor friction's (F_c + (F_s - F_c) e_m); no Stribeck part: a zero gain (exact: F_c + 0 e = F_c)
         self._lev0[0] = self._lv_c
         self._lev1[0] = self._lv_ds if self._stribeck else 0.0
+        self._fdrift[...] = self.drift                          # c(t) per lane, at (B, n)
+        self._levels_due = False
 
     def _buffers(self, shape: tuple[int, ...]) -> None:
         # work arrays of one step at (B, n) lanes and joints, allocated once per lane count, and every
@@ -183,7 +184,7 @@ class SEAPlant:
         self._fcab_k, self._fcab_phi = full(self._cab_k[:, None], hs), full(self._cab_phi[:, None], hs)
         self._fvel_div, self._fexp_gain = full(self._vel_div, two), full(self._exp_gain, two)
         self._fve, self._fdt = full(self.params.smoothing_velocity), full(self.dt, two)
-        self._lev0, self._lev1 = np.empty(two), np.empty(two)
+        self._lev0, self._lev1, self._fdrift = np.empty(two), np.empty(two), np.empty(shape)
         self._lev0[1], self._lev1[1] = self.Fc, self._dFs
         self._buf_shape = shape
         self._fill_levels()
@@ -281,6 +282,8 @@ class SEAPlant:
         shape = S.shape[1:]
         if self._buf_shape != shape:
             self._buffers(shape)
+        elif self._levels_due:
+            self._fill_levels()
         defl, sea, tl, t1, t2 = self._defl, self._sea, self._tl, self._t1, self._t2
         np.subtract(S[2:], S[:2], out=defl)                     # theta - q, dtheta - dq
         if self._has_backlash:                                  # K dz + D ddefl ((dz != 0) | no gap)
@@ -327,7 +330,7 @@ class SEAPlant:
         np.multiply(self._fFv, w, out=fric)
         np.add(t1, fric, out=fric)
         if self._drifting:
-            np.multiply(fric, self.drift, out=fric)
+            np.multiply(fric, self._fdrift, out=fric)
         np.subtract(tau_motor, sea, out=t1)                     # (tau_motor - sea - friction) / B
         np.subtract(t1, fric, out=t1)
         np.multiply(t1, self._finv_B, out=acc[1])
