@@ -167,6 +167,7 @@ def test_fused_step_equals_the_force_methods(asbuilt: Arm, variant: str) -> None
                     p.set_session_time(t)
             fused.step(S, tau)
             _reference_step(ref, S_ref, tau)
+        assert fused.w is not None and ref.w is not None
         assert np.array_equal(S, S_ref) and np.array_equal(fused.w, ref.w), np.abs(S - S_ref).max()
 
 
