@@ -36,16 +36,21 @@ def _hybrid(*args, **kwargs) -> HybridModel:
     return model
 
 
+def _sinusoid(rng: np.random.Generator, T: int, amp: float, freq: float) -> tuple[np.ndarray, ...]:
+    """q, dq (T, 7) of a sinusoid of ``amp`` rad at ``freq`` rad/s with random phases (100 Hz), and a
+    prior torque 6 sin q."""
+    t = np.arange(T) / 100.0
+    phase = rng.uniform(0, 2 * np.pi, 7)
+    q = amp * np.sin(freq * t[:, None] + phase)
+    return q, amp * freq * np.cos(freq * t[:, None] + phase), 6 * np.sin(q)
+
+
 def _trajectories(count: int = 3, T: int = 160, seed: int = 0) -> list[PreparedTrajectory]:
     """Smooth motions whose torque is the prior plus a residual linear in the stage's features plus noise."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(count):
-        t = np.arange(T) / 100.0
-        phase = rng.uniform(0, 2 * np.pi, 7)
-        q = 0.5 * np.sin(1.1 * t[:, None] + phase)
-        dq = 0.55 * np.cos(1.1 * t[:, None] + phase)
-        prior = 6 * np.sin(q)
+        q, dq, prior = _sinusoid(rng, T, 0.5, 1.1)
         tau = prior + 0.8 * dq + 0.3 * np.tanh(dq / 0.02) + 0.2 + rng.normal(0, 0.05, q.shape)
         out.append(PreparedTrajectory(f"f{i}", q, dq, tau, 100.0, prior))
     return out
@@ -90,11 +95,7 @@ def _spiky(count: int = 4, T: int = 500, seed: int = 7) -> tuple[list[PreparedTr
     truth[-1] = 0.1
     out = []
     for i in range(count):
-        t = np.arange(T) / 100.0
-        phase = rng.uniform(0, 2 * np.pi, 7)
-        q = 0.8 * np.sin(1.3 * t[:, None] + phase)
-        dq = 1.04 * np.cos(1.3 * t[:, None] + phase)
-        prior = 6 * np.sin(q)
+        q, dq, prior = _sinusoid(rng, T, 0.8, 1.3)
         tau = prior + 0.4 * np.sin(q) + 0.8 * dq + 0.1 + rng.normal(0, 0.02, q.shape)
         spikes = rng.random(q.shape) < 0.03
         tau = tau + spikes * rng.choice([-1.0, 1.0], q.shape) * rng.uniform(3, 6, q.shape)
@@ -105,7 +106,7 @@ def _spiky(count: int = 4, T: int = 500, seed: int = 7) -> tuple[list[PreparedTr
 def test_weighted_statistics_equal_hand_stacked_weighted_normal_equations() -> None:
     trajs, _ = _spiky(2, 120)
     ws = make_windows(trajs, 25)
-    groups = np.searchsorted([s[1] for s in ws.segments], ws.centres, side="right") - 1
+    groups = ws.segment_groups()
     plain = stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres, groups, 25, "sincos")
     fit = solve_stage(plain)
     around = StageWeighting(fit.coef, 0.5 * fit.residual_scale)
@@ -137,7 +138,7 @@ def test_weighted_statistics_equal_hand_stacked_weighted_normal_equations() -> N
 def test_robust_stage_resists_spikes_and_federated_equals_centralised() -> None:
     trajs, truth = _spiky()
     ws = make_windows(trajs, 25)
-    groups = np.searchsorted([s[1] for s in ws.segments], ws.centres, side="right") - 1
+    groups = ws.segment_groups()
 
     def stats(around=None, sel=None):
         m = np.ones(len(ws), bool) if sel is None else groups == sel
@@ -211,8 +212,7 @@ def test_ridge_from_statistics_equals_a_direct_solve() -> None:
 def test_cross_validation_equals_brute_force_and_federated_equals_centralised() -> None:
     trajs = _trajectories(4, 140, seed=3)
     ws = make_windows(trajs, 25)
-    starts = np.asarray([s[1] for s in ws.segments])
-    groups = np.searchsorted(starts, ws.centres, side="right") - 1
+    groups = ws.segment_groups()
     central = stage_statistics(ws.q, ws.dq, ws.tau, _prior(ws), ws.centres, groups, 25)
     assert central.groups == 4
     grid = RIDGE_GRID[::4]

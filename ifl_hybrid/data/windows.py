@@ -260,6 +260,14 @@ class WindowSet:
         """Torque at each window's centre, shape (N, n), N m."""
         return self.tau[self.centres]
 
+    def segment_groups(self) -> np.ndarray:
+        """The trajectory (index into ``segments``) of each window's centre, shape (N,), int64; all 0
+        without segments."""
+        if not self.segments:
+            return np.zeros(len(self), np.int64)
+        starts = np.asarray([s[1] for s in self.segments])
+        return np.searchsorted(starts, self.centres, side="right").astype(np.int64) - 1
+
     def with_centres(self, centres: np.ndarray) -> WindowSet:
         """The same rows with another selection of windows."""
         return WindowSet(self.q, self.dq, self.tau, self.prior, np.asarray(centres, dtype=np.int64),

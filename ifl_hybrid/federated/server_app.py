@@ -294,14 +294,15 @@ def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     from ifl_hybrid.models.linear_stage import StageStatistics, StageWeighting, robust_stage
 
     t0 = time.perf_counter()
-    passes = [0]
+    queried = 0
 
     def collect(around: StageWeighting | None = None) -> StageStatistics:
+        nonlocal queried
         task = None if around is None else coord.query_task(stage_pass=around)
-        what = "round 0 (the linear residual stage" + ("" if around is None else f", robust pass {passes[0]}")
+        what = "round 0 (the linear residual stage" + ("" if around is None else f", robust pass {queried}")
         replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.stage", what + ")", "clients",
                             dict(zip(nodes, coord.names, strict=True)), task)
-        passes[0] += 1
+        queried += 1
         ordered = sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id))
         return StageStatistics.concat([StageStatistics.from_arrays(from_arrayrecord(m.content.array_records["stage"]))
                                        for m in ordered])

@@ -43,6 +43,7 @@ from ifl_hybrid.models.linear_stage import (
     StageFit,
     StageStatistics,
     StageWeighting,
+    check_stage_angles,
     n_stage_features,
     robust_stage,
     stage_statistics,
@@ -98,9 +99,7 @@ class ModelConfig:
             raise ConfigError("model.prior-feature needs the hybrid model (the pure BRNN has no prior)")
         if not isinstance(self.linear_stage, bool):
             raise ConfigError(f"model.linear-stage must be true or false, got {self.linear_stage!r}")
-        if self.stage_angles not in STAGE_ANGLES:
-            raise ConfigError(f"model.stage-angles: unknown form {self.stage_angles!r}; forms: "
-                              f"{', '.join(STAGE_ANGLES)}")
+        check_stage_angles(self.stage_angles)
         k = self.stage_huber_passes
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ConfigError(f"model.stage-huber-passes must be an integer >= 0, got {k!r}")
@@ -341,11 +340,7 @@ class HybridModel(BRNNModel):
         ``around``: a robust pass's, weighted around its coefficients."""
         self._check(ws)
         assert ws.prior is not None
-        if by_segment and ws.segments:
-            starts = np.asarray([s[1] for s in ws.segments])
-            groups = np.searchsorted(starts, ws.centres, side="right") - 1
-        else:
-            groups = np.zeros(len(ws), np.int64)
+        groups = ws.segment_groups() if by_segment else np.zeros(len(ws), np.int64)
         return stage_statistics(ws.q, ws.dq, ws.tau, ws.prior, ws.centres, groups, self.window,
                                 self.config.stage_angles, around)
 

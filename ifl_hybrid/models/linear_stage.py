@@ -57,21 +57,22 @@ CHUNK = 8192
 """Windows per block of feature rows (bounds the memory: CHUNK x p doubles)."""
 
 
-def _check_angles(angles: str) -> None:
+def check_stage_angles(angles: str) -> None:
+    """ConfigError naming ``model.stage-angles`` unless ``angles`` is one of ``STAGE_ANGLES``."""
     if angles not in STAGE_ANGLES:
         raise ConfigError(f"model.stage-angles: unknown form {angles!r}; forms: {', '.join(STAGE_ANGLES)}")
 
 
 def n_stage_features(n: int, window: int, angles: str = "linear") -> int:
     """p: the number of stage features for n joints, ``window``-sample windows and the ``angles`` form."""
-    _check_angles(angles)
+    check_stage_angles(angles)
     return n * ((4 if angles == "sincos" else 3) + len(TANH_VELOCITIES) + window - 1) + 1
 
 
 def stage_features(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np.ndarray, window: int,
                    angles: str = "linear") -> np.ndarray:
     """Features (N, p) of the windows centred on ``centres`` (N,) of the row arrays q, dq, prior (R, n)."""
-    _check_angles(angles)
+    check_stage_angles(angles)
     h = window // 2
     c = np.asarray(centres, dtype=np.int64)
     dqc = dq[c]
@@ -292,9 +293,8 @@ def solve_stage(stats: StageStatistics, ridge_grid: Sequence[float] = RIDGE_GRID
     for lam in np.unique(ridge):
         cols = ridge == lam
         coef[:, cols] = _solve(G, H[:, cols], d2, float(lam), total)
-    after = np.sqrt(np.maximum(_sse(G, H, E, coef), 0.0) / total)
     before = np.sqrt(E / total)
-    return StageFit(coef, ridge, before, np.maximum(after, 1e-6), cv_rms)
+    return StageFit(coef, ridge, before, np.maximum(plain_rms(stats, coef), 1e-6), cv_rms)
 
 
 def plain_rms(stats: StageStatistics, coef: np.ndarray) -> np.ndarray:

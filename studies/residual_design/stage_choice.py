@@ -46,17 +46,12 @@ FORMS = ("linear", "sincos", "none", "linear+huber", "sincos+huber", "none+huber
 PASSES = 3
 
 
-def _groups(ws: WindowSet) -> np.ndarray:
-    starts = np.asarray([s[1] for s in ws.segments])
-    return np.searchsorted(starts, ws.centres, side="right") - 1
-
-
 def fit_form(ws: WindowSet, window: int, form: str) -> tuple[str, np.ndarray, np.ndarray]:
     """(angles, keep mask (p,), coefficients (p, n) with zeros outside the mask) of ``form`` on ``ws``."""
     base, huber = form.split("+")[0], form.endswith("+huber")
     angles = "linear" if base == "none" else base
     n = ws.q.shape[1]
-    g = _groups(ws)
+    g = ws.segment_groups()
 
     def stats(around: StageWeighting | None = None) -> StageStatistics:
         return stage_statistics(ws.q, ws.dq, ws.tau, ws.prior, ws.centres, g, window, angles, around)
