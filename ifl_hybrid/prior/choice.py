@@ -51,8 +51,9 @@ class PriorConfig:
     """Which prior (``kind``, one of PRIOR_KINDS), whether it has Baxter's s1 spring (arms with an s1 joint),
     and how an identified one is fitted (``solve_identification``): ``weighting`` passes of per-joint
     1/RMS reweighting, ``ridge_cv`` (the ridge by leave-one-file-out), ``guard`` (per joint, the
-    nominal or friction-only model where the fit loses on those folds) and ``huber_passes`` (passes
-    of Huber reweighting after the least-squares fit: a robust loss; identified.py)."""
+    nominal or friction-only model where the fit loses on those folds), ``physical`` (identified-rbd's bodies
+    physically consistent, physical.py) and ``huber_passes`` (passes of Huber reweighting after the
+    least-squares fit: a robust loss; identified.py)."""
 
     kind: str = setting("nominal", flag="--prior", choices=PRIOR_KINDS, help="the analytic prior (identified kinds "
                         "are fitted on the training data)")
@@ -62,6 +63,9 @@ class PriorConfig:
                              help="identification: the ridge chosen by leave-one-file-out CV")
     guard: bool = setting(False, flag="--guard", negative="--no-guard", help="identification: per joint, the nominal "
                           "or friction-only model where the fit loses on the folds")
+    physical: bool = setting(False, flag="--physical", negative="--no-physical", help="identification "
+                             "(identified-rbd): physically consistent bodies (positive mass, positive-definite "
+                             "pseudo-inertia) by log-Cholesky parameters")
     huber_passes: int = setting(0, flag="--huber-passes", help="identification: passes of Huber reweighting after "
                                 "the least-squares fit (a robust loss; 0: least squares)")
     huber_delta: float = setting(0.5, flag="--huber-delta", help="identification: the Huber threshold, in units of "
@@ -70,7 +74,7 @@ class PriorConfig:
     def __post_init__(self) -> None:
         if self.kind not in PRIOR_KINDS:
             raise ConfigError(f"prior.kind: unknown prior {self.kind!r}; priors: {', '.join(PRIOR_KINDS)}")
-        for name in ("spring", "ridge_cv", "guard"):
+        for name in ("spring", "ridge_cv", "guard", "physical"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"prior.{name.replace('_', '-')} must be true or false, got {getattr(self, name)!r}")
         if isinstance(self.huber_delta, bool) or not isinstance(self.huber_delta, int | float) or \

@@ -218,10 +218,10 @@ def _checked_statistics(stats_list: Sequence[IdentificationStatistics], arm: Arm
 
 
 def _solved_prior(design: IdentificationDesign, stats: IdentificationStatistics, ridge: float, weighting: int,
-                  warn: bool = True) -> IdentifiedPrior:
+                  warn: bool = True, physical: bool = False) -> IdentifiedPrior:
     """The prior of the (weighted) ridge solution on ``stats``, with its fit report."""
     arm = design.arm
-    sol, weights = solve_weighted(design, stats, float(ridge), weighting)
+    sol, weights = solve_weighted(design, stats, float(ridge), weighting, physical)
     names = design.parameter_names
     values = dict(zip(names, sol.theta.tolist(), strict=True))
     unexcited = [n for n, r in zip(names, sol.resolution, strict=True) if r < UNEXCITED_RESOLUTION]
@@ -236,7 +236,8 @@ def _solved_prior(design: IdentificationDesign, stats: IdentificationStatistics,
     inertial, base = None, None
     if design.base is not None:
         beta = sol.theta[: len(design.base.names)]
-        inertial = design.base.standard(beta, standard_parameters(arm.model))
+        inertial = sol.inertial if sol.inertial is not None else design.base.standard(beta,
+                                                                                          standard_parameters(arm.model))
         base = dict(zip(design.base.names, beta.tolist(), strict=True))
     info: dict[str, Any] = {
         "fit_samples": int(stats.samples), "fit_files": list(stats.files), "ridge": float(ridge),
@@ -247,6 +248,8 @@ def _solved_prior(design: IdentificationDesign, stats: IdentificationStatistics,
         "unexcited_joints": sorted({u.split(".", 1)[0] for u in unexcited}, key=joints.index),
         "rms_residual_Nm": {j: float(np.sqrt(sq[i] / stats.samples)) for i, j in enumerate(joints)},
     }
+    if sol.inertial is not None:
+        info["physical"] = True
     if weighting:
         info["weighting_passes"] = int(weighting)
         info["joint_weights"] = dict(zip(joints, weights.tolist(), strict=True))
@@ -258,10 +261,11 @@ def _solved_prior(design: IdentificationDesign, stats: IdentificationStatistics,
     return IdentifiedPrior(arm, viscous, coulomb, bias, spring, stats.kind, info, inertial, base)
 
 
-def _candidate_fits(design: IdentificationDesign, weighting: int) -> dict[str, Callable[..., np.ndarray]]:
+def _candidate_fits(design: IdentificationDesign, weighting: int,
+                    physical: bool = False) -> dict[str, Callable[..., np.ndarray]]:
     """The guard's candidates (guard.CANDIDATES) as ``fit(train_stats, ridge) -> c`` in ``design``'s columns."""
     def full(s: IdentificationStatistics, r: float) -> np.ndarray:
-        return solve_weighted(design, s, r, weighting)[0].coefficients
+        return solve_weighted(design, s, r, weighting, physical)[0].coefficients
 
     nominal = nominal_coefficients(design)
     fits: dict[str, Callable[..., np.ndarray]] = {"nominal": lambda s, r: nominal, design.kind: full}
@@ -298,7 +302,7 @@ def _guarded(full: IdentifiedPrior, friction: IdentifiedPrior | None, choice: li
 
 def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Arm, kind: str | None = None,
                          ridge: float = DEFAULT_RIDGE, *, weighting: int = 0, ridge_cv: bool = False,
-                         guard: bool = False) -> IdentifiedPrior:
+                         guard: bool = False, physical: bool = False) -> IdentifiedPrior:
     """Solve the identification from summed statistics (one robot's, or many robots').
 
     Args:
@@ -312,8 +316,11 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
         ridge_cv: choose the ridge of guard.RIDGE_GRID by leave-one-fold-out (``ridge`` is then unused).
         guard: per joint, keep the nominal or friction-only model where the fit loses to it on the
             leave-one-fold-out folds (guard.py), with a warning naming the joint.
+        physical: ``identified-rbd``: the bodies' inertial parameters physically consistent (physical.py;
+            positive mass, positive-definite pseudo-inertia); the friction-only kind has none to constrain.
     """
     stats, design = _checked_statistics(stats_list, arm, kind, ridge, weighting)
+    physical = bool(physical) and design.base is not None
     folds = list(stats_list)
     if (ridge_cv or guard) and len(folds) < 2:  # one file or one client: nothing to cross-validate on
         warnings.warn(f"{stats.kind}: the guard and the ridge by cross-validation need at least 2 files (or "
@@ -322,14 +329,15 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
         ridge_cv = guard = False
     if ridge_cv or guard:
         check_folds(folds, f"{stats.kind} {'guard' if guard else 'ridge by cross-validation'}")
-    fits = _candidate_fits(design, weighting) if guard else {stats.kind: _candidate_fits(design, weighting)[stats.kind]}
+    candidates = _candidate_fits(design, weighting, physical)
+    fits = candidates if guard else {stats.kind: candidates[stats.kind]}
     ridges = {name: float(ridge) for name in fits}
     scores: dict[str, dict[str, float]] = {}
     if ridge_cv:
         for name in fits:
             if name != "nominal":
                 ridges[name], scores[name] = choose_ridge(folds, fits[name])
-    prior = _solved_prior(design, stats, ridges[stats.kind], weighting)
+    prior = _solved_prior(design, stats, ridges[stats.kind], weighting, physical=physical)
     if ridge_cv:
         prior.fit_info["ridge_cv_mean_rms_Nm"] = scores[stats.kind]
     if not guard:
@@ -398,8 +406,8 @@ def robust_identification(first: IdentifiedPrior, refit: Callable[[IdentifiedPri
 
 def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str = "identified",
                          spring: bool | None = None, ridge: float = DEFAULT_RIDGE, *, weighting: int = 0,
-                         ridge_cv: bool = False, guard: bool = False, huber_passes: int = 0,
-                         huber_delta: float = HUBER_DELTA) -> IdentifiedPrior:
+                         ridge_cv: bool = False, guard: bool = False, physical: bool = False,
+                         huber_passes: int = 0, huber_delta: float = HUBER_DELTA) -> IdentifiedPrior:
     """Fit an identified prior on training trajectories (their ddq is derived from dq when absent).
 
     Args:
@@ -413,6 +421,7 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
         ridge_cv: choose the ridge by leave-one-fold-out; each trajectory is one fold (leave-one-file-out),
             as each file of a federated client is.
         guard: per joint, keep a simpler model where the fit loses on those folds (``solve_identification``).
+        physical: physically consistent bodies (``identified-rbd``; ``solve_identification``).
         huber_passes: passes of Huber reweighting after the plain fit (``robust_identification``; 0: least squares).
         huber_delta: the Huber threshold, x each joint's residual RMS under the plain fit.
     """
@@ -423,7 +432,8 @@ def fit_identified_prior(arm: Arm, trajectories: Sequence[Trajectory], kind: str
 
     def solve(weights: RowWeights | None) -> IdentifiedPrior:
         stats_list = [statistics_of_design(design, g, weights) for g in groups]
-        return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard)
+        return solve_identification(stats_list, arm, kind, ridge, weighting=weighting, ridge_cv=ridge_cv, guard=guard,
+                                    physical=physical)
 
     return robust_identification(solve(None), lambda prior: solve(huber_weights(prior)), huber_passes=huber_passes,
                                  huber_delta=huber_delta)

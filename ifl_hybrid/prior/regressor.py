@@ -109,6 +109,14 @@ class BaseParameters:
         """Base parameters of standard parameters ``pi`` (10 n,), shape (nb,)."""
         return pi[self.independent] + self.regroup @ pi[self.dependent]
 
+    @property
+    def projection(self) -> np.ndarray:
+        """``P``, shape (nb, 10 n): ``P @ pi`` is ``project(pi)``."""
+        P = np.zeros((len(self.names), len(self.independent) + len(self.dependent)))
+        P[np.arange(len(self.names)), self.independent] = 1.0
+        P[:, self.dependent] += self.regroup
+        return P
+
     def standard(self, beta: np.ndarray, reference: np.ndarray) -> np.ndarray:
         """Standard parameters (10 n,) with base parameters ``beta``: the dependent ones kept at
         ``reference``'s values, the independent ones solved for. ``project`` of it is ``beta``."""

@@ -36,6 +36,8 @@ import numpy as np
 
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.prior.design import SPRING_OFFSET_RANGE, IdentificationDesign
+from ifl_hybrid.prior.physical import physical_fit
+from ifl_hybrid.prior.regressor import standard_parameters
 from ifl_hybrid.prior.statistics import IdentificationStatistics
 
 SINGULAR_TOLERANCE = 1e-12
@@ -60,6 +62,8 @@ class Solution:
     condition_regularised: float
     resolution: np.ndarray
     offset_at_bound: bool
+    inertial: np.ndarray | None = None
+    """The bodies' standard parameters (10 n,) of a physically consistent fit (``physical``), else None."""
 
 
 class _Problem:
@@ -93,6 +97,31 @@ class _Problem:
         phi = self.phi0 + x / s
         f = phi @ Gr @ phi - 2 * phi @ hr + self.bb + self.ridge * (x @ x + (self.d.spring_scales[1] * delta) ** 2)
         return phi, float(f)
+
+    def solve_physical(self, delta: float) -> tuple[np.ndarray, np.ndarray]:
+        """The physically consistent solution at a fixed offset (physical.py): phi, with its base
+        parameters those of physical bodies, and the bodies' standard parameters pi (10 n,)."""
+        base = self.d.base
+        if base is None:
+            raise ConfigError(f"{self.d.kind}: physically consistent parameters need the rigid-body parameters "
+                              "in the fit (identified-rbd)")
+        T = self.transform(delta)
+        Gr, hr = T.T @ self.G @ T, T.T @ self.h
+        s = self.scale
+        Gs = Gr / np.outer(s, s) + self.ridge * np.eye(len(s))
+        rhs = (hr - Gr @ self.phi0) / s
+        nb = len(base.names)
+        Gbr, Grr = Gs[:nb, nb:], Gs[nb:, nb:]
+        # The friction, bias and spring columns eliminated: the reduced quadratic in the base parameters.
+        K = np.linalg.solve(Grr, np.column_stack([Gbr.T, rhs[nb:]]))
+        S = Gs[:nb, :nb] - Gbr @ K[:, :nb]
+        S = (S + S.T) / 2
+        g = rhs[:nb] - Gbr @ K[:, nb]
+        pi = physical_fit(S, g, base.projection, self.phi0[:nb], s[:nb], standard_parameters(self.d.arm.model),
+                          self.ridge, self.d.arm.short_joint_names)
+        xb = (base.projection @ pi - self.phi0[:nb]) * s[:nb]
+        xr = K[:, nb] - K[:, :nb] @ xb
+        return self.phi0 + np.concatenate([xb, xr]) / s, pi
 
     def objectives(self, deltas: np.ndarray) -> np.ndarray:
         """``solve_at``'s objective at every offset of ``deltas`` (D,), shape (D,): one batched solve
@@ -162,8 +191,10 @@ def _find_offset(problem: _Problem) -> tuple[float, bool]:
     return float(grid[i]), False  # a flat profile (spring unexcited): the grid's best point
 
 
-def solve_design(design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb: float, ridge: float) -> Solution:
-    """Minimise the ridge objective from the summed statistics (G (p, p), h (p,), bb)."""
+def solve_design(design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb: float, ridge: float,
+                 physical: bool = False) -> Solution:
+    """Minimise the ridge objective from the summed statistics (G (p, p), h (p,), bb); ``physical``: over
+    physically consistent bodies only (physical.py), at the unconstrained fit's spring offset."""
     problem = _Problem(design, G, h, bb, ridge)
     names = design.parameter_names
     if ridge == 0:
@@ -174,13 +205,16 @@ def solve_design(design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb:
                               f"determine {', '.join(null)}; give more exciting data or a ridge > 0")
     delta, at_bound = _find_offset(problem) if design.spring else (0.0, False)
     phi, _ = problem.solve_at(delta)
+    inertial = None
+    if physical:
+        phi, inertial = problem.solve_physical(delta)
     theta = np.concatenate([phi, [delta]]) if design.spring else phi
     info = problem.information(phi, delta)
     w = np.linalg.eigvalsh(info)
     condition = float(w[-1] / w[0]) if w[0] > 0 else float("inf")
     regularised = float((w[-1] + ridge) / (w[0] + ridge)) if w[0] + ridge > 0 else float("inf")
     resolution = np.diag(np.linalg.solve(info + ridge * np.eye(len(info)), info)) if ridge > 0 else np.ones(len(info))
-    return Solution(theta, problem.transform(delta) @ phi, condition, regularised, resolution, at_bound)
+    return Solution(theta, problem.transform(delta) @ phi, condition, regularised, resolution, at_bound, inertial)
 
 
 def nominal_coefficients(design: IdentificationDesign) -> np.ndarray:
@@ -202,13 +236,13 @@ def joint_weights(squared: np.ndarray) -> np.ndarray:
 
 
 def solve_weighted(design: IdentificationDesign, stats: IdentificationStatistics, ridge: float,
-                   passes: int = 0) -> tuple[Solution, np.ndarray]:
+                   passes: int = 0, physical: bool = False) -> tuple[Solution, np.ndarray]:
     """``solve_design`` on the per-joint statistics, reweighted ``passes`` times by each joint's inverse
     mean squared residual (module docstring); returns the last solution and the weights it used (n,)."""
     w = np.ones(stats.gram.shape[0])
     for k in range(passes + 1):
         sol = solve_design(design, np.einsum("j,jpq->pq", w, stats.gram), w @ stats.moment,
-                           float(w @ stats.energy), ridge)
+                           float(w @ stats.energy), ridge, physical)
         if k < passes:
             w = joint_weights(stats.squared_residuals(sol.coefficients))
     return sol, w

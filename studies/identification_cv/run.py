@@ -53,6 +53,10 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "identified-rbd w2 ridge-cv guard": ("identified-rbd", {"weighting": 2, "ridge_cv": True, "guard": True}),
     "identified-rbd w2 ridge-cv guard huber3": ("identified-rbd", {"weighting": 2, "ridge_cv": True, "guard": True,
                                                                    "huber_passes": 3}),
+    "identified-rbd physical": ("identified-rbd", {"physical": True}),
+    "identified-rbd w2 ridge-cv guard huber3 physical": ("identified-rbd", {"weighting": 2, "ridge_cv": True,
+                                                                            "guard": True, "huber_passes": 3,
+                                                                            "physical": True}),
 }
 """label: (kind, solve_identification options)."""
 
