@@ -6,7 +6,8 @@ under pairwise masks that cancel in the sum, so the server learns the sum and no
 Flower's client mod first *quantises* each float array: clip to ``+-c``, shift by ``c``, scale by
 ``T / 2c`` and round stochastically to an integer in ``[0, T]``. With its defaults (c = 8, T = 2^22) a
 step is 3.8e-6: fine for a model update, too coarse for the identification's statistics (whose
-entries span 1e-6 to 1e9; docs/privacy.md). This codec makes the quantiser the identity instead:
+entries span 1e-6 to 1e9: at T = 2^22 their identified parameters move by a median 2 %). This codec
+makes the quantiser the identity instead:
 
 - each value ``x`` is rounded to a multiple of ``2^-F`` (``F = fraction_bits``, 40 by default:
   2^-40 = 9.1e-13), ``v = rint(x 2^F)``, an integer;
