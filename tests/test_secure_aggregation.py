@@ -114,3 +114,29 @@ def test_refusals_and_failures_are_named():
     apps, _ = fleet(odd)
     with pytest.raises(SecureAggregationError, match="different arrays"):
         secure_sum(in_process_send(apps), {node: RecordDict() for node in odd})
+
+
+def test_masks_come_from_the_whole_seed():
+    # Flower's generator folds a 32-byte seed to 32 bits: two seeds with two words swapped give the same
+    # masks. Ours reads every bit; the client mod uses it (installed on import), so the sums above run on it.
+    import importlib
+
+    from flwr.common.secure_aggregation.secaggplus_utils import pseudo_rand_gen as flower_masks
+
+    from ifl_hybrid.federated.secure_aggregation import FLOWER_MOD_MODULE, MODULUS, crypto_masks
+
+    a = bytes(range(32))
+    b = a[4:8] + a[0:4] + a[8:]  # the same XOR of its 4-byte words
+    shapes = [(3, 4), (5,)]
+    assert all(np.array_equal(x, y) for x, y in zip(flower_masks(a, MODULUS, shapes), flower_masks(b, MODULUS, shapes),
+                                                   strict=True))
+    ours_a, ours_b = crypto_masks(a, MODULUS, shapes), crypto_masks(b, MODULUS, shapes)
+    assert [m.shape for m in ours_a] == shapes and all(m.dtype == np.int64 for m in ours_a)
+    assert not np.array_equal(ours_a[0], ours_b[0])
+    assert all(np.array_equal(x, y) for x, y in zip(ours_a, crypto_masks(a, MODULUS, shapes), strict=True))
+    big = crypto_masks(a, MODULUS, [(200_000,)])[0]
+    assert big.min() >= 0 and big.max() < MODULUS
+    assert abs(big.mean() / MODULUS - 0.5) < 0.005  # uniform: the mean of 2e5 draws within 8 sigma (sigma 0.00065)
+    assert importlib.import_module(FLOWER_MOD_MODULE).pseudo_rand_gen is crypto_masks
+    with pytest.raises(ConfigError, match="expected 2\\^32"):
+        crypto_masks(a, 2**20, shapes)

@@ -18,6 +18,13 @@ ServerApp's ``Grid``; an in-process loop in the tests):
    private key (dropped); the server rebuilds the seeds (at least ``threshold`` shares each),
    removes the masks and decodes the exact sum (``LimbCodec.decode``).
 
+**Masks from a cryptographic generator.** Flower's ``pseudo_rand_gen`` folds each 32-byte seed to 32
+bits (XOR of its words) and feeds numpy's MT19937: a server that declares a client dead after it
+sent its masked vector could search the 2^32 seeds of its private mask. ``crypto_masks`` draws the
+masks from SHAKE-256 of the whole seed instead (uniform modulo 2^32, 256-bit seeds), and importing
+this module installs it in Flower's client-mod module (``use_crypto_masks``; the mod's code is
+otherwise untouched); the server stages here use it too, so both sides agree.
+
 A client lost after stage 2 is recovered (its pairwise masks rebuilt from its key's shares); a
 round keeps going while at least ``threshold`` clients answer every stage. The mod acts only on
 messages of type ``train``, exactly: every message of the protocol has that type.
@@ -25,6 +32,8 @@ messages of type ``train``, exactly: every message of the protocol has that type
 
 from __future__ import annotations
 
+import hashlib
+import importlib
 import json
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -44,7 +53,6 @@ from flwr.common.secure_aggregation.ndarrays_arithmetic import (
     parameters_subtraction,
 )
 from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFIGS, Key, Stage
-from flwr.common.secure_aggregation.secaggplus_utils import pseudo_rand_gen
 from flwr.compat.common import recorddict_compat as compat
 from flwr.supercore.primitives.asymmetric import bytes_to_private_key, bytes_to_public_key
 
@@ -58,6 +66,35 @@ DEFAULT_CODEC = LimbCodec()
 LAYOUT_RECORD = "ifl.secure-layout"
 """The reply's ConfigRecord naming the arrays in its masked vector and their shapes (sent in clear)."""
 
+MASK_DOMAIN = b"ifl_hybrid.secagg-mask/1"
+"""Domain separation of the masks' SHAKE-256 stream."""
+FLOWER_MOD_MODULE = "flwr.client.mod.secure_aggregation.secaggplus_mod"
+
+
+def crypto_masks(seed: bytes, num_range: int, dimensions_list: list[tuple[int, ...]]) -> list[np.ndarray]:
+    """Masks of the given shapes, int64 uniform in [0, num_range), from SHAKE-256 of the whole ``seed``: the
+    drop-in for Flower's ``pseudo_rand_gen`` (same arguments and result types). ``num_range`` must be 2^32
+    (the protocol's modulus; uniform without rejection)."""
+    if num_range != MODULUS:
+        raise ConfigError(f"secure aggregation masks: modulus {num_range}, expected 2^32")
+    counts = [int(np.prod(d, dtype=np.int64)) for d in dimensions_list]
+    stream = np.frombuffer(hashlib.shake_256(MASK_DOMAIN + bytes(seed)).digest(4 * max(sum(counts), 1)), dtype="<u4")
+    out, start = [], 0
+    for d, c in zip(dimensions_list, counts, strict=True):
+        out.append(stream[start:start + c].astype(np.int64).reshape(d))
+        start += c
+    return out
+
+
+def use_crypto_masks() -> None:
+    """Make Flower's SecAgg+ client mod draw its masks from ``crypto_masks`` (idempotent)."""
+    module = importlib.import_module(FLOWER_MOD_MODULE)
+    module.pseudo_rand_gen = crypto_masks  # type: ignore[attr-defined]
+
+
+use_crypto_masks()
+pseudo_rand_gen = crypto_masks
+"""The server stages' mask generator: the clients' (``use_crypto_masks``)."""
 
 
 class SecureAggregationError(IflHybridError):
