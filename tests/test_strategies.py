@@ -142,9 +142,7 @@ def test_robust_aggregation_resists_one_poisoned_client():
         aggregate("fedavg", ups, robust="krum")
 
 
-def test_dp_clipping_and_noise():
-    from flwr.supercore.differential_privacy import compute_stdv
-
+def test_server_side_clipping():
     from ifl_hybrid.federated.strategies import clip_update
 
     ref = {"w": np.zeros((2, 2), np.float32), "b": np.zeros(2, np.float32)}
@@ -160,27 +158,16 @@ def test_dp_clipping_and_noise():
     clean = aggregate("fedavg", ups, reference=zero, dp_clip=0.5)
     assert max(clean.update_norms) == pytest.approx(np.sqrt(6) * 40, rel=1e-6)
     assert np.max(np.abs(clean.arrays["w"])) <= 0.5
-    # noise: std z C max a (equal weights: Flower's z C / n), seeded
-    big = [update(i, 0.0, 100, FOUR[i]) for i in range(4)]
-    big = [ClientUpdate(u.name, u.index, {"w": np.zeros((200, 100), np.float32)}, 100, u.cube) for u in big]
-    ref2 = {"w": np.zeros((200, 100), np.float32)}
-    n1 = aggregate("fedavg", big, reference=ref2, dp_clip=2.0, dp_noise=1.0, noise_seed=[0, 1])
-    n2 = aggregate("fedavg", big, reference=ref2, dp_clip=2.0, dp_noise=1.0, noise_seed=[0, 1])
-    assert n1.noise_std == pytest.approx(compute_stdv(1.0, 2.0, 4)) == pytest.approx(0.5)
-    assert float(np.std(n1.arrays["w"])) == pytest.approx(0.5, rel=0.03)
-    np.testing.assert_array_equal(n1.arrays["w"], n2.arrays["w"])
-    with pytest.raises(ConfigError, match="dp-noise needs dp-clip"):
-        aggregate("fedavg", big, reference=ref2, dp_noise=1.0)
 
 
 def test_frozen_arrays_are_kept_as_the_server_fixed_them():
-    """A hybrid's linear stage is fixed by the server: whatever clients send, it stays bitwise, unnoised."""
+    """A hybrid's linear stage is fixed by the server: whatever clients send, it stays bitwise, unclipped."""
     ref = {"w": np.zeros((2, 2), np.float32), "stage": np.array([0.1, 0.2, 0.3])}
     ups = [ClientUpdate(f"c{i}", i, {"w": np.full((2, 2), float(i), np.float32),
                                      "stage": ref["stage"] + (1e-3 if i == 1 else 0.0)}, 100, FOUR[i])
            for i in range(3)]
-    agg = aggregate("fedavg", ups, reference=ref, frozen=["stage"], dp_clip=5.0, dp_noise=1.0, noise_seed=0)
+    agg = aggregate("fedavg", ups, reference=ref, frozen=["stage"], dp_clip=0.5)
     np.testing.assert_array_equal(agg.arrays["stage"], ref["stage"])
-    assert not np.allclose(agg.arrays["w"], 1.0)  # the other arrays were averaged and noised
+    assert np.abs(agg.arrays["w"]).max() <= 0.5 + 1e-7 and agg.arrays["w"].max() > 0  # the others averaged, clipped
     with pytest.raises(ConfigError, match="frozen array"):
         aggregate("fedavg", ups, frozen=["stage"])

@@ -77,8 +77,10 @@ def register(sub: argparse._SubParsersAction) -> None:
       "(0: none; default 2 for fedcube/fedcubenq, none otherwise)")
     g("--robust", help="none | trimmed-mean | median: coordinate-wise, with the strategy's weights (default none)")
     g("--trim", type=float, help="trimmed-mean: fraction cut at each end (default 0.25)")
-    g("--dp-clip", type=float, help="differential privacy: clip each update to this L2 norm (default off)")
-    g("--dp-noise", type=float, help="differential privacy: Gaussian noise multiplier z (default 0)")
+    g("--dp-clip", type=float, help="differential privacy: each client clips its update to this L2 norm "
+      "(default off)")
+    g("--dp-noise", type=float, help="differential privacy: each client adds Gaussian noise of std z x dp-clip "
+      "to its update, z this multiplier (default 0); summary.json gets the run's epsilon")
     g("--faults", help="inject faults: CLIENT:ROUND:KIND[=VALUE],... (kinds: crash error delay nan shape names "
       "dtype scale noise windows forged-cube; ROUND * = every round)")
     add_config_flags(p, "--local-epochs", federated=True)

@@ -148,8 +148,8 @@ class FederationConfig:
     max_weight: float = -1.0           # cap on a client's weight, x the equal share (0: none; -1: 2 for cubes)
     robust: str = "none"               # none | trimmed-mean | median (coordinate-wise, weighted)
     trim: float = 0.25                 # trimmed-mean: fraction cut at each end
-    dp_clip: float = 0.0               # DP: clip each update to this L2 norm (0: off)
-    dp_noise: float = 0.0              # DP: noise multiplier z (std z * dp-clip * max weight)
+    dp_clip: float = 0.0               # DP: each client clips its update to this L2 norm (0: off)
+    dp_noise: float = 0.0              # DP: noise multiplier z (each client adds noise of std z * dp-clip)
     faults: str = ""                   # fault injection "CLIENT:ROUND:KIND[=VALUE],..." (faults.py)
 
     def __post_init__(self) -> None:

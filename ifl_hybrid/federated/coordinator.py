@@ -301,7 +301,6 @@ class Coordinator:
             return None
         agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
                         robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
-                        dp_noise=c.dp_noise, noise_seed=[self.cfg.seed & 0xFFFFFFFF, server_round, 0x4450],
                         frozen=self.frozen_arrays())
         ups = sorted(valid, key=lambda u: (u.index, u.name))
         w = agg.weights
@@ -313,7 +312,7 @@ class Coordinator:
         busy = union_seconds([(u.metrics["t-start"], u.metrics["t-end"]) for u in ups])
         train_busy = union_seconds([(u.metrics["t-train"], u.metrics["t-end"]) for u in ups])
         self._pending[server_round] = record | {
-            "skipped": 0, "update_norms": [float(x) for x in agg.update_norms], "dp_noise_std": agg.noise_std,
+            "skipped": 0, "update_norms": [float(x) for x in agg.update_norms], "dp_noise_std": c.dp_noise * c.dp_clip,
             "clients": [u.name for u in ups], "weights": [float(x) for x in w],
             "windows": [int(u.windows) for u in ups], "train_loss": wmean("train-loss"),
             "val_mean_mae": wmean("val-mean-mae"),
@@ -440,6 +439,16 @@ class Coordinator:
                              len(self.names) or self.expected_clients()),
             "learning_curve": learning_curve(rows),
         }
+        if self.fed.dp_noise > 0:
+            from ifl_hybrid.federated.privacy import privacy_spent
+
+            summary["privacy"] = privacy_spent([r for r in rows if not r.get("skipped")], self.fed.dp_noise,
+                                               len(self.names) or self.expected_clients())
+            eps = {k: summary["privacy"][k]["epsilon"] for k in ("against_server", "released_model")}
+            print(f"privacy: epsilon {eps['against_server']:.3g} against the server, {eps['released_model']:.3g} "
+                  f"for the released model, at delta {summary['privacy']['delta']:g} (summary.json: the models)",
+                  flush=True)
+            self.tracked.log_metrics({f"epsilon_{k}": v for k, v in eps.items()}, step=self.state.round)
         save_checkpoint(self.out / "model", self.model, config=self.cfg, metrics={"federated": summary},
                         inputs={"test_files": [str(p) for p in self.test_files()], "pool": self.fed.pool,
                                 "data_dir": self.fed.data_dir})

@@ -44,6 +44,7 @@ from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.faults import apply_fault
 from ifl_hybrid.federated.pools import ClientSpec, Piece, build_pool
 from ifl_hybrid.federated.prepared_cache import prepared_files
+from ifl_hybrid.federated.privacy import dp_update
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, ModelConfig, build_model
 from ifl_hybrid.models.linear_stage import StageWeighting
 from ifl_hybrid.models.scaling import paper_scaling
@@ -384,6 +385,10 @@ def _round_result(r: _Round, res: TrainResult, t_train: float, t_end: float, glo
         metrics["val-mean-mae"] = float(evaluate(model, r.split.val)["mean_mae"])
     metrics["seconds"] = time.time() - r.t_start
     arrays = {k: v.detach().cpu().numpy() for k, v in model.state_dict().items()}
+    fed = task.fed
+    if fed.dp_clip > 0:  # DP: clipped (and noised) here, before the reply leaves the robot (privacy.py)
+        arrays = dp_update(arrays, global_arrays, fed.dp_clip, fed.dp_noise, task.seed,
+                           fixed=[k for k, _ in model.named_buffers()])
     fault = task.fault
     if fault and not allow_faults:
         _log.warning("%s: ignored the server's fault instruction %r (fault injection runs only in simulation or "

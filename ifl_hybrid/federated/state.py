@@ -47,7 +47,8 @@ overhead_fraction = overhead_s / round_s; overhead_train_fraction = (round_s - c
 round_s (also counts the clients' own data loading); server_s = evaluation and checkpoint after it;
 valid = replies that passed the checks, skipped = 1 when fewer than min-replies did (the previous
 global model kept), rejected = ``client:kind`` per rejected reply, rejected_kinds = ``kind=count``,
-update_norms = ||w_c - w_global||_2 per aggregated client, dp_noise_std = the DP noise's std."""
+update_norms = ||w_c - w_global||_2 per aggregated client, dp_noise_std = the DP noise's std in each
+client's reply (z C; privacy.py)."""
 
 
 def fingerprint(config: Mapping[str, Any]) -> str:

@@ -19,12 +19,12 @@ the cube strategies; see docs/robustness.md), applied in this order by ``aggrega
 
 - ``cap_weights``: no client's weight above ``max_weight`` times the equal share 1/C
   (water-filling: the excess goes to the others in proportion to their weights);
-- ``clip_update`` (DP, ``dp_clip`` C > 0): each update w_c - w_global scaled to norm <= C;
+- ``clip_update`` (``dp_clip`` C > 0): each update w_c - w_global scaled to norm <= C (the
+  clients of a DP run have clipped and noised their own updates already, privacy.py; the server's
+  clip bounds what a client that did not can do);
 - ``robust``: ``none`` (the weighted average), ``trimmed-mean`` (per coordinate, drop the
   floor(trim C) lowest and highest values, weighted average of the rest with their weights
   renormalised) or ``median`` (per coordinate, the weighted median);
-- ``dp_noise`` z > 0: Gaussian noise of std z C max_c a_c on every aggregated weight
-  (Flower's z C / C_sampled for equal weights: the most one clipped client moves the average).
 
 Everything the server decides is derived from (run seed, round, client index), so a
 resumed run replays the same choices from the round number alone.
@@ -124,21 +124,20 @@ class Aggregate:
     arrays: dict[str, np.ndarray]
     weights: np.ndarray
     clients: tuple[str, ...]
-    noise_std: float = 0.0
     update_norms: tuple[float, ...] = ()
 
 
 def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PAPER_LOW,
               high: float = PAPER_HIGH, max_weight: float = 0.0, robust: str = "none", trim: float = 0.25,
-              reference: Mapping[str, np.ndarray] | None = None, dp_clip: float = 0.0, dp_noise: float = 0.0,
-              noise_seed: Sequence[int] | int | None = None, frozen: Sequence[str] = ()) -> Aggregate:
+              reference: Mapping[str, np.ndarray] | None = None, dp_clip: float = 0.0,
+              frozen: Sequence[str] = ()) -> Aggregate:
     """The global arrays of a round from its clients' updates (sorted by client index first,
     so the float summation order never depends on the order replies arrived in).
 
-    ``max_weight`` (0: no cap), ``robust``, ``trim``, ``dp_clip`` and ``dp_noise`` as in the
-    module docstring; ``reference``: the global arrays the round started from (needed by
-    ``dp_clip``, ``frozen`` and reported update norms); ``noise_seed``: seeds the DP noise; ``frozen``:
-    arrays the server fixed (a hybrid's linear stage), kept as in ``reference`` whatever the clients sent."""
+    ``max_weight`` (0: no cap), ``robust``, ``trim`` and ``dp_clip`` as in the module docstring;
+    ``reference``: the global arrays the round started from (needed by ``dp_clip``, ``frozen`` and reported
+    update norms); ``frozen``: arrays the server fixed (a hybrid's linear stage), kept as in ``reference``
+    whatever the clients sent."""
     ups = sorted(updates, key=lambda u: (u.index, u.name))
     if not ups:
         raise ConfigError("no client updates to aggregate")
@@ -163,18 +162,11 @@ def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PA
         out = _coordinatewise(arrays, w, lambda x, ww: weighted_trimmed_mean(x, ww, trim))
     else:
         out = _coordinatewise(arrays, w, weighted_median)
-    std = 0.0
-    if dp_noise > 0:
-        if dp_clip <= 0:
-            raise ConfigError("dp-noise needs dp-clip > 0 (the noise is calibrated to the clipping norm)")
-        std = float(dp_noise * dp_clip * np.max(w))
-        rng = np.random.default_rng(noise_seed)
-        out = {k: (v.astype(np.float64) + rng.normal(0.0, std, v.shape)).astype(v.dtype) for k, v in out.items()}
-    for k in frozen:  # fixed by the server (a hybrid's linear stage): never averaged, clipped or noised
+    for k in frozen:  # fixed by the server (a hybrid's linear stage): never averaged or clipped
         if reference is None or k not in reference:
             raise ConfigError(f"frozen array {k!r} needs the round's global arrays (reference)")
         out[k] = np.array(reference[k], copy=True)
-    return Aggregate(out, w, tuple(names), std, norms)
+    return Aggregate(out, w, tuple(names), norms)
 
 
 def cap_weights(weights: Sequence[float] | np.ndarray, cap: float) -> np.ndarray:

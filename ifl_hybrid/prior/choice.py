@@ -65,7 +65,7 @@ class PriorConfig:
                           "or friction-only model where the fit loses on the folds")
     physical: bool = setting(False, flag="--physical", negative="--no-physical", help="identification "
                              "(identified-rbd): physically consistent bodies (positive mass, positive-definite "
-                             "pseudo-inertia) by log-Cholesky parameters")
+                             "pseudo-inertia), nearest the URDF's by the log-det divergence")
     huber_passes: int = setting(0, flag="--huber-passes", help="identification: passes of Huber reweighting after "
                                 "the least-squares fit (a robust loss; 0: least squares)")
     huber_delta: float = setting(0.5, flag="--huber-delta", help="identification: the Huber threshold, in units of "
