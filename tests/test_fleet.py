@@ -186,3 +186,39 @@ def test_federate_a_fleet_end_to_end(fleet, tmp_path, capfd):
         assert r["clients"].split(";") == ["arm-a", "arm-b", "arm_c.lab2"]
         assert abs(sum(map(float, r["weights"].split(";"))) - 1) < 1e-5  # 6 digits in the CSV
         assert int(r["valid"]) == 3
+
+
+@pytest.mark.slow
+def test_federate_a_fleet_under_secure_aggregation(fleet, tmp_path, capfd):
+    """Round 0 under SecAgg+ (Flower's client mod, our server stages, through the simulation): the three
+    robots are one secure group, so the server sees only the sum of their statistics; the prior equals
+    the centralised fit on all their files with one fold (no ridge by CV, no guard: they need >= 2
+    groups, warned), the default weighting and Huber passes; the linear stage is solved from the sum."""
+    run = tmp_path / "secure"
+    rc = main(["federate", "--data", str(fleet), "--pool", "robots", "--strategy", "fedavg", "--model", "hybrid",
+               "--rounds", "1", "--clients-per-round", "3", "--eval-every", "1", "--secure-aggregation",
+               "--out", str(run), "--hidden", "4", "--local-epochs", "1", "--batch-size", "512", "--client-cpus", "1",
+               "--threads", "1"])
+    out, _ = capfd.readouterr()
+    assert rc == 0, out
+    assert "round 0: identified-rbd prior identified from 3 clients' statistics" in out
+    assert "1 secure groups" in out and "round 0: linear stage from 1 secure groups of clients' statistics" in out
+    from ifl_hybrid.config import DEFAULT_FIT_OPTIONS
+    from ifl_hybrid.prior.choice import PriorConfig, build_prior, fit_prior
+    from ifl_hybrid.robot import load_arm
+
+    arm = load_arm("baxter", side="left")
+    files = [p.path for c in build_pool("robots", fleet).clients for p in c.pieces]
+    options = {**DEFAULT_FIT_OPTIONS, "ridge_cv": False, "guard": False}  # one fold: what the solver falls back to
+    central = fit_prior(arm, PriorConfig("identified-rbd", **options),
+                        [load_trajectory(f).with_accelerations() for f in files])
+    secure = json.loads((run / "prior_fit.json").read_text())
+    assert central is not None and secure["fit_info"]["fit_samples"] == central["fit_info"]["fit_samples"]
+    rng = np.random.default_rng(1)
+    q, dq, ddq = rng.uniform(-1, 1, (50, 7)), rng.uniform(-1, 1, (50, 7)), rng.uniform(-3, 3, (50, 7))
+    a = build_prior(arm, PriorConfig("identified-rbd"), central).torque(q, dq, ddq)
+    b = build_prior(arm, PriorConfig("identified-rbd"), secure).torque(q, dq, ddq)
+    np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9 * np.abs(a).max())
+    stage = json.loads((run / "linear_stage.json").read_text())
+    assert stage["huber_passes"] == 3 and all(np.isnan(stage["cv_rms"]))  # one group: the default ridge
+    assert json.loads((run / "summary.json").read_text())["rounds"] == 1

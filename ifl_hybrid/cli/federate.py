@@ -81,6 +81,9 @@ def register(sub: argparse._SubParsersAction) -> None:
       "(default off)")
     g("--dp-noise", type=float, help="differential privacy: each client adds Gaussian noise of std z x dp-clip "
       "to its update, z this multiplier (default 0); summary.json gets the run's epsilon")
+    g("--secure-aggregation", dest="secure_aggregation", action="store_const", const=True,
+      help="round 0's statistics (an identified prior's, the linear stage's) summed under SecAgg+ over groups of "
+      ">= 3 clients, which are also the folds of the ridge by CV and the guard (docs/privacy.md)")
     g("--faults", help="inject faults: CLIENT:ROUND:KIND[=VALUE],... (kinds: crash error delay nan shape names "
       "dtype scale noise windows forged-cube; ROUND * = every round)")
     add_config_flags(p, "--local-epochs", federated=True)

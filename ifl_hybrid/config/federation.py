@@ -150,6 +150,7 @@ class FederationConfig:
     trim: float = 0.25                 # trimmed-mean: fraction cut at each end
     dp_clip: float = 0.0               # DP: each client clips its update to this L2 norm (0: off)
     dp_noise: float = 0.0              # DP: noise multiplier z (each client adds noise of std z * dp-clip)
+    secure_aggregation: bool = False   # round 0's statistics summed under SecAgg+, over groups of >= 3 clients
     faults: str = ""                   # fault injection "CLIENT:ROUND:KIND[=VALUE],..." (faults.py)
 
     def __post_init__(self) -> None:
@@ -191,6 +192,8 @@ class FederationConfig:
         if self.client_trainer == "batched" and not self.data_dir:
             raise ConfigError("federation.client-trainer = batched runs a simulation's clients in the server's "
                               "process: it needs data-dir (a pool), not a deployment")
+        if not isinstance(self.secure_aggregation, bool):
+            raise ConfigError(f"federation.secure-aggregation must be true or false, got {self.secure_aggregation!r}")
         if self.client_trainer == "batched" and self.faults:
             raise ConfigError("federation.client-trainer = batched trains the clients in the server's process, "
                               "which does not inject faults: use client-trainer = sequential with faults")

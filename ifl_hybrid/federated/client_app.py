@@ -31,9 +31,14 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from flwr.app import ConfigRecord, Context, Message, MetricRecord, RecordDict
+import numpy as np
+from flwr.app import ConfigRecord, Context, Message, MessageType, MetricRecord, RecordDict
+from flwr.client.mod import secaggplus_mod
 from flwr.clientapp import ClientApp
+from flwr.clientapp.typing import ClientAppCallable
+from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFIGS
 
+from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import (
     LocalTask,
     client_stage_statistics,
@@ -44,8 +49,18 @@ from ifl_hybrid.federated.local import (
     validate_global,
 )
 from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
+from ifl_hybrid.federated.secure_aggregation import secure_reply
 
-app = ClientApp()
+
+def secure_stages(msg: Message, context: Context, call_next: ClientAppCallable) -> Message:
+    """SecAgg+'s messages (``train``-typed, carrying its stage record) to Flower's mod, unchanged (which calls
+    the app in its collect stage); every other message straight to the app."""
+    if msg.metadata.message_type == MessageType.TRAIN and RECORD_KEY_CONFIGS in msg.content.config_records:
+        return secaggplus_mod(msg, context, call_next)
+    return call_next(msg, context)
+
+
+app = ClientApp(mods=[secure_stages])
 ADAM_PREFIX = "adam:"
 """Key prefix of a persistent client's Adam state in ``context.state`` (then the run's folder)."""
 
@@ -87,10 +102,30 @@ def stage(msg: Message, context: Context) -> Message:
     return Message(content, reply_to=msg)
 
 
+def _secure_statistics(task: LocalTask, context: Context) -> RecordDict:
+    """Round 0 under secure aggregation (SecAgg+'s collect stage): this client's statistics as the limbs the
+    mod masks (the identification's summed over its files, with the sample count; the linear stage's),
+    their meta in clear (``identify``: kind, arm, columns; never the file names)."""
+    spec, _ = _who(context, task)
+    if task.secure_query == "identify":
+        parts = client_statistics(task, spec)
+        stats = sum(parts[1:], parts[0])
+        meta = {**stats.to_meta(), "files": [], "samples": 0}
+        content = secure_reply({**stats.to_arrays(), "samples": np.array([float(stats.samples)])})
+        content["identify"] = ConfigRecord({"meta": json.dumps(meta)})
+        return content
+    if task.secure_query == "stage":
+        return secure_reply(client_stage_statistics(task, spec).to_arrays())
+    raise ConfigError(f"{spec.name}: unknown secure query {task.secure_query!r} (identify, stage)")
+
+
 @app.train()
 def train(msg: Message, context: Context) -> Message:
-    """One round of local training from the global arrays; replies with the weights, metrics and cube."""
+    """One round of local training from the global arrays; replies with the weights, metrics and cube.
+    Under secure aggregation, round 0's statistics instead (``task.secure_query``)."""
     task = _task(msg)
+    if task.secure_query:
+        return Message(_secure_statistics(task, context), reply_to=msg)
     spec, index = _who(context, task)
     arrays = from_arrayrecord(msg.content.array_records["arrays"])
     key = f"{ADAM_PREFIX}{task.run}"

@@ -67,7 +67,9 @@ class LocalTask:
     injected fault, ``faults.py``; "" for none); per run: ``run``, the run's identity (its folder),
     under which a persistent client keeps its Adam; per query: ``stage_pass``, a robust pass of the
     linear stage (round 0: the coefficients and Huber thresholds to weigh the stage's statistics around,
-    ``linear_stage.StageWeighting.to_dict``; None otherwise).
+    ``linear_stage.StageWeighting.to_dict``; None otherwise), ``secure_query``: under secure aggregation,
+    the round-0 statistics a ``train``-typed message of SecAgg+'s collect stage asks for (``identify`` or
+    ``stage``; "" for a training round).
     """
 
     robot: dict[str, Any] = field(default_factory=lambda: RobotSpec().as_dict())
@@ -81,6 +83,7 @@ class LocalTask:
     fault: str = ""
     run: str = ""
     stage_pass: dict[str, Any] | None = None
+    secure_query: str = ""
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LocalTask:

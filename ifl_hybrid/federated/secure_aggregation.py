@@ -119,9 +119,12 @@ def protocol_sizes(clients: int) -> tuple[int, int]:
     return shares, shares // 2 + 1
 
 
-def secure_reply(arrays: Mapping[str, np.ndarray], clients: int, codec: LimbCodec = DEFAULT_CODEC) -> RecordDict:
+def secure_reply(arrays: Mapping[str, np.ndarray], clients: int | None = None,
+                 codec: LimbCodec = DEFAULT_CODEC) -> RecordDict:
     """The client app's reply to the collect stage: ``arrays`` as limbs in the legacy FitRes layout the mod
-    expects (weight 1 of a maximum weight 1, so the mod scales nothing), their names and shapes in clear."""
+    expects (weight 1 of a maximum weight 1, so the mod scales nothing), their names and shapes in clear.
+    ``clients``: how many will be summed (the codec's capacity check; default the most it allows)."""
+    clients = LimbCodec.max_clients() if clients is None else clients
     names = sorted(arrays)
     limbs = [codec.encode(np.asarray(arrays[k]), clients, k) for k in names]
     layout = {"names": names, "shapes": [list(np.shape(arrays[k])) for k in names],
@@ -142,6 +145,9 @@ class SecureRound:
     threshold: int
     answered: dict[str, list[int]] = field(default_factory=dict)
     dropped: list[int] = field(default_factory=list)
+    clear: dict[int, dict[str, str]] = field(default_factory=dict)
+    """Per client whose vector was summed, the ConfigRecords its app's reply carried in clear (the mod sends
+    them as they are): name -> JSON of the record."""
 
 
 def _message(content: RecordDict, node: int, group: str) -> Message:
@@ -215,6 +221,9 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
 
     replies = _replies(send, [collect(n) for n in sorted(active)])
     collected = alive(Stage.COLLECT_MASKED_VECTORS, replies)
+    record.clear = {n: {k: json.dumps(dict(v)) for k, v in replies[n].config_records.items()
+                        if k not in (RECORD_KEY_CONFIGS, LAYOUT_RECORD) and not k.startswith("fitres.")}
+                    for n in sorted(collected)}
     layouts = {n: str(replies[n].config_records[LAYOUT_RECORD]["layout"]) for n in collected}
     if len(set(layouts.values())) != 1:
         raise SecureAggregationError("secure aggregation: the clients' replies hold different arrays (names or "

@@ -34,7 +34,7 @@ import json
 import re
 import time
 from collections.abc import Iterable
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from logging import INFO
 from typing import Any
 
@@ -44,7 +44,7 @@ from flwr.common import log
 from flwr.serverapp import Grid, ServerApp
 from flwr.serverapp.strategy import FedAvg
 
-from ifl_hybrid.errors import IflHybridError
+from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.experiment_log import Tracking
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
 from ifl_hybrid.federated.local import LocalTask
@@ -250,6 +250,48 @@ def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
     return coord.order_clients(ids)
 
 
+def secure_groups(nodes: list[int]) -> list[list[int]]:
+    """Round 0's groups under secure aggregation: the nodes (client order) dealt round-robin into
+    ``len // 3`` groups of at least 3 (each group's statistics one secure sum, and one fold of the ridge by
+    CV and the guard); ConfigError for fewer than 3 clients."""
+    from ifl_hybrid.federated.secure_aggregation import MIN_CLIENTS
+
+    count = len(nodes) // MIN_CLIENTS
+    if count < 1:
+        raise ConfigError(f"secure aggregation needs at least {MIN_CLIENTS} clients, the run has {len(nodes)}")
+    return [nodes[k::count] for k in range(count)]
+
+
+def secure_query(grid: Grid, coord: Coordinator, nodes: list[int], query: str, what: str,
+                 task: LocalTask | None = None) -> list[tuple[dict[str, np.ndarray], dict[int, dict[str, str]]]]:
+    """Round 0's statistics under secure aggregation: per group of ``secure_groups``, the sum of its clients'
+    statistics (``query``: ``identify`` or ``stage``) through SecAgg+, and what each sent in clear.
+    FederatedRunError naming ``what`` when a client drops out (round 0 needs every client's data)."""
+    from ifl_hybrid.federated.secure_aggregation import SecureAggregationError, secure_sum
+
+    t = replace(task if task is not None else coord.query_task(), secure_query=query)
+    record = ConfigRecord({TASK_KEY: json.dumps(asdict(t))})
+    timeout = max(coord.fed.round_timeout, START_UP_TIMEOUT_S)
+
+    def send(msgs: Iterable[Message]) -> Iterable[Message]:
+        return grid.send_and_receive(list(msgs), timeout=timeout)
+
+    out = []
+    for k, group in enumerate(secure_groups(nodes)):
+        try:
+            sums, rec = secure_sum(send, {n: RecordDict({"config": record}) for n in group}, group=f"0.{query}.{k}",
+                                   rng=np.random.default_rng([coord.cfg.seed & 0xFFFFFFFF, k]))
+        except (SecureAggregationError, ConfigError) as exc:
+            raise FederatedRunError(f"{what} failed: {exc}") from None
+        if rec.dropped or len(rec.clear) != len(group):
+            names = dict(zip(nodes, coord.names, strict=True))
+            lost = sorted(set(group) - set(rec.clear))
+            raise FederatedRunError(f"{what} failed: {', '.join(names[n] for n in lost)} did not send its "
+                                    "statistics (round 0 needs every client's)")
+        out.append((sums, rec.clear))
+    return out
+
+
 def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     """Round 0 of an identified prior: every client sends the least-squares statistics of its data
     once (``query.identify``); the server sums them, solves, and the prior is fixed for the run. With
@@ -266,9 +308,21 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
         task = None if fit is None else coord.query_task(fit.to_dict())
         what = f"round 0 (identification of the {kind} prior" + ("" if fit is None else
                                                                  f", robust pass {fit.fit_info['huber_passes'] + 1}")
+        stats = []
+        if coord.fed.secure_aggregation:  # one sum per group of >= 3 clients; the groups are the folds
+            for sums, clear in secure_query(grid, coord, nodes, "identify", what + ", secure)", task):
+                metas = {json.loads(json.loads(c["identify"])["meta"])["arm_fingerprint"] for c in clear.values()}
+                if len(metas) != 1:
+                    raise FederatedRunError(f"{what}, secure): the clients computed their statistics on "
+                                            f"different arms ({', '.join(sorted(metas))})")
+                meta = json.loads(json.loads(next(iter(clear.values()))["identify"])["meta"])
+                samples = round(float(sums.pop("samples")[0]))
+                stats.append(IdentificationStatistics.from_arrays(sums, {**meta, "samples": samples}))
+            if fit is None:
+                counts.update(samples=sum(int(s.samples) for s in stats), groups=len(stats), replies=len(nodes))
+            return solve_identification(stats, coord.arm, kind, **coord.cfg.prior.solve_options)
         replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify", what + ")", "clients",
                             dict(zip(nodes, coord.names, strict=True)), task)
-        stats = []
         for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
             metas = json.loads(str(m.content.config_records["identify"]["meta"]))
             stats += [IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records[f"stats.{i}"]),
@@ -279,7 +333,8 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
 
     prior = robust_identification(solve(None), solve, **coord.cfg.prior.robust_options)
     coord.set_prior_fit(prior.to_dict())
-    per_file = f", {counts['groups']} files" if counts["groups"] != counts["replies"] else ""
+    per_file = (f", {counts['groups']} secure groups" if coord.fed.secure_aggregation else
+                f", {counts['groups']} files" if counts["groups"] != counts["replies"] else "")
     robust = f", {coord.cfg.prior.huber_passes} robust passes" if coord.cfg.prior.huber_passes else ""
     print(f"round 0: {kind} prior identified from {counts['replies']} clients' statistics "
           f"({counts['samples']} samples{per_file}{robust}) in {time.perf_counter() - t0:.2f} s", flush=True)
@@ -300,6 +355,10 @@ def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
         nonlocal queried
         task = None if around is None else coord.query_task(stage_pass=around)
         what = "round 0 (the linear residual stage" + ("" if around is None else f", robust pass {queried}")
+        if coord.fed.secure_aggregation:  # one sum per group of >= 3 clients: the groups of the ridge's CV
+            queried += 1
+            return StageStatistics.concat([StageStatistics.from_arrays(sums) for sums, _ in
+                                           secure_query(grid, coord, nodes, "stage", what + ", secure)", task)])
         replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.stage", what + ")", "clients",
                             dict(zip(nodes, coord.names, strict=True)), task)
         queried += 1
@@ -311,7 +370,8 @@ def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     fit = robust_stage(stats, collect, **coord.cfg.model.stage_robust_options)
     coord.set_stage(fit)
     robust = f", {fit.huber_passes} robust passes" if fit.huber_passes else ""
-    print(f"round 0: linear stage from {stats.groups} clients' statistics ({int(stats.count.sum())} windows{robust}): "
+    who = "secure groups of clients'" if coord.fed.secure_aggregation else "clients'"
+    print(f"round 0: linear stage from {stats.groups} {who} statistics ({int(stats.count.sum())} windows{robust}): "
           f"residual RMS {np.mean(fit.rms_before):.4g} -> {np.mean(fit.residual_scale):.4g} N m "
           f"in {time.perf_counter() - t0:.2f} s", flush=True)
 
