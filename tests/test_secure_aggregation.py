@@ -140,3 +140,38 @@ def test_masks_come_from_the_whole_seed():
     assert importlib.import_module(FLOWER_MOD_MODULE).pseudo_rand_gen is crypto_masks
     with pytest.raises(ConfigError, match="expected 2\\^32"):
         crypto_masks(a, 2**20, shapes)
+
+
+def test_a_client_refuses_statistics_requests_that_could_single_it_out():
+    # Through the ClientApp's own mod wrapper: it notes the group at the share-keys stage; the app refuses a
+    # request in another group than the run's first, and the same request twice.
+    import json
+
+    from ifl_hybrid.federated.client_app import guard_statistics_request, secure_stages
+    from ifl_hybrid.federated.local import LocalTask
+
+    contexts = {n: Context(run_id=1, node_id=n, node_config={}, state=RecordDict(), run_config={}) for n in range(1, 5)}
+
+    def app_of(node: int) -> Callable[[Message], Message]:
+        def app(msg: Message, ctxt: Context) -> Message:
+            task = LocalTask.from_dict(json.loads(str(msg.content["config"]["task"])))
+            guard_statistics_request(task, ctxt)
+            return Message(secure_reply({"x": np.full(3, float(node))}), reply_to=msg)
+
+        return lambda m: secure_stages(m, contexts[node], app)
+
+    apps = {n: app_of(n) for n in contexts}
+
+    def ask(nodes, seed):
+        from flwr.app import ConfigRecord
+
+        task = json.dumps(LocalTask(run="r", secure_query="identify", seed=seed).__dict__)
+        return secure_sum(in_process_send(apps), {n: RecordDict({"config": ConfigRecord({"task": task})})
+                                                  for n in nodes})[0]
+
+    np.testing.assert_array_equal(ask([1, 2, 3], 0)["x"], np.full(3, 6.0))
+    np.testing.assert_array_equal(ask([1, 2, 3], 1)["x"], np.full(3, 6.0))  # another pass, same group: answered
+    with pytest.raises(ConfigError, match="asked twice for the same identify statistics"):
+        ask([1, 2, 3], 0)
+    with pytest.raises(ConfigError, match=r"in group \[1, 2, 4\], after group \[1, 2, 3\]"):
+        ask([1, 2, 4], 2)

@@ -28,7 +28,9 @@ names; in a deployment, the robot whose data folder is the node config's ``data-
 
 from __future__ import annotations
 
+import hashlib
 import json
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -36,7 +38,7 @@ from flwr.app import ConfigRecord, Context, Message, MessageType, MetricRecord, 
 from flwr.client.mod import secaggplus_mod
 from flwr.clientapp import ClientApp
 from flwr.clientapp.typing import ClientAppCallable
-from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFIGS
+from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFIGS, Key, Stage
 
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import (
@@ -51,13 +53,42 @@ from ifl_hybrid.federated.local import (
 from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
 from ifl_hybrid.federated.secure_aggregation import secure_reply
 
+SECURE_GUARD = "ifl.secure-guard"
+"""The ConfigRecord of ``context.state`` where a client keeps, per run, the group it answered statistics in
+and the requests it answered (``guard_statistics_request``)."""
+
 
 def secure_stages(msg: Message, context: Context, call_next: ClientAppCallable) -> Message:
     """SecAgg+'s messages (``train``-typed, carrying its stage record) to Flower's mod, unchanged (which calls
-    the app in its collect stage); every other message straight to the app."""
+    the app in its collect stage); every other message straight to the app. At the share-keys stage it notes
+    the group the server put this client in (its neighbours' ids), for ``guard_statistics_request``."""
     if msg.metadata.message_type == MessageType.TRAIN and RECORD_KEY_CONFIGS in msg.content.config_records:
+        configs = msg.content.config_records[RECORD_KEY_CONFIGS]
+        if configs.get(Key.STAGE) == Stage.SHARE_KEYS:
+            guard = context.state.config_records.setdefault(SECURE_GUARD, ConfigRecord())
+            guard["group"] = json.dumps(sorted(int(k) for k in configs if k != Key.STAGE))
         return secaggplus_mod(msg, context, call_next)
     return call_next(msg, context)
+
+
+def guard_statistics_request(task: LocalTask, context: Context) -> None:
+    """Refuse (ConfigError) a secure statistics request that could single this client out: one in another
+    group than its first of the run (the difference of two sums over groups that differ by one client is that
+    client's statistics), or the same request twice (each robust pass asks for other weights, so a repeat has
+    no reason). Kept in the node's ``context.state``, which Flower keeps between its messages."""
+    guard = context.state.config_records.setdefault(SECURE_GUARD, ConfigRecord())
+    group = str(guard.get("group", "[]"))
+    first = f"group:{task.run}"
+    before = str(guard[first]) if first in guard else group
+    guard[first] = before
+    if before != group:
+        raise ConfigError(f"refused: the server asked for {task.secure_query} statistics in group {group}, "
+                          f"after group {before} in this run; sums over groups that differ single a robot out")
+    digest = hashlib.sha256(json.dumps(asdict(task), sort_keys=True).encode()).hexdigest()
+    answered = json.loads(str(guard.get(f"answered:{task.run}", "[]")))
+    if digest in answered:
+        raise ConfigError(f"refused: the server asked twice for the same {task.secure_query} statistics")
+    guard[f"answered:{task.run}"] = json.dumps([*answered, digest])
 
 
 app = ClientApp(mods=[secure_stages])
@@ -107,6 +138,7 @@ def _secure_statistics(task: LocalTask, context: Context) -> RecordDict:
     mod masks (the identification's summed over its files, with the sample count; the linear stage's),
     their meta in clear (``identify``: kind, arm, columns; never the file names)."""
     spec, _ = _who(context, task)
+    guard_statistics_request(task, context)
     if task.secure_query == "identify":
         parts = client_statistics(task, spec)
         stats = sum(parts[1:], parts[0])
