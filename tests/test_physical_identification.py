@@ -97,15 +97,9 @@ def test_physical_fit_is_physical_and_optimal_among_physical_bodies(left_arm, pl
     assert phys.spring is not None and design.base is not None
     delta = phys.spring.offset
     base = design.base
-    T = problem.transform(delta)
     s = problem.scale
-    Gr, hr = T.T @ problem.G @ T, T.T @ problem.h
-    Gs = Gr / np.outer(s, s) + 0.1 * np.eye(len(s))
-    rhs = (hr - Gr @ problem.phi0) / s
     nb = len(base.names)
-    K = np.linalg.solve(Gs[nb:, nb:], np.column_stack([Gs[:nb, nb:].T, rhs[nb:]]))
-    S = Gs[:nb, :nb] - Gs[:nb, nb:] @ K[:, :nb]
-    g = rhs[:nb] - Gs[:nb, nb:] @ K[:, nb]
+    S, g, _ = problem.reduced_base(delta)
     pi0 = standard_parameters(left_arm.model)
     J0_inv = np.linalg.inv(pseudo_inertias(pi0))
     P = base.projection

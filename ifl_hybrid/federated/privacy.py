@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from ifl_hybrid.errors import ConfigError, MissingDependencyError
+from ifl_hybrid.federated.strategies import clipped_deltas
 
 DP_DELTA = 1e-5
 """The delta every epsilon is reported at."""
@@ -52,14 +53,10 @@ def dp_update(arrays: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarr
     if noise < 0:
         raise ConfigError(f"federation.dp-noise must be >= 0, got {noise!r}")
     skip = set(fixed)
-    names = sorted(k for k in reference if k not in skip)
-    delta = {k: np.asarray(arrays[k], np.float64) - np.asarray(reference[k], np.float64) for k in names}
-    norm = float(np.sqrt(sum(float(np.sum(d * d)) for d in delta.values())))
-    scale = min(1.0, clip / norm) if norm > 0 else 1.0
+    trained = {k: reference[k] for k in sorted(reference) if k not in skip}
     rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, NOISE_STREAM])
     out = {k: np.array(reference[k], copy=True) for k in reference if k in skip}
-    for k in names:
-        d = scale * delta[k]
+    for k, d in clipped_deltas(arrays, trained, clip).items():
         if noise > 0:
             d = d + rng.normal(0.0, noise * clip, d.shape)
         out[k] = (np.asarray(reference[k], np.float64) + d).astype(np.asarray(arrays[k]).dtype)

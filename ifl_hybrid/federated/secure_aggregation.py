@@ -37,7 +37,7 @@ import importlib
 import json
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from flwr.app import ConfigRecord, Message, RecordDict
@@ -93,8 +93,6 @@ def use_crypto_masks() -> None:
 
 
 use_crypto_masks()
-pseudo_rand_gen = crypto_masks
-"""The server stages' mask generator: the clients' (``use_crypto_masks``)."""
 
 
 class SecureAggregationError(IflHybridError):
@@ -145,9 +143,9 @@ class SecureRound:
     threshold: int
     answered: dict[str, list[int]] = field(default_factory=dict)
     dropped: list[int] = field(default_factory=list)
-    clear: dict[int, dict[str, str]] = field(default_factory=dict)
+    clear: dict[int, dict[str, dict[str, Any]]] = field(default_factory=dict)
     """Per client whose vector was summed, the ConfigRecords its app's reply carried in clear (the mod sends
-    them as they are): name -> JSON of the record."""
+    them as they are), as dicts: record name -> its keys and values."""
 
 
 def _message(content: RecordDict, node: int, group: str) -> Message:
@@ -221,7 +219,7 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
 
     replies = _replies(send, [collect(n) for n in sorted(active)])
     collected = alive(Stage.COLLECT_MASKED_VECTORS, replies)
-    record.clear = {n: {k: json.dumps(dict(v)) for k, v in replies[n].config_records.items()
+    record.clear = {n: {k: dict(v) for k, v in replies[n].config_records.items()
                         if k not in (RECORD_KEY_CONFIGS, LAYOUT_RECORD) and not k.startswith("fitres.")}
                     for n in sorted(collected)}
     layouts = {n: str(replies[n].config_records[LAYOUT_RECORD]["layout"]) for n in collected}
@@ -263,11 +261,11 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
                                          f"fewer than the threshold {threshold}: its mask cannot be removed")
         secret = combine_shares(got)
         if owner in collected:  # its private mask
-            masked = parameters_subtraction(masked, pseudo_rand_gen(secret, MODULUS, shapes))
+            masked = parameters_subtraction(masked, crypto_masks(secret, MODULUS, shapes))
             continue
         for other in sorted((neighbours[owner] - {owner}) & collected):  # a dropped client's pairwise masks
             key = generate_shared_key(bytes_to_private_key(secret), bytes_to_public_key(keys[other][0]))
-            pair = pseudo_rand_gen(key, MODULUS, shapes)
+            pair = crypto_masks(key, MODULUS, shapes)
             masked = parameters_addition(masked, pair) if owner > other else parameters_subtraction(masked, pair)
     total = parameters_mod(masked, MODULUS)
     factor, limbs = factor_extract(total)

@@ -263,7 +263,7 @@ def secure_groups(nodes: list[int]) -> list[list[int]]:
 
 
 def secure_query(grid: Grid, coord: Coordinator, nodes: list[int], query: str, what: str,
-                 task: LocalTask | None = None) -> list[tuple[dict[str, np.ndarray], dict[int, dict[str, str]]]]:
+                 task: LocalTask | None = None) -> list[tuple[dict[str, np.ndarray], dict[int, dict[str, Any]]]]:
     """Round 0's statistics under secure aggregation: per group of ``secure_groups``, the sum of its clients'
     statistics (``query``: ``identify`` or ``stage``) through SecAgg+, and what each sent in clear.
     FederatedRunError naming ``what`` when a client drops out (round 0 needs every client's data)."""
@@ -283,13 +283,31 @@ def secure_query(grid: Grid, coord: Coordinator, nodes: list[int], query: str, w
                                    rng=np.random.default_rng([coord.cfg.seed & 0xFFFFFFFF, k]))
         except (SecureAggregationError, ConfigError) as exc:
             raise FederatedRunError(f"{what} failed: {exc}") from None
-        if rec.dropped or len(rec.clear) != len(group):
+        if len(rec.clear) != len(group):  # dropped after its keys, or lost before: round 0 needs every client
             names = dict(zip(nodes, coord.names, strict=True))
             lost = sorted(set(group) - set(rec.clear))
             raise FederatedRunError(f"{what} failed: {', '.join(names[n] for n in lost)} did not send its "
                                     "statistics (round 0 needs every client's)")
         out.append((sums, rec.clear))
     return out
+
+
+def secure_identification_statistics(grid: Grid, coord: Coordinator, nodes: list[int], what: str,
+                                     task: LocalTask | None) -> list[Any]:
+    """Round 0's identification statistics under secure aggregation: one ``IdentificationStatistics`` per
+    group of ``secure_groups`` (its clients' sum, the meta they sent in clear)."""
+    from ifl_hybrid.prior import IdentificationStatistics
+
+    stats = []
+    for sums, clear in secure_query(grid, coord, nodes, "identify", what, task):
+        metas = [json.loads(str(c["identify"]["meta"])) for c in clear.values()]
+        arms = {m["arm_fingerprint"] for m in metas}
+        if len(arms) != 1:
+            raise FederatedRunError(f"{what}: the clients computed their statistics on different arms "
+                                    f"({', '.join(sorted(arms))})")
+        samples = round(float(sums.pop("samples")[0]))
+        stats.append(IdentificationStatistics.from_arrays(sums, {**metas[0], "samples": samples}))
+    return stats
 
 
 def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
@@ -308,27 +326,18 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
         task = None if fit is None else coord.query_task(fit.to_dict())
         what = f"round 0 (identification of the {kind} prior" + ("" if fit is None else
                                                                  f", robust pass {fit.fit_info['huber_passes'] + 1}")
-        stats = []
         if coord.fed.secure_aggregation:  # one sum per group of >= 3 clients; the groups are the folds
-            for sums, clear in secure_query(grid, coord, nodes, "identify", what + ", secure)", task):
-                metas = {json.loads(json.loads(c["identify"])["meta"])["arm_fingerprint"] for c in clear.values()}
-                if len(metas) != 1:
-                    raise FederatedRunError(f"{what}, secure): the clients computed their statistics on "
-                                            f"different arms ({', '.join(sorted(metas))})")
-                meta = json.loads(json.loads(next(iter(clear.values()))["identify"])["meta"])
-                samples = round(float(sums.pop("samples")[0]))
-                stats.append(IdentificationStatistics.from_arrays(sums, {**meta, "samples": samples}))
-            if fit is None:
-                counts.update(samples=sum(int(s.samples) for s in stats), groups=len(stats), replies=len(nodes))
-            return solve_identification(stats, coord.arm, kind, **coord.cfg.prior.solve_options)
-        replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify", what + ")", "clients",
-                            dict(zip(nodes, coord.names, strict=True)), task)
-        for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
-            metas = json.loads(str(m.content.config_records["identify"]["meta"]))
-            stats += [IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records[f"stats.{i}"]),
-                                                           meta) for i, meta in enumerate(metas)]
-        if fit is None:
-            counts.update(samples=sum(int(s.samples) for s in stats), groups=len(stats), replies=len(replies))
+            stats = secure_identification_statistics(grid, coord, nodes, what + ", secure)", task)
+        else:
+            replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.identify", what + ")", "clients",
+                                dict(zip(nodes, coord.names, strict=True)), task)
+            stats = []
+            for m in sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id)):
+                metas = json.loads(str(m.content.config_records["identify"]["meta"]))
+                stats += [IdentificationStatistics.from_arrays(from_arrayrecord(m.content.array_records[f"stats.{i}"]),
+                                                               meta) for i, meta in enumerate(metas)]
+        if fit is None:  # query_all and secure_query fail the run unless every node answered
+            counts.update(samples=sum(int(s.samples) for s in stats), groups=len(stats), replies=len(nodes))
         return solve_identification(stats, coord.arm, kind, **coord.cfg.prior.solve_options)
 
     prior = robust_identification(solve(None), solve, **coord.cfg.prior.robust_options)
@@ -355,13 +364,12 @@ def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
         nonlocal queried
         task = None if around is None else coord.query_task(stage_pass=around)
         what = "round 0 (the linear residual stage" + ("" if around is None else f", robust pass {queried}")
+        queried += 1
         if coord.fed.secure_aggregation:  # one sum per group of >= 3 clients: the groups of the ridge's CV
-            queried += 1
             return StageStatistics.concat([StageStatistics.from_arrays(sums) for sums, _ in
                                            secure_query(grid, coord, nodes, "stage", what + ", secure)", task)])
         replies = query_all(grid, coord, nodes, f"{MessageType.QUERY}.stage", what + ")", "clients",
                             dict(zip(nodes, coord.names, strict=True)), task)
-        queried += 1
         ordered = sorted(replies, key=lambda m: nodes.index(m.metadata.src_node_id))
         return StageStatistics.concat([StageStatistics.from_arrays(from_arrayrecord(m.content.array_records["stage"]))
                                        for m in ordered])

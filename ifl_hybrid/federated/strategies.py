@@ -192,14 +192,21 @@ def _norm(arrays: Mapping[str, np.ndarray]) -> float:
     return float(np.sqrt(sum(float(np.sum(np.square(np.asarray(v, np.float64)))) for v in arrays.values())))
 
 
-def clip_update(arrays: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarray], clip: float
-                ) -> dict[str, np.ndarray]:
-    """w_ref + (w - w_ref) min(1, clip / ||w - w_ref||_2) (norm over all arrays), in the arrays' dtypes."""
+def clipped_deltas(arrays: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarray], clip: float
+                   ) -> dict[str, np.ndarray]:
+    """The update (w - w_ref) min(1, clip / ||w - w_ref||_2) of every array of ``reference`` (the norm over
+    all of them), float64."""
     delta = {k: np.asarray(arrays[k], np.float64) - np.asarray(v, np.float64) for k, v in reference.items()}
     n = _norm(delta)
     scale = min(1.0, clip / n) if n > 0 else 1.0
-    return {k: (np.asarray(reference[k], np.float64) + scale * d).astype(np.asarray(arrays[k]).dtype)
-            for k, d in delta.items()}
+    return {k: scale * d for k, d in delta.items()}
+
+
+def clip_update(arrays: Mapping[str, np.ndarray], reference: Mapping[str, np.ndarray], clip: float
+                ) -> dict[str, np.ndarray]:
+    """w_ref + (w - w_ref) min(1, clip / ||w - w_ref||_2) (norm over all arrays), in the arrays' dtypes."""
+    return {k: (np.asarray(reference[k], np.float64) + d).astype(np.asarray(arrays[k]).dtype)
+            for k, d in clipped_deltas(arrays, reference, clip).items()}
 
 
 def weighted_trimmed_mean(x: np.ndarray, w: np.ndarray, trim: float) -> np.ndarray:

@@ -58,16 +58,19 @@ def is_physical(pi: np.ndarray) -> np.ndarray:
     return np.linalg.eigvalsh(pseudo_inertias(pi))[:, 0] > 0
 
 
-def _divergence(J: np.ndarray, J0_inv: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
+def _divergence(J: np.ndarray, J0_inv: np.ndarray, logdet0: np.ndarray | None = None
+                ) -> tuple[float, np.ndarray, np.ndarray] | None:
     """sum_b of the log-det Bregman divergence at ``J`` (n, 4, 4), its gradient (10 n,) and Hessian (10 n, 10 n)
-    in the standard parameters; None outside the physical bodies."""
+    in the standard parameters; None outside the physical bodies. ``logdet0``: log det J0_b (n,), when the
+    caller has it (Newton's method evaluates this hundreds of times against the same J0)."""
     try:
         chol = np.linalg.cholesky(J)
     except np.linalg.LinAlgError:
         return None
     E = _basis()
     logdet = 2 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-    logdet0 = -np.linalg.slogdet(J0_inv)[1]
+    if logdet0 is None:
+        logdet0 = -np.linalg.slogdet(J0_inv)[1]
     value = float(np.sum(-logdet + logdet0 + np.einsum("bij,bji->b", J0_inv, J) - 4))
     J_inv = np.linalg.inv(J)
     grad = (np.einsum("bij,kji->bk", J0_inv - J_inv, E)).ravel()
@@ -110,11 +113,12 @@ def physical_fit(S: np.ndarray, g: np.ndarray, project: np.ndarray, beta0: np.nd
                           "definite), so the fit cannot start from it; fix its <inertial> or set prior.physical "
                           "= false")
     J0_inv = np.linalg.inv(J0)
+    logdet0 = np.linalg.slogdet(J0)[1]
     Ps = project * scales[:, None]
     H_data = 2 * Ps.T @ S @ Ps
 
     def objective(pi: np.ndarray) -> tuple[float, np.ndarray, np.ndarray] | None:
-        d = _divergence(pseudo_inertias(pi), J0_inv)
+        d = _divergence(pseudo_inertias(pi), J0_inv, logdet0)
         if d is None:
             return None
         xb = (project @ pi - beta0) * scales

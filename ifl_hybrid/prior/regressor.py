@@ -20,6 +20,7 @@ name with the dependent parameters regrouped into it. On the Baxter arm nb = 43 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from dataclasses import dataclass
 
@@ -109,9 +110,9 @@ class BaseParameters:
         """Base parameters of standard parameters ``pi`` (10 n,), shape (nb,)."""
         return pi[self.independent] + self.regroup @ pi[self.dependent]
 
-    @property
+    @functools.cached_property
     def projection(self) -> np.ndarray:
-        """``P``, shape (nb, 10 n): ``P @ pi`` is ``project(pi)``."""
+        """``P``, shape (nb, 10 n): ``P @ pi`` is ``project(pi)`` (built once per arm's base parameters)."""
         P = np.zeros((len(self.names), len(self.independent) + len(self.dependent)))
         P[np.arange(len(self.names)), self.independent] = 1.0
         P[:, self.dependent] += self.regroup

@@ -82,13 +82,18 @@ class _Problem:
         T[self.L :, self.L] = self.d.interpolation(delta)[0]
         return T
 
-    def solve_at(self, delta: float) -> tuple[np.ndarray, float]:
-        """The ridge solution phi at a fixed offset and the objective there."""
+    def scaled(self, delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The problem at a fixed offset in phi (``Gr`` (q, q), ``hr`` (q,)) and in the scaled deviations
+        ``x = s (phi - phi0)`` (``Gs`` with the ridge, ``rhs``): the objective is ``x^T Gs x - 2 x^T rhs`` + const."""
         T = self.transform(delta)
         Gr, hr = T.T @ self.G @ T, T.T @ self.h
         s = self.scale
-        Gs = Gr / np.outer(s, s) + self.ridge * np.eye(len(s))
-        rhs = (hr - Gr @ self.phi0) / s
+        return Gr, hr, Gr / np.outer(s, s) + self.ridge * np.eye(len(s)), (hr - Gr @ self.phi0) / s
+
+    def solve_at(self, delta: float) -> tuple[np.ndarray, float]:
+        """The ridge solution phi at a fixed offset and the objective there."""
+        Gr, hr, Gs, rhs = self.scaled(delta)
+        s = self.scale
         try:
             x = np.linalg.solve(Gs, rhs)
         except np.linalg.LinAlgError as exc:
@@ -98,25 +103,28 @@ class _Problem:
         f = phi @ Gr @ phi - 2 * phi @ hr + self.bb + self.ridge * (x @ x + (self.d.spring_scales[1] * delta) ** 2)
         return phi, float(f)
 
-    def solve_physical(self, delta: float) -> tuple[np.ndarray, np.ndarray]:
-        """The physically consistent solution at a fixed offset (physical.py): phi, with its base
-        parameters those of physical bodies, and the bodies' standard parameters pi (10 n,)."""
+    def reduced_base(self, delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The quadratic in the scaled base parameters ``x_b`` left when the other columns (friction, bias,
+        spring: linear and free) are eliminated at their optimum, ``x_b^T S x_b - 2 g^T x_b`` + const: S (nb, nb),
+        g (nb,), and ``K`` (q - nb, nb + 1), which gives those columns' optimum ``K[:, nb] - K[:, :nb] x_b``."""
         base = self.d.base
         if base is None:
             raise ConfigError(f"{self.d.kind}: physically consistent parameters need the rigid-body parameters "
                               "in the fit (identified-rbd)")
-        T = self.transform(delta)
-        Gr, hr = T.T @ self.G @ T, T.T @ self.h
-        s = self.scale
-        Gs = Gr / np.outer(s, s) + self.ridge * np.eye(len(s))
-        rhs = (hr - Gr @ self.phi0) / s
+        _, _, Gs, rhs = self.scaled(delta)
         nb = len(base.names)
         Gbr, Grr = Gs[:nb, nb:], Gs[nb:, nb:]
-        # The friction, bias and spring columns eliminated: the reduced quadratic in the base parameters.
         K = np.linalg.solve(Grr, np.column_stack([Gbr.T, rhs[nb:]]))
         S = Gs[:nb, :nb] - Gbr @ K[:, :nb]
-        S = (S + S.T) / 2
-        g = rhs[:nb] - Gbr @ K[:, nb]
+        return (S + S.T) / 2, rhs[:nb] - Gbr @ K[:, nb], K
+
+    def solve_physical(self, delta: float) -> tuple[np.ndarray, np.ndarray]:
+        """The physically consistent solution at a fixed offset (physical.py): phi, with its base
+        parameters those of physical bodies, and the bodies' standard parameters pi (10 n,)."""
+        S, g, K = self.reduced_base(delta)
+        base = self.d.base
+        assert base is not None
+        nb, s = len(base.names), self.scale
         pi = physical_fit(S, g, base.projection, self.phi0[:nb], s[:nb], standard_parameters(self.d.arm.model),
                           self.ridge, self.d.arm.short_joint_names)
         xb = (base.projection @ pi - self.phi0[:nb]) * s[:nb]
@@ -204,10 +212,7 @@ def solve_design(design: IdentificationDesign, G: np.ndarray, h: np.ndarray, bb:
             raise ConfigError(f"{design.kind}: the least-squares problem is singular with ridge 0: the data do not "
                               f"determine {', '.join(null)}; give more exciting data or a ridge > 0")
     delta, at_bound = _find_offset(problem) if design.spring else (0.0, False)
-    phi, _ = problem.solve_at(delta)
-    inertial = None
-    if physical:
-        phi, inertial = problem.solve_physical(delta)
+    phi, inertial = problem.solve_physical(delta) if physical else (problem.solve_at(delta)[0], None)
     theta = np.concatenate([phi, [delta]]) if design.spring else phi
     info = problem.information(phi, delta)
     w = np.linalg.eigvalsh(info)
