@@ -30,21 +30,23 @@ class Setting:
         flag: the command-line flag (``--hidden``), or None when the setting has none (TOML only).
         negative: for a true/false setting, the flag that sets it false (``--no-spring``).
         choices: the allowed values, when a closed list.
+        many: the flag takes one or more values (``--test-files A B``), for a tuple setting.
     """
 
     help: str
     flag: str | None = None
     negative: str | None = None
     choices: tuple[str, ...] | None = None
+    many: bool = False
 
 
 def setting(default: Any = dataclasses.MISSING, *, help: str, flag: str | None = None,
-            negative: str | None = None, choices: tuple[str, ...] | None = None) -> Any:
+            negative: str | None = None, choices: tuple[str, ...] | None = None, many: bool = False) -> Any:
     """Declare a config field with its ``Setting``.
 
     Example: ``hidden: int = setting(64, help="GRU units per direction", flag="--hidden")``.
     """
-    return dataclasses.field(default=default, metadata={SETTING: Setting(help, flag, negative, choices)})
+    return dataclasses.field(default=default, metadata={SETTING: Setting(help, flag, negative, choices, many)})
 
 
 def setting_of(f: dataclasses.Field[Any]) -> Setting | None:
@@ -78,7 +80,9 @@ def shown_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, tuple):
-        return ",".join(value)
+        return ",".join(value) if value else '""'
+    if value == "":
+        return '""'
     return "none" if value is None else f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -104,4 +108,7 @@ def add_setting_flags(p: argparse.ArgumentParser, table: str, cls: type, start: 
             continue
         flag = (renamed or {}).get(f.name, s.flag)
         assert flag is not None
-        group.add_argument(flag, dest=flag_dest(flag), type=value_type(f), help=shown)
+        if s.many:
+            group.add_argument(flag, dest=flag_dest(flag), nargs="+", help=shown)
+        else:
+            group.add_argument(flag, dest=flag_dest(flag), type=value_type(f), help=shown)

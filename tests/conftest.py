@@ -250,3 +250,15 @@ def real_sets():
     spec.loader.exec_module(mod)
     return mod
 
+
+
+@pytest.fixture
+def server_identity():
+    """Flower messages are built inside a ServerApp, which sets the process's task identity; a test that builds
+    them outside one sets it too (and restores it)."""
+    from flwr.supercore.task_identity import TaskIdentity
+
+    saved = (TaskIdentity._task_id, TaskIdentity._run_id, TaskIdentity._node_id)
+    TaskIdentity.task_id, TaskIdentity.run_id, TaskIdentity.node_id = 1, 1, 0
+    yield
+    TaskIdentity._task_id, TaskIdentity._run_id, TaskIdentity._node_id = saved

@@ -222,3 +222,31 @@ def test_federate_a_fleet_under_secure_aggregation(fleet, tmp_path, capfd):
     stage = json.loads((run / "linear_stage.json").read_text())
     assert stage["huber_passes"] == 3 and all(np.isnan(stage["cv_rms"]))  # one group: the default ridge
     assert json.loads((run / "summary.json").read_text())["rounds"] == 1
+
+
+@pytest.mark.slow
+def test_secure_rounds_equal_plain_rounds(fleet, tmp_path, capfd, strategy="fedavg"):
+    """Two rounds of a pure BRNN on the three robots' real recordings, plain and under secure aggregation:
+    each robot sends its weight times its update into SecAgg+; the server's average of the survivors equals
+    the plain weighted average up to the codec's step (2^-40 per value) and float32 rounding. Measured on AMD
+    EPYC: bit-equal for FedAvg and for FedCubeNQ (the float64 sums differ by ~1e-16, below float32's step)."""
+    from ifl_hybrid.federated.state import load_state
+
+    common = ["federate", "--data", str(fleet), "--pool", "robots", "--strategy", strategy, "--model", "brnn",
+              "--rounds", "2", "--clients-per-round", "3", "--eval-every", "2", "--hidden", "4",
+              "--local-epochs", "1", "--batch-size", "512", "--client-cpus", "1", "--threads", "1", "--seed", "3"]
+    runs = {}
+    for kind, extra in (("plain", []), ("secure", ["--secure-aggregation"])):
+        runs[kind] = tmp_path / kind
+        rc = main([*common, *extra, "--out", str(runs[kind])])
+        out, _ = capfd.readouterr()
+        assert rc == 0, out
+    plain, secure = (load_state(runs[k]) for k in ("plain", "secure"))
+    assert plain.round == secure.round == 2
+    worst = max(float(np.abs(secure.arrays[k].astype(np.float64) - v.astype(np.float64)).max()
+                      / max(float(np.abs(v).max()), 1e-30)) for k, v in plain.arrays.items())
+    print(f"{strategy}: largest relative weight difference secure vs plain {worst:.3g}")
+    assert worst <= 1e-5  # float32 rounding of w + S / W vs sum a_c w_c, carried through the second round
+    for p, s in zip(plain.rows, secure.rows, strict=True):
+        np.testing.assert_allclose(s["weights"], p["weights"], rtol=1e-12)
+        assert s["clients"] == p["clients"] and s["update_norms"] == []

@@ -10,7 +10,6 @@ import pytest
 from flwr.app import Context, Message, RecordDict
 from flwr.client.mod import secaggplus_mod
 from flwr.common.secure_aggregation.secaggplus_constants import Stage
-from flwr.supercore.task_identity import TaskIdentity
 from test_secure_codec import exact_rounded_sum
 
 from ifl_hybrid.errors import ConfigError
@@ -24,14 +23,7 @@ from ifl_hybrid.federated.secure_aggregation import (
 from ifl_hybrid.federated.secure_codec import LimbCodec
 from ifl_hybrid.prior import IdentificationStatistics, identification_statistics, solve_identification
 
-
-@pytest.fixture(autouse=True)
-def server_identity():
-    """Messages are built inside a ServerApp, which sets the process's task identity; so do the tests."""
-    saved = (TaskIdentity._task_id, TaskIdentity._run_id, TaskIdentity._node_id)
-    TaskIdentity.task_id, TaskIdentity.run_id, TaskIdentity.node_id = 1, 1, 0
-    yield
-    TaskIdentity._task_id, TaskIdentity._run_id, TaskIdentity._node_id = saved
+pytestmark = pytest.mark.usefixtures("server_identity")
 
 
 def fleet(data: Mapping[int, Mapping[str, np.ndarray]]) -> tuple[dict[int, Callable[[Message], Message]], list]:

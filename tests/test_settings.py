@@ -59,6 +59,34 @@ def test_every_declared_flag_is_a_flag_of_train_and_federate():
                     assert "default " in (action.help or "")
 
 
+def test_the_federation_flags_come_from_the_federation_table():
+    from ifl_hybrid.config.federation import FederationConfig
+
+    parsers = build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+    sub = parsers["federate"]
+    known = {o for a in sub._actions for o in a.option_strings}
+    declared = set()
+    for f in fields(FederationConfig):
+        s = setting_of(f)
+        assert s is not None and s.help, f"federation.{f.name} declares no setting"
+        declared |= {x for x in (s.flag, s.negative) if x}
+    assert declared <= known
+    # every flag of federate is a declared setting of some table, but the command's own three
+    own = {"-h", "--help", "--resume", "--force", "--cube-range", "--config", "--tracking-uri", "--local-epochs",
+           "--prior-no-accel"}
+    tables = {x for t in FLAG_TABLES for f in fields(TABLES[t]) if (st_ := setting_of(f))
+              for x in (st_.flag, st_.negative) if x}
+    assert known - own - tables == declared
+    args = build_parser().parse_args(["federate", "--data", "fleet", "--no-validate", "--test-files", "a.csv", "b.csv",
+                                      "--secure-aggregation", "--secure-min-weight", "0.2", "--rounds", "3",
+                                      "--cube-range", "reference-code"])
+    got = _federation_flags(args)
+    assert got.pop("cube_high") == pytest.approx(0.1 + 1 / 9)
+    assert got == {"data_dir": "fleet", "validate": False, "test_files": ["a.csv", "b.csv"],
+                   "secure_aggregation": True, "secure_min_weight": 0.2, "rounds": 3}
+    assert FederationConfig(**got).test_files == ("a.csv", "b.csv")
+
+
 # ---------------------------------------------------------------------------------------- round trips
 
 _FREE_STRINGS: dict[tuple[str, str], list[Any]] = {

@@ -205,10 +205,10 @@ class RunConfig:
 
 
 def settings_markdown() -> str:
-    """docs/settings.md: every setting of the robot, data, prior, model and train tables, from its declaration
-    (``settings.setting``): key, flag, the tables' own default (library use), the default of ``train`` and of
-    ``federate`` / ``flwr run .`` (``RUN_DEFAULTS`` and the commands' own), and what it does."""
-    plain = {t: TABLES[t]() for t in FLAG_TABLES}
+    """docs/settings.md: every setting of the robot, data, prior, model, train and federation tables, from its
+    declaration (``settings.setting``): key, flag, the tables' own default (library use), the default of ``train``
+    and of ``federate`` / ``flwr run .`` (``RUN_DEFAULTS`` and the commands' own), and what it does."""
+    plain = {t: TABLES[t]() for t in (*FLAG_TABLES, "federation")}
     train = RunConfig.from_mapping({}, "defaults", defaults=TRAIN_DEFAULTS)
     fed = RunConfig.from_mapping({}, "defaults", federated=True)
     lines = ["# Settings", "",
@@ -218,8 +218,12 @@ def settings_markdown() -> str:
              "Flower's run config) or as the flag. *library*: the dataclass's own default (`ModelConfig()`);",
              "*train* / *federate*: what `ifl-hybrid train` and `ifl-hybrid federate` (and `flwr run .`) start",
              "from (`config.RUN_DEFAULTS` and the commands' own; `threads` of `train`: this machine's cores).", ""]
-    for table in FLAG_TABLES:
-        lines += [f"## [{table}]", "", "| key | flag | library | train | federate | what |",
+    for table in (*FLAG_TABLES, "federation"):
+        lines += [f"## [{table}]", ""]
+        if table == "federation":
+            lines += ["Flags of `federate` only (its keys are also `flwr run .`'s run config); "
+                      "`--cube-range paper|reference-code` sets `cube-low` and `cube-high` together.", ""]
+        lines += ["| key | flag | library | train | federate | what |",
                   "|---|---|---|---|---|---|"]
         for f in fields(TABLES[table]):
             st = setting_of(f)
@@ -229,8 +233,9 @@ def settings_markdown() -> str:
             if (table, f.name) == ("train", "epochs"):
                 flags += " (`--local-epochs` in federate)"
             what = st.help + (f" ({', '.join(st.choices)})" if st.choices else "")
-            vals = [shown_value(getattr(plain[table], f.name))] + [shown_value(getattr(getattr(c, table), f.name))
-                                                                   for c in (train, fed)]
+            vals = [shown_value(getattr(plain[table], f.name))] + [
+                shown_value(getattr(getattr(c, table), f.name)) if getattr(c, table) is not None else "-"
+                for c in (train, fed)]
             if (table, f.name) == ("train", "threads"):
                 vals[1] = "all cores"  # TRAIN_DEFAULTS: os.cpu_count(), this machine's
             lines.append(f"| `{_name(f.name)}` | {flags or '-'} | " + " | ".join(f"`{v}`" for v in vals)

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from ifl_hybrid.errors import ConfigError
+from ifl_hybrid.settings import setting
 
 DEFAULT_MIN_VOLUME = 1e-6
 """m^3 (1 cm^3): 60 times below the flattest honest cube of the simulated datasets (a square or circle
@@ -41,6 +42,10 @@ def check_robust(name: str) -> str:
 
 FAULT_KINDS = ("crash", "error", "delay", "nan", "shape", "names", "dtype", "scale", "noise", "windows",
                "forged-cube")
+DROPOUT_FAULTS = ("crash", "error", "delay")
+"""Faults that lose a client's reply (the others forge one)."""
+SECURE_MIN_CLIENTS = 3
+"""Secure aggregation needs at least this many clients in a sum: with two, each learns the other's from it."""
 _DEFAULTS = {"delay": "60", "scale": "-5", "noise": "1", "windows": "1000000000",
              "forged-cube": "3;0;0;0.02"}
 
@@ -112,46 +117,75 @@ class FederationConfig:
     and the files, before a run starts.
     """
 
-    data_dir: str = ""                 # dataset folder of the pool ("" in deployment: use test_files)
-    pool: str = "all"
-    strategy: str = "fedavg"           # fedavg | fedprox | fedcube | fedcubenq
-    rounds: int = 10
-    clients_per_round: int = 4
-    mu: float = 0.25                   # FedProx proximal weight (used by fedprox only; paper's best 0.25)
-    out: str = ""                      # run folder RUN
-    eval_every: int = 10               # test-set evaluation every N rounds (and after the last)
-    cube_low: float = 0.1
-    cube_high: float = 1.0             # 0.1 + 1/9 reproduces the published code's range
-    online: bool = False               # online learning: data grow by one of online_segments per selection
-    online_segments: int = 475
-    validate: bool = True              # each client reports its validation-block MAE after training
-    val_every: int = 0                 # global model's MAE on all clients' validation blocks every N rounds
-                                       # (and after the last; 0: at the test evaluations, every eval-every)
-    optimizer_state: str = "fresh"     # fresh: a new Adam every round; persistent: each client keeps its
-                                       # Adam moments between the rounds it is sampled (Flower's context.state)
-    client_trainer: str = "sequential"  # sequential: each client on its node; batched (simulation only): the
-                                       # server process trains a round's clients as one batched model
-    client_cpus: float = 2.0           # Ray CPUs per client (capped at ray-cpus): 2 on 2 cores = one at a time
-    ray_cpus: int = 0                  # CPUs Ray may use (0: all)
-    ray_address: str = ""              # an existing Ray cluster to run the clients on ("": start one here)
-    round_timeout: float = 3600.0
-    poll_interval: float = 0.01        # simulation: how often the server polls for replies (Flower: 0.1)
-    test_files: tuple[str, ...] = ()   # default: the pool's test set
-    expected_clients: int = 0          # deployment: SuperNodes to wait for (default: the pool's size)
-    save_replies: bool = False         # keep every round's client arrays in RUN/replies (tests)
-    verbose: bool = False              # Flower's and Ray's own logs
+    data_dir: str = setting("", flag="--data", help="dataset folder the pool is built from (\"\" in a deployment: "
+                            "each robot's node config names its own)")
+    pool: str = setting("all", flag="--pool", choices=POOL_NAMES, help="the client pool (federated/pools.py)")
+    strategy: str = setting("fedavg", flag="--strategy", choices=STRATEGIES, help="the aggregation strategy")
+    rounds: int = setting(10, flag="--rounds", help="federated rounds")
+    clients_per_round: int = setting(4, flag="--clients-per-round", help="clients sampled per round")
+    mu: float = setting(0.25, flag="--mu", help="FedProx proximal weight, >= 0 (fedprox only; the paper's best 0.25)")
+    out: str = setting("", flag="--out", help="run folder RUN")
+    eval_every: int = setting(10, flag="--eval-every", help="evaluate the global model on the test set every N "
+                              "rounds (and after the last)")
+    cube_low: float = setting(0.1, help="lower end of FedCube's cube-weight range (the paper's and the published "
+                              "code's 0.1; --cube-range sets both ends)")
+    cube_high: float = setting(1.0, help="upper end of the cube-weight range (paper 1; the published code's "
+                               "0.1 + 1/9)")
+    online: bool = setting(False, flag="--online", help="online learning: data grow by one segment per selection")
+    online_segments: int = setting(475, flag="--online-segments", help="K sequential segments per client (online)")
+    validate: bool = setting(True, negative="--no-validate", help="each client reports its validation-block MAE "
+                             "after training")
+    val_every: int = setting(0, flag="--val-every", help="the global model's MAE on every client's validation "
+                             "block every N rounds (metrics.csv global_val_mae; 0: at the test evaluations)")
+    optimizer_state: str = setting("fresh", flag="--optimizer-state", choices=OPTIMIZER_STATES,
+                                   help="fresh: a new Adam every round; persistent: each client keeps its Adam "
+                                   "between the rounds it is sampled (Flower's context.state)")
+    client_trainer: str = setting("sequential", flag="--client-trainer", choices=CLIENT_TRAINERS,
+                                  help="sequential: each client on its own node; batched (simulation): the server "
+                                  "process trains a round's clients as one batched model (with --device cuda: on "
+                                  "the GPU)")
+    client_cpus: float = setting(2.0, flag="--client-cpus", help="Ray CPUs per client, capped at ray-cpus (on 2 "
+                                 "cores 2: one client at a time; 1: two at a time)")
+    ray_cpus: int = setting(0, flag="--ray-cpus", help="CPUs Ray may use (0: all)")
+    ray_address: str = setting("", flag="--ray-address", help="run the clients on this running Ray cluster "
+                               "(HOST:PORT of `ray start --head`; \"\": start Ray here)")
+    round_timeout: float = setting(3600.0, flag="--round-timeout", help="s a round waits for its replies (a "
+                                   "missing one is a timeout rejection)")
+    poll_interval: float = setting(0.01, help="simulation: s between the server's polls for replies (Flower: 0.1)")
+    test_files: tuple[str, ...] = setting((), flag="--test-files", many=True,
+                                          help="test files (none: the pool's test set)")
+    expected_clients: int = setting(0, flag="--expected-clients", help="deployment: SuperNodes to wait for (0: "
+                                    "the pool's size)")
+    save_replies: bool = setting(False, flag="--save-replies", help="keep each round's client arrays in "
+                                 "RUN/replies (tests)")
+    verbose: bool = setting(False, flag="--verbose", help="show Flower's and Ray's own logs")
     # faults and adversaries (docs/robustness.md)
-    min_replies: int = 0               # valid replies a round needs, else it is skipped (0: ceil(clients/round / 2))
-    max_update_norm: float = 0.0       # reject a reply whose ||w - w_global||_2 exceeds it (0: no bound)
-    cube_checks: bool = True           # cube strategies: reject cubes below cube-min-volume or outside reach
-    cube_min_volume: float = DEFAULT_MIN_VOLUME  # m^3
-    max_weight: float = -1.0           # cap on a client's weight, x the equal share (0: none; -1: 2 for cubes)
-    robust: str = "none"               # none | trimmed-mean | median (coordinate-wise, weighted)
-    trim: float = 0.25                 # trimmed-mean: fraction cut at each end
-    dp_clip: float = 0.0               # DP: each client clips its update to this L2 norm (0: off)
-    dp_noise: float = 0.0              # DP: noise multiplier z (each client adds noise of std z * dp-clip)
-    secure_aggregation: bool = False   # round 0's statistics summed under SecAgg+, over groups of >= 3 clients
-    faults: str = ""                   # fault injection "CLIENT:ROUND:KIND[=VALUE],..." (faults.py)
+    min_replies: int = setting(0, flag="--min-replies", help="valid replies a round needs, else it is skipped and "
+                               "the global model kept (0: half the clients per round, rounded up)")
+    max_update_norm: float = setting(0.0, flag="--max-update-norm", help="reject a reply whose update "
+                                     "||w - w_global||_2 exceeds it (0: no bound)")
+    cube_checks: bool = setting(True, negative="--no-cube-checks", help="cube strategies: reject cubes below "
+                                "cube-min-volume or outside the arm's reach")
+    cube_min_volume: float = setting(DEFAULT_MIN_VOLUME, flag="--cube-min-volume", help="smallest accepted cube, "
+                                     "m^3")
+    max_weight: float = setting(-1.0, flag="--max-weight", help="cap on a client's aggregation weight, times the "
+                                "equal share (0: none; -1: 2 for fedcube and fedcubenq, none otherwise)")
+    robust: str = setting("none", flag="--robust", choices=ROBUST, help="coordinate-wise robust aggregation with "
+                          "the strategy's weights")
+    trim: float = setting(0.25, flag="--trim", help="trimmed-mean: fraction cut at each end")
+    dp_clip: float = setting(0.0, flag="--dp-clip", help="differential privacy: each client clips its update to "
+                             "this L2 norm (0: off)")
+    dp_noise: float = setting(0.0, flag="--dp-noise", help="differential privacy: noise multiplier z, each client "
+                              "adds Gaussian noise of std z x dp-clip to its update (summary.json: the epsilon)")
+    secure_aggregation: bool = setting(False, flag="--secure-aggregation", help="the server sees sums only, under "
+                                       "SecAgg+: round 0's statistics over groups of >= 3 clients (also the folds of "
+                                       "the ridge by CV and the guard) and every round's weighted update (>= 3 "
+                                       "clients a round, no robust aggregation; docs/privacy.md)")
+    secure_min_weight: float = setting(0.1, flag="--secure-min-weight", help="secure aggregation: a robot refuses "
+                                       "a weight below this fraction of the equal share 1/C, or above the weight cap")
+    faults: str = setting("", flag="--faults", help="inject faults: CLIENT:ROUND:KIND[=VALUE],... (kinds: crash "
+                          "error delay nan shape names dtype scale noise windows forged-cube; ROUND * = every round; "
+                          "federated/faults.py)")
 
     def __post_init__(self) -> None:
         tf = self.test_files
@@ -194,6 +228,8 @@ class FederationConfig:
                               "process: it needs data-dir (a pool), not a deployment")
         if not isinstance(self.secure_aggregation, bool):
             raise ConfigError(f"federation.secure-aggregation must be true or false, got {self.secure_aggregation!r}")
+        if self.secure_aggregation:
+            self._check_secure()
         if self.client_trainer == "batched" and self.faults:
             raise ConfigError("federation.client-trainer = batched trains the clients in the server's process, "
                               "which does not inject faults: use client-trainer = sequential with faults")
@@ -227,6 +263,32 @@ class FederationConfig:
             raise ConfigError(f"federation.dp-noise is calibrated for the weighted average; it cannot be used with "
                               f"robust {self.robust!r}")
         parse_faults(self.faults)
+
+    def _check_secure(self) -> None:
+        """What secure aggregation rules out: the server sees only the round's sum, never one reply."""
+        if self.robust != "none":
+            raise ConfigError(f"federation.secure-aggregation sums the updates under masks: the server cannot take "
+                              f"a coordinate-wise {self.robust} of replies it never sees (use robust = none)")
+        if self.client_trainer == "batched":
+            raise ConfigError("federation.secure-aggregation: client-trainer = batched trains the clients in the "
+                              "server's process, which would see every update (use sequential)")
+        if self.save_replies:
+            raise ConfigError("federation.secure-aggregation: save-replies would need the clients' updates, which "
+                              "the server never sees")
+        if not isinstance(self.clients_per_round, bool) and isinstance(self.clients_per_round, int) and \
+                self.clients_per_round < SECURE_MIN_CLIENTS:
+            raise ConfigError(f"federation.secure-aggregation needs clients-per-round >= {SECURE_MIN_CLIENTS} (with "
+                              f"fewer, a client learns the others' updates from the sum), got {self.clients_per_round}")
+        m = self.secure_min_weight
+        if isinstance(m, bool) or not isinstance(m, int | float) or not 0 <= m <= 1:
+            raise ConfigError(f"federation.secure-min-weight must be in [0, 1] (a fraction of the equal share), "
+                              f"got {m!r}")
+        poison = sorted({f.kind for f in parse_faults(self.faults)} - set(DROPOUT_FAULTS))
+        if poison:
+            raise ConfigError(f"federation.faults: under secure-aggregation only dropouts "
+                              f"({', '.join(DROPOUT_FAULTS)}) can be injected; {', '.join(poison)} would forge a "
+                              "reply the server never sees "
+                              "(the robots' own checks refuse it, docs/privacy.md)")
 
 
 def _int(name: str, v: Any, low: int) -> None:

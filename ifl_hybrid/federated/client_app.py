@@ -17,6 +17,11 @@
   node's ``context.state`` (ArrayRecord ``adam:<run>``, which Flower keeps between the node's
   messages) and starts its next round from it; entries of other runs are dropped.
 
+- ``query.describe`` (a secure round's first step): the round's training windows and cube, no training;
+- ``train`` under secure aggregation (SecAgg+'s collect stage, the task carrying every client's weight):
+  the client checks its weight, trains, checks its update and sends its weight times its update as the
+  limbs the mod masks, its metrics in clear (secure_training.py);
+
 - ``evaluate`` (every ``val-every`` rounds, every client): the global arrays and the run's task in;
   the global model's mean MAE on the client's validation block (MetricRecord ``metrics``: ``val-mae``
   N m, ``val-windows``) out.
@@ -38,13 +43,15 @@ from flwr.app import ConfigRecord, Context, Message, MessageType, MetricRecord, 
 from flwr.client.mod import secaggplus_mod
 from flwr.clientapp import ClientApp
 from flwr.clientapp.typing import ClientAppCallable
-from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFIGS, Key, Stage
+from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFIGS, RECORD_KEY_STATE, Key, Stage
 
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.federated.local import (
+    LocalResult,
     LocalTask,
     client_stage_statistics,
     client_statistics,
+    describe_round,
     faults_allowed,
     resolve_client,
     train_round,
@@ -52,6 +59,9 @@ from ifl_hybrid.federated.local import (
 )
 from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
 from ifl_hybrid.federated.secure_aggregation import secure_reply
+from ifl_hybrid.federated.secure_training import check_secure_weights, weighted_update
+from ifl_hybrid.federated.strategies import weight_cap
+from ifl_hybrid.federated.validation import check_arrays
 
 SECURE_GUARD = "ifl.secure-guard"
 """The ConfigRecord of ``context.state`` where a client keeps, per run, the group it answered statistics in
@@ -90,6 +100,9 @@ def guard_statistics_request(task: LocalTask, context: Context) -> None:
         raise ConfigError(f"refused: the server asked twice for the same {task.secure_query} statistics")
     guard[f"answered:{task.run}"] = json.dumps([*answered, digest])
 
+
+SECAGG_STATE = RECORD_KEY_STATE
+"""The ConfigRecord of ``context.state`` where Flower's SecAgg+ mod keeps its protocol state."""
 
 app = ClientApp(mods=[secure_stages])
 ADAM_PREFIX = "adam:"
@@ -133,6 +146,47 @@ def stage(msg: Message, context: Context) -> Message:
     return Message(content, reply_to=msg)
 
 
+@app.query("describe")
+def describe(msg: Message, context: Context) -> Message:
+    """A secure round's first step: this client's training windows and cube for the round's task, no training
+    (the server computes the round's weights from them)."""
+    task = _task(msg)
+    spec, index = _who(context, task)
+    windows, cube = describe_round(task, spec)
+    return Message(RecordDict({"metrics": MetricRecord({"num-examples": int(windows)}),
+                               "cube": _cube_record(cube, spec.name, index)}), reply_to=msg)
+
+
+def _cube_record(cube: np.ndarray, name: str, index: int) -> ConfigRecord:
+    return ConfigRecord({"lo": [float(x) for x in cube[0]], "hi": [float(x) for x in cube[1]], "name": name,
+                         "index": index})
+
+
+def _through_secure_aggregation(msg: Message, context: Context) -> int:
+    """The clients in the secure sum this message's reply joins (SecAgg+'s sample number, from the mod's
+    state); ConfigError unless the message came through the mod's collect stage (a server that asked for
+    a secure reply in a plain message would read it unmasked)."""
+    state = context.state.config_records.get(SECAGG_STATE)
+    if RECORD_KEY_CONFIGS not in msg.content.config_records or state is None or "sample_num" not in state:
+        raise ConfigError("refused: the server asked for a secure reply outside SecAgg+'s collect stage "
+                          "(it would travel unmasked)")
+    return int(state["sample_num"])  # type: ignore[arg-type]
+
+
+def _secure_update(task: LocalTask, spec: Any, res: LocalResult, global_arrays: dict[str, np.ndarray],
+                   weight: float, clients: int) -> RecordDict:
+    """A secure round's reply: this client's weight times its update as the limbs the mod masks, after the
+    checks the server would have made of a plain reply (refused, ConfigError, when one fails); its round
+    metrics in clear."""
+    fed = task.fed
+    found = check_arrays(res.arrays, global_arrays, fed.max_update_norm)
+    if found:
+        raise ConfigError(f"{spec.name}: refused to send its update (its own check, {found[0]}: {found[1]})")
+    content = secure_reply(weighted_update(res.arrays, global_arrays, weight, res.fixed), clients)
+    content["metrics"] = MetricRecord({"num-examples": int(res.windows), **res.metrics})
+    return content
+
+
 def _secure_statistics(task: LocalTask, context: Context) -> RecordDict:
     """Round 0 under secure aggregation (SecAgg+'s collect stage): this client's statistics as the limbs the
     mod masks (the identification's summed over its files, with the sample count; the linear stage's),
@@ -156,10 +210,17 @@ def train(msg: Message, context: Context) -> Message:
     """One round of local training from the global arrays; replies with the weights, metrics and cube.
     Under secure aggregation, round 0's statistics instead (``task.secure_query``)."""
     task = _task(msg)
+    secure_reply_asked = bool(task.secure_query) or task.secure_weights is not None
+    clients = _through_secure_aggregation(msg, context) if secure_reply_asked else 0
     if task.secure_query:
         return Message(_secure_statistics(task, context), reply_to=msg)
     spec, index = _who(context, task)
     arrays = from_arrayrecord(msg.content.array_records["arrays"])
+    secure: tuple[float, int] | None = None
+    if task.secure_weights is not None:  # checked before training: a refused weight costs no training
+        fed = task.fed
+        secure = (check_secure_weights(spec.name, task.secure_weights, clients, fed.secure_min_weight,
+                                       weight_cap(fed.strategy, fed.max_weight)), clients)
     key = f"{ADAM_PREFIX}{task.run}"
     keep = task.optimizer_state == "persistent"
     kept = context.state.array_records.get(key) if keep else None
@@ -169,11 +230,12 @@ def train(msg: Message, context: Context) -> Message:
         del context.state[old]
     if keep and res.optimizer_state:
         context.state[key] = to_arrayrecord(res.optimizer_state)
+    if secure is not None:
+        return Message(_secure_update(task, spec, res, arrays, *secure), reply_to=msg)
     content = RecordDict({
         "arrays": to_arrayrecord(res.arrays),
         "metrics": MetricRecord({"num-examples": int(res.windows), **res.metrics}),
-        "cube": ConfigRecord({"lo": [float(x) for x in res.cube[0]], "hi": [float(x) for x in res.cube[1]],
-                              "name": spec.name, "index": index}),
+        "cube": _cube_record(res.cube, spec.name, index),
     })
     return Message(content, reply_to=msg)
 

@@ -43,6 +43,7 @@ from ifl_hybrid.federated.faults import fault_for
 from ifl_hybrid.federated.local import LocalTask, load_arm_cached
 from ifl_hybrid.federated.pools import build_pool
 from ifl_hybrid.federated.regime import learning_curve, plot_learning_curves, regime
+from ifl_hybrid.federated.secure_training import apply_weighted_sum
 from ifl_hybrid.federated.state import (
     METRICS_FILE,
     ServerState,
@@ -52,15 +53,23 @@ from ifl_hybrid.federated.state import (
     write_metrics_csv,
 )
 from ifl_hybrid.federated.strategies import (
-    CUBE_CAP,
     CUBE_STRATEGIES,
     Aggregate,
     ClientUpdate,
     aggregate,
     client_seed,
+    round_weights,
     sample_clients,
+    weight_cap,
 )
-from ifl_hybrid.federated.validation import Rejection, arm_reachable_box, check_update, count_kinds
+from ifl_hybrid.federated.validation import (
+    Rejection,
+    arm_reachable_box,
+    check_cube,
+    check_update,
+    check_windows,
+    count_kinds,
+)
 from ifl_hybrid.models.hybrid import HybridModel, build_model
 from ifl_hybrid.models.linear_stage import StageFit, StageWeighting
 from ifl_hybrid.models.scaling import paper_scaling
@@ -287,21 +296,73 @@ class Coordinator:
         round is skipped, fewer than ``min_replies()`` valid) and keep the round's figures."""
         c = self.fed
         valid, bad = self.check(updates)
-        rejected = sorted([*(rejected or []), *bad], key=lambda x: x.client)
+        record = self._round_head(server_round, valid, [*(rejected or []), *bad])
+        if record is None:
+            return None
+        agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
+                        robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
+                        frozen=self.frozen_arrays())
+        self._record_aggregate(server_round, valid, agg, round_s, record)
+        if c.save_replies:
+            self._save_replies(server_round, sorted(valid, key=lambda u: (u.index, u.name)), agg)
+        return agg
+
+    def _round_head(self, server_round: int, valid: list[ClientUpdate], rejected: list[Rejection]
+                    ) -> dict[str, Any] | None:
+        """The round's rejections, printed and kept in its row; None when the round is skipped (fewer than
+        ``min_replies()`` valid replies: the previous global model is kept), else the row so far."""
+        rejected = sorted(rejected, key=lambda x: x.client)
         for rej in rejected:
             print(f"round {server_round}: rejected {rej}", flush=True)
         record = {"round": server_round, "rejected": [f"{x.client}:{x.kind}" for x in rejected],
                   "rejected_kinds": [f"{k}={n}" for k, n in count_kinds(rejected).items()],
                   "rejections": [str(x) for x in rejected], "valid": len(valid)}
-        if len(valid) < self.min_replies():
-            record |= {"skipped": 1, "clients": [u.name for u in sorted(valid, key=lambda u: u.index)]}
-            print(f"round {server_round}: skipped, {len(valid)} valid replies < min-replies {self.min_replies()}; "
-                  "the previous global model is kept", flush=True)
-            self._pending[server_round] = record
+        if len(valid) >= self.min_replies():
+            return record
+        record |= {"skipped": 1, "clients": [u.name for u in sorted(valid, key=lambda u: u.index)]}
+        print(f"round {server_round}: skipped, {len(valid)} valid replies < min-replies {self.min_replies()}; "
+              "the previous global model is kept", flush=True)
+        self._pending[server_round] = record
+        return None
+
+    # ------------------------------------------------------------------ secure rounds (secure_training.py)
+    def secure_weights(self, described: list[ClientUpdate]) -> tuple[list[ClientUpdate], list[Rejection],
+                                                                      dict[str, float]]:
+        """A secure round's first step on the server: the sampled clients' descriptions (windows, cube; no
+        arrays) checked as a plain reply's windows and cube would be, and the weights of those that pass
+        (the strategy's, capped), by name. ``secure_sum`` needs at least 3 of them."""
+        c = self.fed
+        cubes = c.strategy in CUBE_STRATEGIES
+        box = arm_reachable_box(self.robot) if cubes and c.cube_checks else None
+        good, bad = [], []
+        for u in sorted(described, key=lambda u: (u.index, u.name)):
+            found = check_windows(u.windows) or (check_cube(u.cube, box, c.cube_min_volume if c.cube_checks
+                                                            else 0.0) if cubes else None)
+            (bad.append(Rejection(u.name, *found)) if found else good.append(u))
+        if not good:
+            return good, bad, {}
+        w = round_weights(c.strategy, good, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight())
+        return good, bad, {u.name: float(x) for u, x in zip(good, w, strict=True)}
+
+    def aggregate_secure(self, server_round: int, survivors: list[ClientUpdate], weights: dict[str, float],
+                         sums: dict[str, np.ndarray], round_s: float, rejected: list[Rejection]) -> Aggregate | None:
+        """A secure round's result: ``sums`` = sum over ``survivors`` of a_c (w_c - w) (their ``weights``, as
+        sent) -> the survivors' weighted average (``apply_weighted_sum``), recorded as ``aggregate``
+        records a plain round (no update norms: the server never sees one update)."""
+        record = self._round_head(server_round, survivors, rejected)
+        if record is None:
             return None
-        agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
-                        robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
-                        frozen=self.frozen_arrays())
+        ups = sorted(survivors, key=lambda u: (u.index, u.name))
+        a = np.array([weights[u.name] for u in ups])
+        arrays = apply_weighted_sum(self.state.arrays, sums, float(a.sum()), fixed=self.frozen_arrays())
+        agg = Aggregate(arrays, a / a.sum(), tuple(u.name for u in ups), ())
+        self._record_aggregate(server_round, ups, agg, round_s, record)
+        return agg
+
+    def _record_aggregate(self, server_round: int, valid: list[ClientUpdate], agg: Aggregate, round_s: float,
+                          record: dict[str, Any]) -> None:
+        """The figures of an aggregated round (its clients' weights, windows, loss, times) into its pending row."""
+        c = self.fed
         ups = sorted(valid, key=lambda u: (u.index, u.name))
         w = agg.weights
 
@@ -322,9 +383,6 @@ class Coordinator:
             "overhead_train_fraction": (round_s - train_busy) / round_s if round_s > 0 else None,
             "segments": [int(u.metrics.get("segments-used", 0)) for u in ups] if c.online else None,
         }
-        if c.save_replies:
-            self._save_replies(server_round, ups, agg)
-        return agg
 
     def round_record(self, server_round: int) -> dict[str, Any]:
         """The figures ``aggregate`` kept of ``server_round`` (rejections, clients, weights, loss; a skipped
@@ -332,10 +390,8 @@ class Coordinator:
         return self._pending[server_round]
 
     def max_weight(self) -> float:
-        """The weight cap as a multiple of the equal share (0: none): ``max-weight``; -1 (the default):
-        ``CUBE_CAP`` for the cube strategies, none for FedAvg and FedProx."""
-        m = float(self.fed.max_weight)
-        return (CUBE_CAP if self.fed.strategy in CUBE_STRATEGIES else 0.0) if m < 0 else m
+        """The weight cap as a multiple of the equal share (0: none): ``strategies.weight_cap``."""
+        return weight_cap(self.fed.strategy, self.fed.max_weight)
 
     def _save_replies(self, server_round: int, ups: list[ClientUpdate], agg: Aggregate) -> None:
         d = self.out / "replies"

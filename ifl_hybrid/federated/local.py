@@ -69,7 +69,9 @@ class LocalTask:
     linear stage (round 0: the coefficients and Huber thresholds to weigh the stage's statistics around,
     ``linear_stage.StageWeighting.to_dict``; None otherwise), ``secure_query``: under secure aggregation,
     the round-0 statistics a ``train``-typed message of SecAgg+'s collect stage asks for (``identify`` or
-    ``stage``; "" for a training round).
+    ``stage``; "" for a training round); ``secure_weights``: a secure training round's aggregation weight of
+    every client in the sum, by name (the client sends its own weight times its update, secure_training.py;
+    None in a plain round).
     """
 
     robot: dict[str, Any] = field(default_factory=lambda: RobotSpec().as_dict())
@@ -84,6 +86,7 @@ class LocalTask:
     run: str = ""
     stage_pass: dict[str, Any] | None = None
     secure_query: str = ""
+    secure_weights: dict[str, float] | None = None
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LocalTask:
@@ -168,6 +171,8 @@ class LocalResult:
     cube: np.ndarray
     metrics: dict[str, float]
     optimizer_state: dict[str, np.ndarray] | None = None
+    fixed: tuple[str, ...] = ()
+    """The arrays the server fixed and training never changes (a hybrid's linear stage: the model's buffers)."""
 
 
 @functools.lru_cache(maxsize=4)
@@ -364,17 +369,30 @@ class _Round:
     t_start: float
 
 
-def _round_inputs(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray]) -> _Round:
-    """Steps 1-3 of a round: the global model, this round's windows (online growth) and the cube."""
-    t_start = time.time()
+def round_data(task: LocalTask, spec: ClientSpec) -> tuple[Split, int, np.ndarray]:
+    """This round's windows (online growth), the rows of data they come from, and the cube (2, 3) m of those
+    rows (cached per process)."""
     robot = task.configs()[0]
-    arm = load_arm_cached(robot)
-    model = global_model(task, spec, global_arrays)
     split, rows = grown_windows(client_split(task, spec), task.segments_used, task.segments)
     key = (spec.pieces, robot, rows)
     if key not in _CUBES:
-        _CUBES[key] = client_cube(arm, split.train.q[:rows], spec.name)
-    return _Round(task, spec, model, split, rows, _CUBES[key], task.local_train_config(), t_start)
+        _CUBES[key] = client_cube(load_arm_cached(robot), split.train.q[:rows], spec.name)
+    return split, rows, _CUBES[key]
+
+
+def describe_round(task: LocalTask, spec: ClientSpec) -> tuple[int, np.ndarray]:
+    """What a round's training will report before it trains: its training windows and cube (2, 3) m (the
+    weights of a secure round are computed from them first)."""
+    split, _, cube = round_data(task, spec)
+    return len(split.train), cube
+
+
+def _round_inputs(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray]) -> _Round:
+    """Steps 1-3 of a round: the global model, this round's windows (online growth) and the cube."""
+    t_start = time.time()
+    model = global_model(task, spec, global_arrays)
+    split, rows, cube = round_data(task, spec)
+    return _Round(task, spec, model, split, rows, cube, task.local_train_config(), t_start)
 
 
 def _round_result(r: _Round, res: TrainResult, t_train: float, t_end: float, global_arrays: dict[str, np.ndarray],
@@ -398,7 +416,7 @@ def _round_result(r: _Round, res: TrainResult, t_train: float, t_end: float, glo
                      "with node config allow-fault-injection=true)", spec.name, fault)
         fault = ""
     arrays, windows, cube = apply_fault(fault, arrays, len(r.split.train), r.cube, global_arrays, task.seed)
-    return LocalResult(arrays, windows, cube, metrics, res.optimizer_state)
+    return LocalResult(arrays, windows, cube, metrics, res.optimizer_state, tuple(k for k, _ in model.named_buffers()))
 
 
 def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray],

@@ -56,10 +56,11 @@ from flwr.common.secure_aggregation.secaggplus_constants import RECORD_KEY_CONFI
 from flwr.compat.common import recorddict_compat as compat
 from flwr.supercore.primitives.asymmetric import bytes_to_private_key, bytes_to_public_key
 
+from ifl_hybrid.config.federation import SECURE_MIN_CLIENTS
 from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.federated.secure_codec import CLIPPING_RANGE, MODULUS, TARGET_RANGE, LimbCodec
 
-MIN_CLIENTS = 3
+MIN_CLIENTS = SECURE_MIN_CLIENTS
 """Secure aggregation needs at least this many clients: with two, each learns the other's array from the sum."""
 DEFAULT_CODEC = LimbCodec()
 """The limbs' codec of both sides unless told otherwise: 4 limbs at 2^-40."""
@@ -144,16 +145,24 @@ class SecureRound:
     answered: dict[str, list[int]] = field(default_factory=dict)
     dropped: list[int] = field(default_factory=list)
     clear: dict[int, dict[str, dict[str, Any]]] = field(default_factory=dict)
-    """Per client whose vector was summed, the ConfigRecords its app's reply carried in clear (the mod sends
-    them as they are), as dicts: record name -> its keys and values."""
+    """Per client whose vector was summed, the ConfigRecords and MetricRecords its app's reply carried in clear
+    (the mod sends them as they are), as dicts: record name -> its keys and values."""
+    errors: dict[int, str] = field(default_factory=dict)
+    """Per client that sent an error reply, the stage and Flower's reason (the client raised or died)."""
 
 
 def _message(content: RecordDict, node: int, group: str) -> Message:
     return Message(content=content, dst_node_id=node, message_type=MessageType.TRAIN, group_id=group)
 
 
-def _replies(send: SendAndReceive, messages: list[Message]) -> dict[int, RecordDict]:
-    return {m.metadata.src_node_id: m.content for m in send(messages) if not m.has_error()}
+def _replies(send: SendAndReceive, messages: list[Message], record: SecureRound, stage: str) -> dict[int, RecordDict]:
+    out = {}
+    for m in send(messages):
+        if m.has_error():
+            record.errors.setdefault(m.metadata.src_node_id, f"{stage}: {m.error.reason}")
+        else:
+            out[m.metadata.src_node_id] = m.content
+    return out
 
 
 def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: str = "0",
@@ -189,7 +198,7 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
              Key.THRESHOLD: threshold, Key.CLIPPING_RANGE: float(CLIPPING_RANGE), Key.TARGET_RANGE: TARGET_RANGE,
              Key.MOD_RANGE: MODULUS, Key.MAX_WEIGHT: 1.0}
     replies = _replies(send, [_message(RecordDict({RECORD_KEY_CONFIGS: ConfigRecord(setup)}), n, group)
-                              for n in sampled])
+                              for n in sampled], record, Stage.SETUP)
     active = alive(Stage.SETUP, replies)
     keys = {n: [cast(bytes, replies[n].config_records[RECORD_KEY_CONFIGS][Key.PUBLIC_KEY_1]),
                 cast(bytes, replies[n].config_records[RECORD_KEY_CONFIGS][Key.PUBLIC_KEY_2])] for n in active}
@@ -199,7 +208,7 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
         cfg[Key.STAGE] = Stage.SHARE_KEYS
         return _message(RecordDict({RECORD_KEY_CONFIGS: cfg}), n, group)
 
-    replies = _replies(send, [share_keys(n) for n in sorted(active)])
+    replies = _replies(send, [share_keys(n) for n in sorted(active)], record, Stage.SHARE_KEYS)
     active = alive(Stage.SHARE_KEYS, replies)
     forward: dict[int, tuple[list[int], list[bytes]]] = {n: ([], []) for n in active}
     for src in sorted(active):
@@ -217,11 +226,15 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
              Key.CIPHERTEXT_LIST: forward[n][1]})
         return _message(content, n, group)
 
-    replies = _replies(send, [collect(n) for n in sorted(active)])
+    replies = _replies(send, [collect(n) for n in sorted(active)], record, Stage.COLLECT_MASKED_VECTORS)
     collected = alive(Stage.COLLECT_MASKED_VECTORS, replies)
-    record.clear = {n: {k: dict(v) for k, v in replies[n].config_records.items()
-                        if k not in (RECORD_KEY_CONFIGS, LAYOUT_RECORD) and not k.startswith("fitres.")}
-                    for n in sorted(collected)}
+    def in_clear(content: RecordDict) -> dict[str, dict[str, Any]]:
+        records: list[tuple[str, Mapping[str, Any]]] = [*content.config_records.items(),
+                                                        *content.metric_records.items()]
+        return {k: dict(v) for k, v in records if k not in (RECORD_KEY_CONFIGS, LAYOUT_RECORD)
+                and not k.startswith("fitres.")}
+
+    record.clear = {n: in_clear(replies[n]) for n in sorted(collected)}
     layouts = {n: str(replies[n].config_records[LAYOUT_RECORD]["layout"]) for n in collected}
     if len(set(layouts.values())) != 1:
         raise SecureAggregationError("secure aggregation: the clients' replies hold different arrays (names or "
@@ -245,7 +258,7 @@ def secure_sum(send: SendAndReceive, contents: Mapping[int, RecordDict], group: 
                             Key.DEAD_NODE_ID_LIST: sorted(neighbours[n] & dead & set(keys))})
         return _message(RecordDict({RECORD_KEY_CONFIGS: cfg}), n, group)
 
-    replies = _replies(send, [unmask(n) for n in sorted(collected)])
+    replies = _replies(send, [unmask(n) for n in sorted(collected)], record, Stage.UNMASK)
     alive(Stage.UNMASK, replies)
     pieces: dict[int, list[bytes]] = {}
     for n in sorted(replies):

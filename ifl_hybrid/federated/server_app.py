@@ -44,6 +44,7 @@ from flwr.common import log
 from flwr.serverapp import Grid, ServerApp
 from flwr.serverapp.strategy import FedAvg
 
+from ifl_hybrid.config.federation import SECURE_MIN_CLIENTS
 from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.experiment_log import Tracking
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
@@ -112,6 +113,7 @@ class IflStrategy(FedAvg):
         self._sent: dict[int, tuple[float, list[int]]] = {}
         self._here: dict[int, list[ClientUpdate]] = {}  # client-trainer batched: the round's updates
         self._adam: dict[int, dict[str, np.ndarray]] = {}  # ... and each client's Adam kept (persistent)
+        self._secure: dict[int, tuple[Any, ...]] = {}  # secure rounds: what aggregate_train needs
 
     def configure_train(self, server_round: int, arrays: ArrayRecord, config: ConfigRecord,
                         grid: Grid) -> Iterable[Message]:
@@ -121,6 +123,9 @@ class IflStrategy(FedAvg):
         self._sent[r] = (time.perf_counter(), [i for i, _ in plan])
         if self.coord.fed.client_trainer == "batched":
             self._here[r] = self._train_here(plan, from_arrayrecord(arrays))
+            return []
+        if self.coord.fed.secure_aggregation:  # the whole round here: describe, then SecAgg+'s four stages
+            self._secure[r] = self._secure_round(r, plan, arrays, grid)
             return []
         messages = []
         for i, task in plan:
@@ -147,6 +152,71 @@ class IflStrategy(FedAvg):
             updates.append(ClientUpdate(self.coord.names[i], i, res.arrays, int(res.windows), res.cube,
                                         {"num-examples": int(res.windows), **res.metrics}))
         return updates
+
+    def _rejections(self, sent: list[int], replies: list[Message]) -> list[Rejection]:
+        """The sampled clients (positions ``sent``) whose reply failed (error, crash) or never came (timeout)."""
+        _, failed = split_replies(replies)
+        rejected = [Rejection(self.coord.names[self.nodes.index(m.metadata.src_node_id)],
+                              _error_kind(m.error.reason or ""), _reason(m.error.reason or "")) for m in failed]
+        got = {m.metadata.src_node_id for m in replies}
+        return rejected + [Rejection(self.coord.names[i], "timeout",
+                                     f"no reply within round-timeout {self.coord.fed.round_timeout:g} s")
+                           for i in sent if self.nodes[i] not in got]
+
+    def _secure_round(self, r: int, plan: list[tuple[int, LocalTask]], arrays: ArrayRecord, grid: Grid
+                      ) -> tuple[Any, ...]:
+        """A round under secure aggregation (secure_training.py): the sampled clients describe their round
+        (windows, cube), the server checks them and computes their weights, then SecAgg+ sums their
+        pre-weighted updates. Returns (survivors, weights, sums or None, rejections) for ``aggregate_train``."""
+        from ifl_hybrid.federated.secure_aggregation import SecureAggregationError, secure_sum
+
+        coord, timeout = self.coord, self.coord.fed.round_timeout
+        node = {i: self.nodes[i] for i, _ in plan}
+        tasks = dict(plan)
+        msgs = [Message(RecordDict({"config": ConfigRecord({TASK_KEY: json.dumps(asdict(t))})}), dst_node_id=node[i],
+                        message_type=f"{MessageType.QUERY}.describe") for i, t in plan]
+        replies = list(grid.send_and_receive(msgs, timeout=timeout))
+        rejected = self._rejections([i for i, _ in plan], replies)
+        described = []
+        by_node = {n: i for i, n in node.items()}
+        for m in replies:
+            if m.has_error():
+                continue
+            i = by_node[m.metadata.src_node_id]
+            try:
+                cube = m.content.config_records["cube"]
+                windows = m.content.metric_records["metrics"]["num-examples"]
+                described.append(ClientUpdate(coord.names[i], i, {}, windows,  # type: ignore[arg-type]
+                                              np.array([cube["lo"], cube["hi"]], dtype=float)))
+            except (KeyError, TypeError, ValueError) as exc:
+                rejected.append(Rejection(coord.names[i], "format", f"malformed description ({exc})"))
+        good, bad, weights = coord.secure_weights(described)
+        rejected += bad
+        if len(good) < SECURE_MIN_CLIENTS:
+            rejected.append(Rejection("secure sum", "error", f"{len(good)} clients left for the secure sum, fewer than "
+                                                        f"{SECURE_MIN_CLIENTS}: the round is skipped"))
+            return [], {}, None, rejected
+        contents = {}
+        for u in good:
+            task = replace(tasks[u.index], secure_weights=weights)
+            contents[node[u.index]] = RecordDict({self.arrayrecord_key: arrays, "config": ConfigRecord(
+                {TASK_KEY: json.dumps(asdict(task)), "server-round": r})})
+        try:
+            sums, record = secure_sum(lambda ms: grid.send_and_receive(ms, timeout=timeout), contents, group=str(r),
+                                      rng=np.random.default_rng([int(coord.cfg.seed) & 0xFFFFFFFF, r]))
+        except SecureAggregationError as exc:
+            return [], weights, None, [*rejected, Rejection("secure sum", "error", str(exc))]
+        survivors = []
+        for u in good:
+            n = node[u.index]
+            if n not in record.clear:
+                why = record.errors.get(n, "no reply within round-timeout")
+                rejected.append(Rejection(u.name, _error_kind(why), "lost in the secure sum (its masks removed "
+                                                                    f"with its neighbours' shares): {_reason(why)}"))
+                continue
+            metrics = record.clear[n].get("metrics", {})
+            survivors.append(replace(u, metrics={**metrics}))
+        return survivors, weights, sums, rejected
 
     def configure_evaluate(self, server_round: int, arrays: ArrayRecord, config: ConfigRecord,
                            grid: Grid) -> Iterable[Message]:
@@ -179,18 +249,19 @@ class IflStrategy(FedAvg):
         if r in self._here:
             updates = self._here.pop(r)
             return self._aggregate(r, updates, time.perf_counter() - t0, [])
+        if r in self._secure:
+            survivors, weights, sums, rejected = self._secure.pop(r)
+            agg = (self.coord.aggregate_secure(r, survivors, weights, sums, time.perf_counter() - t0, rejected)
+                   if sums is not None else self.coord.aggregate(r, [], time.perf_counter() - t0, rejected))
+            return self._result(r, agg)
         replies = [m for m in replies if m.metadata.src_node_id in {self.nodes[i] for i in sent}]
-        valid, failed = split_replies(replies)
+        rejected = self._rejections(sent, replies)
         pos = {self.nodes[i]: i for i in sent}
         name = {self.nodes[i]: self.coord.names[i] for i in sent}
-        rejected = [Rejection(name[m.metadata.src_node_id], _error_kind(m.error.reason or ""),
-                              _reason(m.error.reason or "")) for m in failed]
-        got = {m.metadata.src_node_id for m in replies}
-        rejected += [Rejection(self.coord.names[i], "timeout",
-                               f"no reply within round-timeout {self.coord.fed.round_timeout:g} s")
-                     for i in sent if self.nodes[i] not in got]
         updates = []
-        for m in valid:
+        for m in replies:
+            if m.has_error():
+                continue
             node = m.metadata.src_node_id
             try:  # who sent it is the server's knowledge (node -> client), not the reply's claim
                 cube = m.content.config_records["cube"]
@@ -204,7 +275,9 @@ class IflStrategy(FedAvg):
 
     def _aggregate(self, r: int, updates: list[ClientUpdate], round_s: float, rejected: list[Rejection]
                    ) -> tuple[ArrayRecord | None, MetricRecord | None]:
-        agg = self.coord.aggregate(r, updates, round_s, rejected)
+        return self._result(r, self.coord.aggregate(r, updates, round_s, rejected))
+
+    def _result(self, r: int, agg: Any) -> tuple[ArrayRecord | None, MetricRecord | None]:
         row = self.coord.round_record(r)
         if agg is None:  # skipped: Flower keeps the previous global arrays
             return None, None

@@ -66,6 +66,13 @@ class ClientUpdate:
     metrics: Mapping[str, Any] = field(default_factory=dict)
 
 
+def weight_cap(strategy: str, max_weight: float) -> float:
+    """The weight cap as a multiple of the equal share (0: none): ``max_weight`` (``federation.max-weight``);
+    -1 (its default): ``CUBE_CAP`` for the cube strategies, none for FedAvg and FedProx."""
+    m = float(max_weight)
+    return (CUBE_CAP if check_strategy(strategy) in CUBE_STRATEGIES else 0.0) if m < 0 else m
+
+
 def aggregation_weights(strategy: str, windows: Sequence[float] | np.ndarray, cubes: np.ndarray | None = None,
                         *, low: float = PAPER_LOW, high: float = PAPER_HIGH,
                         labels: Sequence[str] | None = None) -> np.ndarray:
@@ -92,6 +99,17 @@ def aggregation_weights(strategy: str, windows: Sequence[float] | np.ndarray, cu
             raise ConfigError(f"{key} needs each client's bounding cube")
         return fedcube_weights(np.asarray(cubes, float), q if key == "fedcube" else None, low, high, labels=names)
     return q / q.sum()
+
+
+def round_weights(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PAPER_LOW, high: float = PAPER_HIGH,
+                  max_weight: float = 0.0) -> np.ndarray:
+    """The weights a_c of a round's clients in the given order, shape (C,): the strategy's
+    (``aggregation_weights``, from their windows and cubes), capped at ``max_weight`` times the equal share
+    (0: no cap; ``cap_weights``)."""
+    cubes = np.stack([np.asarray(u.cube, float).reshape(2, 3) for u in updates])
+    w = aggregation_weights(strategy, [u.windows for u in updates], cubes, low=low, high=high,
+                            labels=[u.name for u in updates])
+    return cap_weights(w, max_weight / len(updates)) if max_weight > 0 else w
 
 
 def weighted_average(arrays: Sequence[Mapping[str, np.ndarray]], weights: Sequence[float] | np.ndarray
@@ -142,10 +160,7 @@ def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PA
     if not ups:
         raise ConfigError("no client updates to aggregate")
     names = [u.name for u in ups]
-    cubes = np.stack([np.asarray(u.cube, float).reshape(2, 3) for u in ups])
-    w = aggregation_weights(strategy, [u.windows for u in ups], cubes, low=low, high=high, labels=names)
-    if max_weight > 0:
-        w = cap_weights(w, max_weight / len(ups))
+    w = round_weights(strategy, ups, low=low, high=high, max_weight=max_weight)
     arrays = [u.arrays for u in ups]
     norms: tuple[float, ...] = ()
     if reference is not None:
