@@ -133,15 +133,19 @@ class Deployment:
             assert time.time() < deadline, f"{name}: no {text!r} within {timeout:g} s\n{self.report()}"
             time.sleep(0.2)
 
-    def start_superlink(self) -> None:
+    def start_superlink(self, name: str = "superlink", database: Path | None = None) -> None:
+        """The SuperLink (log ``NAME.log``); ``database``: its state in that SQLite file (a restart reads it)."""
         c = self.creds
-        self.start("superlink", ["flower-superlink", "--ssl-ca-certfile", str(c.ca_cert), "--ssl-certfile",
-                                 str(c.server_cert), "--ssl-keyfile", str(c.server_key), "--enable-supernode-auth",
-                                 "--disable-runtime-dependency-installation", "--port", str(self.port)])
-        self.wait_for("superlink", f"running on https://127.0.0.1:{self.port}", 60)
+        self.start(name, ["flower-superlink", "--ssl-ca-certfile", str(c.ca_cert), "--ssl-certfile",
+                          str(c.server_cert), "--ssl-keyfile", str(c.server_key), "--enable-supernode-auth",
+                          "--disable-runtime-dependency-installation", "--port", str(self.port),
+                          *(["--database", str(database)] if database else [])])
+        self.wait_for(name, f"running on https://127.0.0.1:{self.port}", 60)
 
     def start_supernode(self, name: str, key: Path | None, root_certificates: Path | None = None,
-                        insecure: bool = False, data: Path | None = None) -> subprocess.Popen[bytes]:
+                        insecure: bool = False, data: Path | None = None, log: str | None = None
+                        ) -> subprocess.Popen[bytes]:
+        """A SuperNode of robot ``name`` (its log ``LOG.log``, default ``NAME.log``)."""
         argv = ["flower-supernode", "--superlink", f"127.0.0.1:{self.port}", "--port", str(_free_port()),
                 "--node-config", f'data-dir="{data or self.data["robot1"]}" client-name="{name}"']
         if insecure:
@@ -150,9 +154,9 @@ class Deployment:
             argv += ["--root-certificates", str(root_certificates or self.creds.ca_cert)]
         if key is not None:
             argv += ["--auth-supernode-private-key", str(key)]
-        if name not in ROBOTS:  # the nodes that must be refused: give up soon instead of retrying for ever
+        if name.startswith("intruder"):  # the nodes that must be refused: give up soon instead of retrying for ever
             argv += ["--max-retries", "1", "--max-wait-time", "20"]
-        return self.start(name, argv)
+        return self.start(log or name, argv)
 
     def start_intruder(self, case: str) -> None:
         """A SuperNode that must be refused (see INTRUDERS); its log is ``intruder-CASE.log``."""
@@ -211,23 +215,30 @@ class Deployment:
                          for p in sorted(self.logs.glob("*.log")))
 
 
-@pytest.fixture(scope="module")
-def deployment(tmp_path_factory):
-    """SuperLink up, two robots registered and connected, the intruders trying to connect."""
+def robot_folders(root: Path, robots: dict[str, tuple[str, ...]]) -> dict[str, Path]:
+    """A small simulated dataset in ROOT/data (two workspaces, four short motions) and, per robot, a folder
+    ROOT/robots/ROBOT holding its files."""
     from ifl_hybrid.sim import SimConfig, generate_dataset
 
-    root = tmp_path_factory.mktemp("secure")
     data = root / "data"
     generate_dataset(data, config=SimConfig(
         seed=0, workspaces=("p15_t70", "p60_t70"), motions=("random", "spiral", "square", "circle"),
         motion_params={"random": {"duration_s": 3.0}, "spiral": {"segment_s": 1.0}, "square": {"duration_s": 2.0},
                        "circle": {"duration_s": 2.0}}), progress=False)
     folders = {}
-    for robot, files in ROBOTS.items():
+    for robot, files in robots.items():
         folders[robot] = root / "robots" / robot
         folders[robot].mkdir(parents=True)
         for f in files:
             (folders[robot] / f).write_bytes((data / f).read_bytes())
+    return folders
+
+
+@pytest.fixture(scope="module")
+def deployment(tmp_path_factory):
+    """SuperLink up, two robots registered and connected, the intruders trying to connect."""
+    root = tmp_path_factory.mktemp("secure")
+    folders = robot_folders(root, ROBOTS)
     creds = make_credentials(root / "creds", [*ROBOTS, "intruder"])
     dep = Deployment(root, creds, folders)
     try:

@@ -80,6 +80,9 @@ LEARNING_CURVE_FILE = "learning_curve.png"
 """RUN/learning_curve.png: the global model's validation and test MAE against the round."""
 STAGE_FIT_FILE = "linear_stage.json"
 """RUN/linear_stage.json: the linear stage's ridge and residual figures per joint, solved in round 0."""
+SERVER_LOG = "server.log"
+"""RUN/server.log: the server's progress lines (rounds, rejections, round 0), each with its UTC time; a resumed
+run appends to it."""
 PRIOR_FIT_FILE = "prior_fit.json"
 """RUN/prior_fit.json: an identified prior's parameters, solved in round 0 from the clients' statistics."""
 
@@ -156,6 +159,14 @@ class Coordinator:
         if run.active:
             write_text_atomic(saved, str(run.run_id))
         return run
+
+    def say(self, line: str) -> None:
+        """One line of the run's progress: printed (Flower streams a deployment's to ``flwr run``) and appended
+        to RUN/server.log with its UTC time, which outlives a lost stream (a SuperLink that died mid-run)."""
+        print(line, flush=True)
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        with open(self.out / SERVER_LOG, "a", encoding="utf-8") as f:
+            f.write(f"{stamp} {line}\n")
 
     def min_replies(self) -> int:
         """Valid replies a round needs to be aggregated: ``min-replies``, or ceil(clients per round / 2)."""
@@ -313,15 +324,15 @@ class Coordinator:
         ``min_replies()`` valid replies: the previous global model is kept), else the row so far."""
         rejected = sorted(rejected, key=lambda x: x.client)
         for rej in rejected:
-            print(f"round {server_round}: rejected {rej}", flush=True)
+            self.say(f"round {server_round}: rejected {rej}")
         record = {"round": server_round, "rejected": [f"{x.client}:{x.kind}" for x in rejected],
                   "rejected_kinds": [f"{k}={n}" for k, n in count_kinds(rejected).items()],
                   "rejections": [str(x) for x in rejected], "valid": len(valid)}
         if len(valid) >= self.min_replies():
             return record
         record |= {"skipped": 1, "clients": [u.name for u in sorted(valid, key=lambda u: u.index)]}
-        print(f"round {server_round}: skipped, {len(valid)} valid replies < min-replies {self.min_replies()}; "
-              "the previous global model is kept", flush=True)
+        self.say(f"round {server_round}: skipped, {len(valid)} valid replies < min-replies {self.min_replies()}; "
+                 "the previous global model is kept")
         self._pending[server_round] = record
         return None
 
@@ -455,7 +466,7 @@ class Coordinator:
             parts.append(f"val MAE {row['global_val_mae']:.4f} N m")
         if row.get("test_mean_mae") is not None:
             parts.append(f"test MAE {row['test_mean_mae']:.4f} N m")
-        print("  ".join(parts), flush=True)
+        self.say("  ".join(parts))
 
     def rejected_counts(self) -> dict[str, int]:
         """Rejected replies per kind over all rounds so far."""
@@ -501,9 +512,8 @@ class Coordinator:
             summary["privacy"] = privacy_spent([r for r in rows if not r.get("skipped")], self.fed.dp_noise,
                                                len(self.names) or self.expected_clients())
             eps = {k: summary["privacy"][k]["epsilon"] for k in ("against_server", "released_model")}
-            print(f"privacy: epsilon {eps['against_server']:.3g} against the server, {eps['released_model']:.3g} "
-                  f"for the released model, at delta {summary['privacy']['delta']:g} (summary.json: the models)",
-                  flush=True)
+            self.say(f"privacy: epsilon {eps['against_server']:.3g} against the server, {eps['released_model']:.3g} "
+                     f"for the released model, at delta {summary['privacy']['delta']:g} (summary.json: the models)")
             self.tracked.log_metrics({f"epsilon_{k}": v for k, v in eps.items()}, step=self.state.round)
         save_checkpoint(self.out / "model", self.model, config=self.cfg, metrics={"federated": summary},
                         inputs={"test_files": [str(p) for p in self.test_files()], "pool": self.fed.pool,

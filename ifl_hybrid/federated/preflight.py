@@ -62,7 +62,7 @@ def prepare_run_dir(cfg: RunConfig, resume: bool, force: bool = False) -> None:
     if not resume and (out / STATE_FILE).exists() and not force:
         raise ConfigError(f"{out} already holds a federated run: --resume {out} continues it, --force replaces it")
     if not resume and force and out.exists():
-        for name in (STATE_FILE, "metrics.csv", "summary.json"):
+        for name in (STATE_FILE, "metrics.csv", "summary.json", "server.log"):
             (out / name).unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "config.json", {"config": cfg.to_dict(), "resumed": resume,

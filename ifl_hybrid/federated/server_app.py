@@ -153,15 +153,18 @@ class IflStrategy(FedAvg):
                                         {"num-examples": int(res.windows), **res.metrics}))
         return updates
 
-    def _rejections(self, sent: list[int], replies: list[Message]) -> list[Rejection]:
-        """The sampled clients (positions ``sent``) whose reply failed (error, crash) or never came (timeout)."""
+    def _rejections(self, sent: list[int], replies: list[Message], waited_s: float) -> list[Rejection]:
+        """The sampled clients (positions ``sent``) whose reply failed (error, crash) or never came (timeout:
+        ``waited_s`` is how long the round waited for it)."""
         _, failed = split_replies(replies)
         rejected = [Rejection(self.coord.names[self.nodes.index(m.metadata.src_node_id)],
                               _error_kind(m.error.reason or ""), _reason(m.error.reason or "")) for m in failed]
         got = {m.metadata.src_node_id for m in replies}
-        return rejected + [Rejection(self.coord.names[i], "timeout",
-                                     f"no reply within round-timeout {self.coord.fed.round_timeout:g} s")
-                           for i in sent if self.nodes[i] not in got]
+        limit = self.coord.fed.round_timeout
+        why = (f"no reply within round-timeout {limit:g} s" if waited_s >= 0.99 * limit else
+               f"no reply: Flower ended the round after {waited_s:.0f} s without it (round-timeout {limit:g} s; "
+               "the node was unreachable)")
+        return rejected + [Rejection(self.coord.names[i], "timeout", why) for i in sent if self.nodes[i] not in got]
 
     def _secure_round(self, r: int, plan: list[tuple[int, LocalTask]], arrays: ArrayRecord, grid: Grid
                       ) -> tuple[Any, ...]:
@@ -176,7 +179,7 @@ class IflStrategy(FedAvg):
         msgs = [Message(RecordDict({"config": ConfigRecord({TASK_KEY: json.dumps(asdict(t))})}), dst_node_id=node[i],
                         message_type=f"{MessageType.QUERY}.describe") for i, t in plan]
         replies = list(grid.send_and_receive(msgs, timeout=timeout))
-        rejected = self._rejections([i for i, _ in plan], replies)
+        rejected = self._rejections([i for i, _ in plan], replies, time.perf_counter() - self._sent[r][0])
         described = []
         by_node = {n: i for i, n in node.items()}
         for m in replies:
@@ -255,7 +258,7 @@ class IflStrategy(FedAvg):
                    if sums is not None else self.coord.aggregate(r, [], time.perf_counter() - t0, rejected))
             return self._result(r, agg)
         replies = [m for m in replies if m.metadata.src_node_id in {self.nodes[i] for i in sent}]
-        rejected = self._rejections(sent, replies)
+        rejected = self._rejections(sent, replies, time.perf_counter() - t0)
         pos = {self.nodes[i]: i for i in sent}
         name = {self.nodes[i]: self.coord.names[i] for i in sent}
         updates = []
@@ -418,8 +421,8 @@ def identify_prior(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     per_file = (f", {counts['groups']} secure groups" if coord.fed.secure_aggregation else
                 f", {counts['groups']} files" if counts["groups"] != counts["replies"] else "")
     robust = f", {coord.cfg.prior.huber_passes} robust passes" if coord.cfg.prior.huber_passes else ""
-    print(f"round 0: {kind} prior identified from {counts['replies']} clients' statistics "
-          f"({counts['samples']} samples{per_file}{robust}) in {time.perf_counter() - t0:.2f} s", flush=True)
+    coord.say(f"round 0: {kind} prior identified from {counts['replies']} clients' statistics "
+              f"({counts['samples']} samples{per_file}{robust}) in {time.perf_counter() - t0:.2f} s")
 
 
 def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
@@ -452,9 +455,9 @@ def fit_linear_stage(grid: Grid, coord: Coordinator, nodes: list[int]) -> None:
     coord.set_stage(fit)
     robust = f", {fit.huber_passes} robust passes" if fit.huber_passes else ""
     who = "secure groups of clients'" if coord.fed.secure_aggregation else "clients'"
-    print(f"round 0: linear stage from {stats.groups} {who} statistics ({int(stats.count.sum())} windows{robust}): "
-          f"residual RMS {np.mean(fit.rms_before):.4g} -> {np.mean(fit.residual_scale):.4g} N m "
-          f"in {time.perf_counter() - t0:.2f} s", flush=True)
+    coord.say(f"round 0: linear stage from {stats.groups} {who} statistics ({int(stats.count.sum())} "
+              f"windows{robust}): residual RMS {np.mean(fit.rms_before):.4g} -> {np.mean(fit.residual_scale):.4g} "
+              f"N m in {time.perf_counter() - t0:.2f} s")
 
 
 def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = None,
