@@ -165,6 +165,7 @@ class Coordinator:
         to RUN/server.log with its UTC time, which outlives a lost stream (a SuperLink that died mid-run)."""
         print(line, flush=True)
         stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        self.out.mkdir(parents=True, exist_ok=True)
         with open(self.out / SERVER_LOG, "a", encoding="utf-8") as f:
             f.write(f"{stamp} {line}\n")
 
