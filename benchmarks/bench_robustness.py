@@ -13,7 +13,7 @@ replies, and the prior+spring figure. Runs:
 
     python benchmarks/bench_robustness.py --data data/quick --out /tmp/robust [--rounds 20] [--seed 0]
 
-About 40 s a run on a 2-core machine at the defaults (20 rounds, 2 local epochs): 8 runs.
+8 runs; the DP rows also print the run's epsilon (summary.json).
 """
 
 from __future__ import annotations
@@ -39,8 +39,11 @@ def run(name: str, out: Path, common: list[str], extra: list[str]) -> dict:
         raise SystemExit(f"{name}: federate failed")
     summary = json.loads((folder / "summary.json").read_text())
     rows = list(csv.DictReader((folder / "metrics.csv").open()))
+    eps = {k: v["epsilon"] for k, v in summary["privacy"].items() if isinstance(v, dict) and "epsilon" in v} \
+        if summary.get("privacy") else {}
     return {"name": name, "mae": summary["test"]["mean_mae"], "prior": summary["prior_test"]["mean_mae"],
-            "rejected": summary.get("rejected", {}), "rows": rows}
+            "rejected": summary.get("rejected", {}), "rows": rows, "epsilon": eps,
+            "prior_name": summary["prior_test"].get("name", "prior")}
 
 
 def main() -> None:
@@ -73,11 +76,13 @@ def main() -> None:
     print(f"FedAvg, pool all, {a.rounds} rounds x {a.local_epochs} local epochs, 4 clients/round, seed {a.seed}; "
           f"poisoned client {a.poison} (scale {a.scale:g}); clean update norms median {clip:.3g}, "
           f"max {max(norms):.3g}")
-    print("| run | test mean MAE (N m) | rejected |")
-    print("|---|---|---|")
+    print("| run | test mean MAE (N m) | rejected | epsilon at delta 1e-5 (against the server / released model) |")
+    print("|---|---|---|---|")
     for r in results:
-        print(f"| {r['name']} | {r['mae']:.4f} | {r['rejected'] or '-'} |")
-    print(f"| prior+spring (no learning) | {results[0]['prior']:.4f} | |")
+        eps = r["epsilon"]
+        shown = f"{eps['against_server']:.3g} / {eps['released_model']:.3g}" if eps else ""
+        print(f"| {r['name']} | {r['mae']:.4f} | {r['rejected'] or '-'} | {shown} |")
+    print(f"| {results[0]['prior_name']} prior (no learning) | {results[0]['prior']:.4f} | | |")
 
 
 if __name__ == "__main__":
