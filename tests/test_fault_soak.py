@@ -8,14 +8,16 @@ runs, the test injects, from outside, the faults a fleet meets:
 1. after round 2, robot ``KILLED`` (sampled in round 3) is SIGKILLed with its ClientApp; once the SuperLink
    has marked it offline and round 3 is done, it is restarted with the same key (the SuperLink gives it back
    its node id);
-2. after round 4, the SuperLink is SIGKILLed (its ServerApp with it) and restarted from its database; once
-   the robots have reconnected, ``flwr run`` with ``resume = true`` continues from RUN/state.npz;
-3. after round 8, robot ``LOST`` (sampled later) is SIGKILLed and never comes back.
+2. after round 4, robot ``LOST`` is SIGKILLed and never comes back;
+3. after round 6, the SuperLink is SIGKILLed (its ServerApp with it) and restarted from its database; once
+   the other robots have reconnected, ``flwr run`` with ``resume = true`` continues from RUN/state.npz,
+   without ``LOST`` (RUN/clients.json keeps the run's clients: the rounds that sample it go on without it).
 
 The run must end with all 10 rounds in RUN/metrics.csv once each, every lost reply a rejection line
 naming the robot, and the final model equal to a fault-free run in which the same robots' replies were
 missing in the same rounds (Flower's simulation with the ``error`` fault injected there, the same data,
-seed and settings). Every process is stopped at the end. 7 minutes on the busy 2-core machine (two study runs beside it).
+seed and settings). Every process is stopped at the end. 7 minutes on the busy 2-core machine (two study
+runs beside it).
 """
 
 from __future__ import annotations
@@ -59,10 +61,8 @@ def sampled(server_round: int) -> list[str]:
 
 
 KILLED = sampled(3)[0]
-LOST_AFTER = 8
-LATER = range(LOST_AFTER + 1, ROUNDS + 1)
-LOST = min((r for r in sorted(ROBOTS) if r != KILLED and any(r in sampled(k) for k in LATER)),
-           key=lambda r: sum(r in sampled(k) for k in LATER))
+LOST_AFTER, RESTART_AFTER = 4, 6
+LOST = next(r for r in sorted(ROBOTS) if r != KILLED and r in sampled(LOST_AFTER + 1))
 
 
 def rows(out: Path) -> list[dict[str, str]]:
@@ -146,19 +146,20 @@ def test_a_run_survives_killed_nodes_and_a_superlink_restart(soak, tmp_path, cap
     dep.start_supernode(KILLED, dep.creds.nodes[KILLED].private, data=dep.data[KILLED], log=f"{KILLED}-restarted")
     dep.wait_for(f"{KILLED}-restarted", "SuperNode ID:", 60)
     note(f"round 3 done; {KILLED} restarted with its key")
-    dep.wait_round(out, 4, 240)
-    dep.kill("superlink")
-    note("round 4 done; SIGKILL the SuperLink (and its ServerApp)")
-    dep.start_superlink("superlink-restarted", database=db)
-    deadline = time.time() + 180
-    while set(dep.nodes().items()) != {(dep.registered[r], "online") for r in ROBOTS}:
-        assert time.time() < deadline, f"the robots did not reconnect within 180 s: {dep.nodes()}\n{dep.report()}"
-        time.sleep(1)
-    note("SuperLink restarted from its database; the 4 robots reconnected with their node ids")
-    dep.run(out, test_files, "flwr-run-resumed", resume=True)
-    dep.wait_round(out, LOST_AFTER, 480)
+    dep.wait_round(out, LOST_AFTER, 240)
     dep.kill(LOST)
     note(f"round {LOST_AFTER} done; SIGKILL {LOST} for good")
+    dep.wait_round(out, RESTART_AFTER, 480)
+    dep.kill("superlink")
+    note(f"round {RESTART_AFTER} done; SIGKILL the SuperLink (and its ServerApp)")
+    dep.start_superlink("superlink-restarted", database=db)
+    deadline = time.time() + 180
+    alive = {dep.registered[r] for r in ROBOTS if r != LOST}
+    while {n for n, status in dep.nodes().items() if status == "online"} != alive:
+        assert time.time() < deadline, f"the robots did not reconnect within 180 s: {dep.nodes()}\n{dep.report()}"
+        time.sleep(1)
+    note(f"SuperLink restarted from its database; the 3 robots but {LOST} reconnected with their node ids")
+    dep.run(out, test_files, "flwr-run-resumed", resume=True)
     try:
         dep.procs["flwr-run-resumed"].wait(timeout=480)
     except subprocess.TimeoutExpired:
@@ -174,10 +175,12 @@ def test_a_run_survives_killed_nodes_and_a_superlink_restart(soak, tmp_path, cap
     for r, lost in missing.items():
         for robot in lost:
             assert f" round {r}: rejected {robot} (" in server_log, dep.report()
-    assert f" round {ROUNDS}/{ROUNDS} " in server_log
+    assert f" round {ROUNDS}/{ROUNDS} " in server_log and f"resumed without {LOST}" in server_log
     assert KILLED in missing[3], missing  # sampled in round 3 while it was down
-    after = [r for r in LATER if LOST in sampled(r)]
-    assert all(LOST in missing[r] for r in after), missing
+    after = [r for r in range(LOST_AFTER + 1, ROUNDS + 1) if LOST in sampled(r)]
+    assert after and all(LOST in missing[r] for r in after), missing
+    late = [r for r in after if r > RESTART_AFTER]  # after the resume: absent at once, no timeout
+    assert late and all(f"round {r}: rejected {LOST} (timeout): absent" in server_log for r in late), server_log
     note(f"lost replies per round: { {r: v for r, v in missing.items() if v} }")
 
     # the reference: Flower's simulation of the same run, the same replies missing (injected errors)
@@ -198,5 +201,5 @@ def test_a_run_survives_killed_nodes_and_a_superlink_restart(soak, tmp_path, cap
     note(f"final model vs the reference simulation: largest weight difference {worst:.3g}")
     summary = json.loads((out / "summary.json").read_text())
     print("\n".join(["fault-soak timeline:", *timeline, f"resumed_at {summary['resumed_at']}"]))
-    assert summary["rounds"] == ROUNDS and summary["resumed_at"] == 4
+    assert summary["rounds"] == ROUNDS and summary["resumed_at"] == RESTART_AFTER
     assert worst == 0.0, dep.report()

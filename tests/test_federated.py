@@ -626,3 +626,25 @@ def test_loopback_ray_cluster_of_two_nodes_runs_sequential_and_batched_clients_a
                 p.wait(timeout=30)
         log.close()
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_a_resumed_deployment_keeps_its_clients_and_goes_on_without_a_lost_one(tmp_path, capsys):
+    # the first start records the clients in order (RUN/clients.json); a resume maps the nodes that answer onto
+    # them, a robot with no node is None (absent from the rounds that sample it), a stranger is refused
+    from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
+
+    cfg = federated_config(data_dir="", test_files=["t.csv"], out=str(tmp_path / "run"), expected_clients=3,
+                           clients_per_round=2, prior="nominal", model="brnn", hidden=4)
+    first = Coordinator(cfg)
+    assert first.known_clients() is None
+    assert first.order_clients([(-1, "robot-c", 13), (-1, "robot-a", 11), (-1, "robot-b", 12)]) == [11, 12, 13]
+    assert json.loads((tmp_path / "run" / "clients.json").read_text()) == {"clients": ["robot-a", "robot-b",
+                                                                                       "robot-c"]}
+    first.resumed_at = 4  # what Coordinator(cfg, resume=True) sets from RUN/state.npz
+    assert first.known_clients() == ["robot-a", "robot-b", "robot-c"]
+    assert first.order_clients([(-1, "robot-c", 23), (-1, "robot-a", 21)]) == [21, None, 23]
+    assert first.names == ["robot-a", "robot-b", "robot-c"]  # the sampling sees the same clients
+    assert "resumed without robot-b" in capsys.readouterr().out
+    assert "resumed without robot-b" in (tmp_path / "run" / "server.log").read_text()
+    with pytest.raises(FederatedRunError, match="robot-x joined the resumed run, whose clients are robot-a"):
+        first.order_clients([(-1, "robot-x", 31), (-1, "robot-a", 21)])

@@ -80,6 +80,8 @@ LEARNING_CURVE_FILE = "learning_curve.png"
 """RUN/learning_curve.png: the global model's validation and test MAE against the round."""
 STAGE_FIT_FILE = "linear_stage.json"
 """RUN/linear_stage.json: the linear stage's ridge and residual figures per joint, solved in round 0."""
+CLIENTS_FILE = "clients.json"
+"""RUN/clients.json: the clients in the order of the run's first start (a resumed deployment keeps it)."""
 SERVER_LOG = "server.log"
 """RUN/server.log: the server's progress lines (rounds, rejections, round 0), each with its UTC time; a resumed
 run appends to it."""
@@ -238,8 +240,10 @@ class Coordinator:
                          prior={"config": c.prior.to_dict(), "fit": self.model.prior_fit}, model=c.model.to_dict(),
                          train=c.train.to_dict(), federation=c.fed.to_dict(), run=str(self.out))
 
-    def order_clients(self, identities: list[tuple[int, str, int]]) -> list[int]:
-        """(index, name, node id) of every node -> node ids in client order; checks the pool's names."""
+    def order_clients(self, identities: list[tuple[int, str, int]]) -> list[int | None]:
+        """(index, name, node id) of every node that answered -> node ids in client order; checks the pool's
+        names. The first run of a folder records the order (RUN/clients.json); a resumed deployment keeps it
+        (``known_clients``): a robot that did not answer is None, absent from the rounds that sample it."""
         names = [n for _, n, _ in identities]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -249,9 +253,31 @@ class Coordinator:
             want = [c.name for c in self.pool.clients]
             if [n for _, n, _ in ordered] != want:
                 raise FederatedRunError(f"the nodes are clients {[n for _, n, _ in ordered]}, the pool {want}")
-        self.names = [n for _, n, _ in ordered]
         self.startup_s = time.time() - self.started
-        return [node for _, _, node in ordered]
+        known = self.known_clients()
+        if known is None:
+            self.names = [n for _, n, _ in ordered]
+            write_json_atomic(self.out / CLIENTS_FILE, {"clients": self.names})
+            return [node for _, _, node in ordered]
+        strangers = sorted(set(names) - set(known))
+        if strangers:
+            raise FederatedRunError(f"node(s) claiming to be {', '.join(strangers)} joined the resumed run, whose "
+                                    f"clients are {', '.join(known)} ({self.out / CLIENTS_FILE})")
+        self.names = known
+        node = {n: nid for _, n, nid in ordered}
+        absent = [n for n in known if n not in node]
+        if absent:
+            self.say(f"resumed without {', '.join(absent)}: no node answered for them; the rounds that sample them "
+                     "go on without their replies")
+        return [node.get(n) for n in known]
+
+    def known_clients(self) -> list[str] | None:
+        """A resumed deployment's clients, in the order the run started with (RUN/clients.json), or None (a
+        fresh run, a simulation, or a folder from before the file)."""
+        path = self.out / CLIENTS_FILE
+        if not self.resumed_at or self.pool is not None or not path.is_file():
+            return None
+        return [str(n) for n in json.loads(path.read_text())["clients"]]
 
     def plan(self, server_round: int) -> list[tuple[int, LocalTask]]:
         """(client position, task) for each client sampled in ``server_round``."""

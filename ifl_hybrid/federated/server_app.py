@@ -105,10 +105,10 @@ class IflStrategy(FedAvg):
     (resume), so Flower's round r is the run's round offset + r.
     """
 
-    def __init__(self, coord: Coordinator, nodes: list[int], offset: int = 0) -> None:
+    def __init__(self, coord: Coordinator, nodes: list[int | None], offset: int = 0) -> None:
         k = coord.fed.clients_per_round
         super().__init__(fraction_train=k / len(nodes), fraction_evaluate=0.0, min_train_nodes=k,
-                         min_evaluate_nodes=0, min_available_nodes=len(nodes))
+                         min_evaluate_nodes=0, min_available_nodes=sum(n is not None for n in nodes))
         self.coord, self.nodes, self.offset = coord, nodes, offset
         self._sent: dict[int, tuple[float, list[int]]] = {}
         self._here: dict[int, list[ClientUpdate]] = {}  # client-trainer batched: the round's updates
@@ -129,9 +129,12 @@ class IflStrategy(FedAvg):
             return []
         messages = []
         for i, task in plan:
+            node = self.nodes[i]
+            if node is None:  # absent since the resume: its rejection comes with the round's replies
+                continue
             rec = ConfigRecord({TASK_KEY: json.dumps(asdict(task)), "server-round": r})
             messages.append(Message(RecordDict({self.arrayrecord_key: arrays, self.configrecord_key: rec}),
-                                    message_type=MessageType.TRAIN, dst_node_id=self.nodes[i]))
+                                    message_type=MessageType.TRAIN, dst_node_id=node))
         return messages
 
     def _train_here(self, plan: list[tuple[int, LocalTask]], arrays: dict[str, np.ndarray]) -> list[ClientUpdate]:
@@ -164,7 +167,9 @@ class IflStrategy(FedAvg):
         why = (f"no reply within round-timeout {limit:g} s" if waited_s >= 0.99 * limit else
                f"no reply: Flower ended the round after {waited_s:.0f} s without it (round-timeout {limit:g} s; "
                "the node was unreachable)")
-        return rejected + [Rejection(self.coord.names[i], "timeout", why) for i in sent if self.nodes[i] not in got]
+        absent = "absent: no node answered for it when the run resumed"
+        return rejected + [Rejection(self.coord.names[i], "timeout", absent if self.nodes[i] is None else why)
+                           for i in sent if self.nodes[i] is None or self.nodes[i] not in got]
 
     def _secure_round(self, r: int, plan: list[tuple[int, LocalTask]], arrays: ArrayRecord, grid: Grid
                       ) -> tuple[Any, ...]:
@@ -174,10 +179,10 @@ class IflStrategy(FedAvg):
         from ifl_hybrid.federated.secure_aggregation import SecureAggregationError, secure_sum
 
         coord, timeout = self.coord, self.coord.fed.round_timeout
-        node = {i: self.nodes[i] for i, _ in plan}
+        node = {i: n for i, _ in plan if (n := self.nodes[i]) is not None}
         tasks = dict(plan)
         msgs = [Message(RecordDict({"config": ConfigRecord({TASK_KEY: json.dumps(asdict(t))})}), dst_node_id=node[i],
-                        message_type=f"{MessageType.QUERY}.describe") for i, t in plan]
+                        message_type=f"{MessageType.QUERY}.describe") for i, t in plan if i in node]
         replies = list(grid.send_and_receive(msgs, timeout=timeout))
         rejected = self._rejections([i for i, _ in plan], replies, time.perf_counter() - self._sent[r][0])
         described = []
@@ -229,7 +234,7 @@ class IflStrategy(FedAvg):
             return []
         rec = ConfigRecord({TASK_KEY: json.dumps(asdict(self.coord.query_task()))})
         return [Message(RecordDict({self.arrayrecord_key: arrays, self.configrecord_key: rec}),
-                        message_type=MessageType.EVALUATE, dst_node_id=n) for n in self.nodes]
+                        message_type=MessageType.EVALUATE, dst_node_id=n) for n in self.nodes if n is not None]
 
     def aggregate_evaluate(self, server_round: int, replies: Iterable[Message]) -> MetricRecord | None:
         """The clients' validation MAE, weighted by their validation windows, into the round's row."""
@@ -289,23 +294,32 @@ class IflStrategy(FedAvg):
 
 
 def query_all(grid: Grid, coord: Coordinator, nodes: list[int], message_type: str, what: str, who: str,
-              names: dict[int, str] | None = None, task: LocalTask | None = None) -> list[Message]:
+              names: dict[int, str] | None = None, task: LocalTask | None = None, strict: bool = True
+              ) -> list[Message]:
     """Send the run's query task (or ``task``) to every node and return the replies (waiting at least
     ``START_UP_TIMEOUT_S``); FederatedRunError naming ``what`` failed unless every node answered without
-    error (``names``: node id -> client, for the message)."""
+    error (``names``: node id -> client, for the message). ``strict`` False: the good replies, whoever did
+    not answer left out (an error only when none did)."""
     record = ConfigRecord({TASK_KEY: json.dumps(asdict(task if task is not None else coord.query_task()))})
     msgs = [Message(RecordDict({"config": record}), message_type=message_type, dst_node_id=n) for n in nodes]
     replies = list(grid.send_and_receive(msgs, timeout=max(coord.fed.round_timeout, START_UP_TIMEOUT_S)))
     bad = _errors(replies, names)
+    if not strict:
+        good = [m for m in replies if not m.has_error()]
+        if good:
+            return good
     if bad or len(replies) != len(nodes):
         why = "; ".join(bad) or f"{len(nodes) - len(replies)} {who} did not reply"
         raise FederatedRunError(f"{what} failed: {why}")
     return replies
 
 
-def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
-    """Wait for the expected nodes, ask each which client it is; node ids in client order."""
+def identify_clients(grid: Grid, coord: Coordinator) -> list[int | None]:
+    """Wait for the expected nodes, ask each which client it is; node ids in client order. A resumed
+    deployment (``Coordinator.known_clients``) goes on after ``round-timeout`` with the nodes that answer:
+    a robot gone for good is None, absent from the rounds that sample it."""
     want = coord.expected_clients()
+    known = coord.known_clients()
     deadline = time.time() + coord.fed.round_timeout
     seen, since = -1, time.time()
     while len(nodes := list(grid.get_node_ids())) < want:
@@ -317,10 +331,13 @@ def identify_clients(grid: Grid, coord: Coordinator) -> list[int]:
                 f"pool {coord.fed.pool!r} has {want} clients but the simulation runs {len(nodes)} SuperNodes: "
                 f"give flwr run --federation-config \"num-supernodes={want}\" (one SuperNode per client)")
         if time.time() > deadline:
+            if known is not None and nodes:
+                break
             raise FederatedRunError(f"only {len(nodes)} of {want} nodes connected within "
                                     f"{coord.fed.round_timeout:g} s")
         time.sleep(0.05)
-    replies = query_all(grid, coord, nodes, MessageType.QUERY, "client identification", "nodes")
+    replies = query_all(grid, coord, nodes, MessageType.QUERY, "client identification", "nodes",
+                        strict=known is None)
     ids = [(int(m.content.config_records["client"]["index"]),  # type: ignore[arg-type]
             str(m.content.config_records["client"]["name"]), m.metadata.src_node_id) for m in replies]
     return coord.order_clients(ids)
@@ -469,10 +486,14 @@ def serve(grid: Grid, cfg: Any, resume: bool = False, started: float | None = No
         if hasattr(grid, "pull_interval"):  # the simulation's in-memory grid polls every 0.1 s by default
             grid.pull_interval = float(cfg.fed.poll_interval)
         nodes = identify_clients(grid, coord)
+        present = [n for n in nodes if n is not None]
+        if (coord.needs_identification() or coord.needs_stage()) and len(present) < len(nodes):
+            raise FederatedRunError("round 0 (the identified prior, the linear stage) needs every client's data, "
+                                    "and some did not answer the resumed run")
         if coord.needs_identification():
-            identify_prior(grid, coord, nodes)
+            identify_prior(grid, coord, present)
         if coord.needs_stage():
-            fit_linear_stage(grid, coord, nodes)
+            fit_linear_stage(grid, coord, present)
         todo = cfg.fed.rounds - coord.state.round
         if todo > 0:
             strategy = IflStrategy(coord, nodes, offset=coord.state.round)
