@@ -21,6 +21,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
@@ -215,7 +216,7 @@ class Deployment:
                          for p in sorted(self.logs.glob("*.log")))
 
 
-def robot_folders(root: Path, robots: dict[str, tuple[str, ...]]) -> dict[str, Path]:
+def robot_folders(root: Path, robots: Mapping[str, tuple[str, ...]]) -> dict[str, Path]:
     """A small simulated dataset in ROOT/data (two workspaces, four short motions) and, per robot, a folder
     ROOT/robots/ROBOT holding its files."""
     from ifl_hybrid.sim import SimConfig, generate_dataset

@@ -63,6 +63,7 @@ def test_the_federation_flags_come_from_the_federation_table():
     from ifl_hybrid.config.federation import FederationConfig
 
     parsers = build_parser()._subparsers._group_actions[0].choices  # type: ignore[union-attr]
+    assert isinstance(parsers, dict)
     sub = parsers["federate"]
     known = {o for a in sub._actions for o in a.option_strings}
     declared = set()
