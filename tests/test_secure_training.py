@@ -42,11 +42,12 @@ def test_weight_checks_refuse_what_could_isolate_a_client():
 def test_what_secure_aggregation_rules_out_is_refused_by_name():
     ok = FederationConfig(secure_aggregation=True, clients_per_round=3, faults="1:2:crash")
     assert ok.secure_min_weight == 0.1
-    cases: list[tuple[dict[str, Any], str]] = [({"robust": "median"}, "coordinate-wise median"),
-                         ({"clients_per_round": 2}, "clients-per-round >= 3"),
-                         ({"save_replies": True}, "save-replies"),
-                         ({"faults": "0:1:scale=-5"}, "only dropouts .* scale would forge"),
-                         ({"secure_min_weight": 1.5}, r"secure-min-weight must be in \[0, 1\]")]
+    cases: list[tuple[dict[str, Any], str]] = [
+        ({"robust": "median"}, "coordinate-wise median"),
+        ({"clients_per_round": 2}, "clients-per-round >= 3"),
+        ({"save_replies": True}, "save-replies"),
+        ({"faults": "0:1:scale=-5"}, "only dropouts .* scale would forge"),
+        ({"secure_min_weight": 1.5}, r"secure-min-weight must be in \[0, 1\]")]
     for kwargs, says in cases:
         with pytest.raises(ConfigError, match=says):
             FederationConfig(secure_aggregation=True, **kwargs)
