@@ -167,3 +167,16 @@ def test_a_client_refuses_statistics_requests_that_could_single_it_out():
         ask([1, 2, 3], 0)
     with pytest.raises(ConfigError, match=r"in group \[1, 2, 4\], after group \[1, 2, 3\]"):
         ask([1, 2, 4], 2)
+
+
+def test_a_flower_whose_mod_draws_masks_otherwise_is_refused(monkeypatch):
+    # the cryptographic masks replace the mod's pseudo_rand_gen; a Flower without it would silently keep its
+    # 32-bit-seeded masks, so the replacement refuses it (pyproject pins flwr 1.42)
+    import importlib
+
+    from ifl_hybrid.errors import MissingDependencyError
+    from ifl_hybrid.federated.secure_aggregation import FLOWER_MOD_MODULE, use_crypto_masks
+
+    monkeypatch.delattr(importlib.import_module(FLOWER_MOD_MODULE), "pseudo_rand_gen")
+    with pytest.raises(MissingDependencyError, match="has no pseudo_rand_gen to replace"):
+        use_crypto_masks()

@@ -57,7 +57,7 @@ from flwr.compat.common import recorddict_compat as compat
 from flwr.supercore.primitives.asymmetric import bytes_to_private_key, bytes_to_public_key
 
 from ifl_hybrid.config.federation import SECURE_MIN_CLIENTS
-from ifl_hybrid.errors import ConfigError, IflHybridError
+from ifl_hybrid.errors import ConfigError, IflHybridError, MissingDependencyError
 from ifl_hybrid.federated.secure_codec import CLIPPING_RANGE, MODULUS, TARGET_RANGE, LimbCodec
 
 MIN_CLIENTS = SECURE_MIN_CLIENTS
@@ -88,8 +88,15 @@ def crypto_masks(seed: bytes, num_range: int, dimensions_list: list[tuple[int, .
 
 
 def use_crypto_masks() -> None:
-    """Make Flower's SecAgg+ client mod draw its masks from ``crypto_masks`` (idempotent)."""
+    """Make Flower's SecAgg+ client mod draw its masks from ``crypto_masks`` (idempotent). MissingDependencyError
+    when the mod no longer draws them through ``pseudo_rand_gen`` (another Flower than the pinned 1.42: the
+    replacement would be silently unused and the masks would stay 32-bit-seeded)."""
     module = importlib.import_module(FLOWER_MOD_MODULE)
+    if not callable(getattr(module, "pseudo_rand_gen", None)):
+        import flwr
+
+        raise MissingDependencyError(f"Flower {flwr.__version__}: {FLOWER_MOD_MODULE} has no pseudo_rand_gen to "
+                                     "replace with the cryptographic masks; install the pinned flwr 1.42")
     module.pseudo_rand_gen = crypto_masks  # type: ignore[attr-defined]
 
 
