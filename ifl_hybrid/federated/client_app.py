@@ -101,9 +101,6 @@ def guard_statistics_request(task: LocalTask, context: Context) -> None:
     guard[f"answered:{task.run}"] = json.dumps([*answered, digest])
 
 
-SECAGG_STATE = RECORD_KEY_STATE
-"""The ConfigRecord of ``context.state`` where Flower's SecAgg+ mod keeps its protocol state."""
-
 app = ClientApp(mods=[secure_stages])
 ADAM_PREFIX = "adam:"
 """Key prefix of a persistent client's Adam state in ``context.state`` (then the run's folder)."""
@@ -166,7 +163,7 @@ def _through_secure_aggregation(msg: Message, context: Context) -> int:
     """The clients in the secure sum this message's reply joins (SecAgg+'s sample number, from the mod's
     state); ConfigError unless the message came through the mod's collect stage (a server that asked for
     a secure reply in a plain message would read it unmasked)."""
-    state = context.state.config_records.get(SECAGG_STATE)
+    state = context.state.config_records.get(RECORD_KEY_STATE)  # the SecAgg+ mod's protocol state
     if RECORD_KEY_CONFIGS not in msg.content.config_records or state is None or "sample_num" not in state:
         raise ConfigError("refused: the server asked for a secure reply outside SecAgg+'s collect stage "
                           "(it would travel unmasked)")

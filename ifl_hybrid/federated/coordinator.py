@@ -65,9 +65,8 @@ from ifl_hybrid.federated.strategies import (
 from ifl_hybrid.federated.validation import (
     Rejection,
     arm_reachable_box,
-    check_cube,
+    check_description,
     check_update,
-    check_windows,
     count_kinds,
 )
 from ifl_hybrid.models.hybrid import HybridModel, build_model
@@ -317,16 +316,19 @@ class Coordinator:
     def check(self, updates: list[ClientUpdate]) -> tuple[list[ClientUpdate], list[Rejection]]:
         """The updates that pass ``validation.check_update`` against this round's global arrays, and
         the rejections of the others (cube checks for the cube strategies only: others ignore cubes)."""
-        c = self.fed
-        cubes = c.strategy in CUBE_STRATEGIES
-        box = arm_reachable_box(self.robot) if cubes and c.cube_checks else None
         good, bad = [], []
         for u in updates:
             found = check_update(u.name, u.arrays, u.windows, u.cube, self.state.arrays,
-                                 max_update_norm=c.max_update_norm, box=box,
-                                 min_volume=c.cube_min_volume if c.cube_checks else 0.0, cubes=cubes)
+                                 max_update_norm=self.fed.max_update_norm, **self._cube_checks())
             (bad.append(found) if found else good.append(u))
         return good, bad
+
+    def _cube_checks(self) -> dict[str, Any]:
+        """The run's cube checks as ``validation.check_description``'s arguments (box, min_volume, cubes)."""
+        c = self.fed
+        cubes = c.strategy in CUBE_STRATEGIES
+        return {"box": arm_reachable_box(self.robot) if cubes and c.cube_checks else None,
+                "min_volume": c.cube_min_volume if c.cube_checks else 0.0, "cubes": cubes}
 
     def aggregate(self, server_round: int, updates: list[ClientUpdate], round_s: float,
                   rejected: list[Rejection] | None = None) -> Aggregate | None:
@@ -370,13 +372,11 @@ class Coordinator:
         arrays) checked as a plain reply's windows and cube would be, and the weights of those that pass
         (the strategy's, capped), by name. ``secure_sum`` needs at least 3 of them."""
         c = self.fed
-        cubes = c.strategy in CUBE_STRATEGIES
-        box = arm_reachable_box(self.robot) if cubes and c.cube_checks else None
+        checks = self._cube_checks()
         good, bad = [], []
         for u in sorted(described, key=lambda u: (u.index, u.name)):
-            found = check_windows(u.windows) or (check_cube(u.cube, box, c.cube_min_volume if c.cube_checks
-                                                            else 0.0) if cubes else None)
-            (bad.append(Rejection(u.name, *found)) if found else good.append(u))
+            found = check_description(u.name, u.windows, u.cube, **checks)
+            (bad.append(found) if found else good.append(u))
         if not good:
             return good, bad, {}
         w = round_weights(c.strategy, good, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight())

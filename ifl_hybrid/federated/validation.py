@@ -115,14 +115,24 @@ def check_windows(windows: Any) -> tuple[str, str] | None:
     return None
 
 
-def check_update(client: str, arrays: Mapping[str, Any], windows: Any, cube: Any,
-                 reference: Mapping[str, np.ndarray], *, max_update_norm: float = 0.0,
-                 box: np.ndarray | None = None, min_volume: float = 0.0, cubes: bool = True) -> Rejection | None:
-    """Every check on one reply (``cubes``: also the cube's, for the cube strategies); None if it passes."""
-    found = check_arrays(arrays, reference, max_update_norm) or check_windows(windows)
+def check_description(client: str, windows: Any, cube: Any, *, box: np.ndarray | None = None,
+                      min_volume: float = 0.0, cubes: bool = True) -> Rejection | None:
+    """The checks on what a reply says of its round besides its arrays: the windows, and (``cubes``: the cube
+    strategies) the cube; None if they pass. A secure round checks its clients' descriptions with it."""
+    found = check_windows(windows)
     if found is None and cubes:
         found = check_cube(cube, box, min_volume)
     return Rejection(client, *found) if found else None
+
+
+def check_update(client: str, arrays: Mapping[str, Any], windows: Any, cube: Any,
+                 reference: Mapping[str, np.ndarray], *, max_update_norm: float = 0.0,
+                 box: np.ndarray | None = None, min_volume: float = 0.0, cubes: bool = True) -> Rejection | None:
+    """Every check on one reply: its arrays (``check_arrays``), then ``check_description``; None if it passes."""
+    found = check_arrays(arrays, reference, max_update_norm)
+    if found:
+        return Rejection(client, *found)
+    return check_description(client, windows, cube, box=box, min_volume=min_volume, cubes=cubes)
 
 
 def count_kinds(rejections: Sequence[Rejection]) -> dict[str, int]:
