@@ -6,7 +6,8 @@
 Each repeat trains K fresh BRNNs (the paper's: 64 units, 14 inputs, 7 outputs; batch 1024, Adam 1e-3)
 on K clients' own windows (synthetic smooth motions, ``--windows`` each), once one after the other
 with ``training.train_local`` (what the Flower clients of a round do, one at a time on 2 cores) and
-once as one batched model with ``training_batched.train_batched`` (``client-trainer = batched``),
+once in shared steps with ``training_batched.train_batched`` (``client-trainer = batched``: torch.func's
+vmap of the one model over the clients' stacked parameters, each client's own Adam),
 alternating, after one warm-up of each. It prints every repeat, the medians of the windows per
 second (K x windows x epochs / wall time), their ratio and the median of the per-repeat ratios, and
 the machine's load average (other processes share this CPU). ``--device all`` (the default) measures

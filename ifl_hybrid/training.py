@@ -41,11 +41,13 @@ LOSSES = ("mse", "huber", "l1")
 """Training losses on the scaled targets (Huber: delta 1, one residual RMS for the hybrid's stage scale)."""
 
 
-def loss_function(name: str) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
-    """The loss ``name`` (``LOSSES``) as a function (prediction, target) -> mean loss."""
+def loss_function(name: str, reduction: str = "mean") -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
+    """The loss ``name`` (``LOSSES``) as a function (prediction, target) -> the mean loss, or with
+    ``reduction="none"`` the loss of every element (the batched trainer weighs them per client)."""
     if name == "huber":
-        return lambda a, b: F.huber_loss(a, b, delta=1.0)
-    return F.l1_loss if name == "l1" else F.mse_loss
+        return lambda a, b: F.huber_loss(a, b, delta=1.0, reduction=reduction)
+    fn = F.l1_loss if name == "l1" else F.mse_loss
+    return lambda a, b: fn(a, b, reduction=reduction)
 
 
 @dataclass(frozen=True)
@@ -193,12 +195,25 @@ def prox_reference(params: Sequence[torch.Tensor], global_weights: Sequence[torc
     return [g.detach().to(device=device, dtype=p.dtype).clone() for g, p in zip(src, params, strict=True)]
 
 
-def _encode(model: BRNNModel, data: WindowSet | EncodedWindows, device: torch.device, what: str) -> EncodedWindows:
+def encode_checked(model: BRNNModel, data: WindowSet | EncodedWindows, device: torch.device,
+                   what: str) -> EncodedWindows:
+    """``data`` encoded by ``model`` on ``device`` (encoded windows: moved), every value finite
+    (DataFormatError naming ``what`` and the array otherwise)."""
     enc = data.to_device(device) if isinstance(data, EncodedWindows) else model.encode(data, device)
     for name in ("rows", "target", "tau"):
         if not bool(torch.isfinite(getattr(enc, name)).all()):
             raise DataFormatError(f"{what} data contain a non-finite value ({name})")
     return enc
+
+
+def make_adam(params: Sequence[torch.Tensor], cfg: TrainConfig,
+              optimizer_state: dict[str, np.ndarray] | None = None) -> torch.optim.Adam:
+    """The local optimizer: Adam at ``cfg.lr`` over ``params``, from ``optimizer_state`` (``adam_arrays``)
+    when given, else fresh."""
+    opt = torch.optim.Adam(list(params), lr=cfg.lr)
+    if optimizer_state:
+        load_adam_arrays(opt, optimizer_state)
+    return opt
 
 
 def _weights_copy(model: BRNNModel) -> dict[str, torch.Tensor]:
@@ -233,16 +248,14 @@ def train_local(
     if cfg.threads:
         torch.set_num_threads(int(cfg.threads))
     model.to(device)
-    enc = _encode(model, train, device, "training")
-    venc = _encode(model, val, device, "validation") if val is not None and len(val) else None
+    enc = encode_checked(model, train, device, "training")
+    venc = encode_checked(model, val, device, "validation") if val is not None and len(val) else None
     n = len(enc)
     if n == 0 and cfg.epochs > 0:
         raise DataFormatError("no training windows (every trajectory shorter than a window, or all in validation)")
     params = [p for p in model.parameters() if p.requires_grad]
     ref = prox_reference(params, global_weights, device) if cfg.prox_mu > 0 else []
-    opt = torch.optim.Adam(params, lr=cfg.lr)
-    if optimizer_state:
-        load_adam_arrays(opt, optimizer_state)
+    opt = make_adam(params, cfg, optimizer_state)
     gen = torch.Generator().manual_seed(int(cfg.seed))
     result = TrainResult(0, 0, 0.0, 0.0, gru_kernel=gru_kernel(model.net.hidden, device))
     bar = None
@@ -308,7 +321,7 @@ def evaluate(model: BRNNModel, data: WindowSet | EncodedWindows, joint_names: Se
     """Error report of the model's torque at the window centres against the measured torque:
     ``{"mae": {joint: N m}, "rmse": ..., "r2": ..., "mean_mae": N m, "r2_pooled": eq. 6, "samples": N}``."""
     device = next(model.parameters()).device
-    enc = _encode(model, data, device, "evaluation")
+    enc = encode_checked(model, data, device, "evaluation")
     if len(enc) == 0:
         raise DataFormatError("no windows to evaluate")
     pred = model.predict(enc, batch_size=batch_size)

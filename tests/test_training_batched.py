@@ -33,7 +33,8 @@ def _flat(model) -> np.ndarray:
 @pytest.mark.parametrize(("kind", "kernel"), [("brnn", "native"), ("hybrid", "native"), ("brnn", "torch")])
 def test_batched_equals_sequential_for_clients_of_different_sizes(left_arm, kind, kernel, monkeypatch):
     """K = 3 clients of 151, 86 and 40 windows, batch 32 (5, 3 and 2 steps an epoch, last batches
-    partial), 2 epochs, each its own seed; the third with a carried-on Adam state and FedProx mu.
+    partial), 2 epochs, each its own seed; the second on the Huber loss, the third with a carried-on
+    Adam state and FedProx mu.
     ``torch``: the GRU recurrence as torch operations (what runs on CUDA), native kernels off."""
     if kernel == "torch":
         monkeypatch.setattr(brnn, "_native_ops", lambda x, hidden: None)
@@ -43,7 +44,7 @@ def test_batched_equals_sequential_for_clients_of_different_sizes(left_arm, kind
     assert [len(d) for d in data] == [151, 86, 40]
     warm = build_model(ModelConfig(kind), s, seed=5)
     state = train_local(warm, data[2], TrainConfig(epochs=1, batch_size=16, seed=9, device="cpu")).optimizer_state
-    cfgs = [TrainConfig(epochs=2, lr=3e-3, batch_size=32, seed=10 + k, device="cpu",
+    cfgs = [TrainConfig(epochs=2, lr=3e-3, batch_size=32, seed=10 + k, device="cpu", loss="huber" if k == 1 else "mse",
                         prox_mu=0.5 if k == 2 else 0.0) for k in range(3)]
     states = [None, None, state]
     seq, bat = ([build_model(ModelConfig(kind), s, seed=k) for k in range(3)] for _ in range(2))

@@ -70,22 +70,28 @@ class BiGRUFunction(torch.autograd.Function):
     """Both GRU directions over their half windows; returns the last hidden states.
 
     Inputs:
-        xa: direction-stacked inputs with a trailing ones column, shape (2, S, B, F + 1).
-        w_ia: input weights with the input bias as last row, gate order (n, r, z), shape (2, F + 1, 3H).
-        w_hh: hidden weights, gate order (r, z, n), shape (2, 3H, H).
-        b_hh: hidden bias, shape (2, 3H).
-        save: whether to keep what the backward pass needs.
-    Output: last hidden state of each direction, shape (2, B, H).
+        xa: direction-stacked inputs with a trailing ones column, shape (D, S, B, F + 1), D = 2
+            directions (2K under ``torch.func.vmap`` over K models: the rule below folds the K models
+            into the direction axis, which the kernels batch over already).
+        w_ia: input weights with the input bias as last row, gate order (n, r, z), shape (D, F + 1, 3H).
+        w_hh: hidden weights, gate order (r, z, n), shape (D, 3H, H).
+        b_hh: hidden bias, shape (D, 3H).
+    Outputs: the last hidden state of each direction, shape (D, B, H), then the work buffers the
+    backward pass reads (not differentiable; ``bigru`` returns the first output only). What the
+    backward pass needs is kept only when ``save`` and an input needs a gradient; otherwise the
+    buffers go back to the pool at once.
     """
 
     @staticmethod
-    def forward(ctx, xa, w_ia, w_hh, b_hh, save):
-        """Last hidden states (2, B, H) of both directions (see the class docstring)."""
+    def forward(xa, w_ia, w_hh, b_hh, save):
+        """Last hidden states (D, B, H) of both directions and the work buffers (see the class docstring)."""
         ops = _native_ops(xa, w_hh.shape[2])
-        ctx.native_ops = ops  # the backward pass runs the same version as the forward one
         if ops is not None:
-            return BiGRUFunction._forward_native(ctx, ops, xa, w_ia.contiguous(), w_hh.contiguous(),
-                                                 b_hh.contiguous(), save)
+            D, S, B, _F1 = xa.shape
+            H = w_hh.shape[2]
+            hs, sv = _POOL.take((D, S + 1, B, H), xa), _POOL.take((D, S, B, 4 * H), xa)
+            ops.bigru_forward(xa, w_ia.contiguous(), w_hh.contiguous(), b_hh.contiguous(), hs, sv)
+            return hs[:, S].clone(), hs, sv
         D, S, B, F1 = xa.shape
         H = w_hh.shape[2]
         x2 = xa.reshape(D, S * B, F1)
@@ -116,43 +122,40 @@ class BiGRUFunction(torch.autograd.Function):
             torch.mul(f[..., :H], gh[..., 2 * H :], out=t2[..., :H])
             torch.mul(t2, q, out=f[..., H : 3 * H])  # R = P gh_n r(1-r), Bz = d z(1-z)
             torch.addcmul(n, z, t2[..., H:], out=hs[:, t + 1])  # h' = n + z (h - n)
-        out = hs[:, S].clone()
         _POOL.give(gh, q, s, n, t1, t2)
-        ctx.pooled = save
-        if save:
-            ctx.save_for_backward(x2, w_hh, hs, fac, rzs)
-        else:
-            _POOL.give(hs, fac, rzs)
-        return out
+        return hs[:, S].clone(), hs, fac, rzs
 
     @staticmethod
-    def _forward_native(ctx, ops, xa, w_ia, w_hh, b_hh, save):
-        D, S, B, _F1 = xa.shape
-        H = w_hh.shape[2]
-        hs, sv = _POOL.take((D, S + 1, B, H), xa), _POOL.take((D, S, B, 4 * H), xa)
-        ops.bigru_forward(xa, w_ia, w_hh, b_hh, hs, sv)
-        out = hs[:, S].clone()
-        ctx.pooled = save
-        if save:
-            ctx.save_for_backward(xa, w_hh, hs, sv)
+    def setup_context(ctx, inputs, output):
+        """Keep what the backward pass needs (the inputs and work buffers), or pool the buffers."""
+        xa, _w_ia, w_hh, _b_hh, save = inputs
+        buffers = output[1:]
+        ctx.mark_non_differentiable(*buffers)
+        ctx.set_materialize_grads(False)  # no zero-filled gradients of the buffers for the backward pass
+        ctx.native_ops = _native_ops(xa, w_hh.shape[2])  # the backward pass runs the same version
+        ctx.pooled = bool(save) and any(ctx.needs_input_grad)
+        if ctx.pooled:
+            ctx.save_for_backward(xa, w_hh, *buffers)
         else:
-            _POOL.give(hs, sv)
-        return out
+            _POOL.give(*buffers)
 
     @staticmethod
-    def backward(ctx, dh):
+    def backward(ctx, dh, *_buffers):
         """Gradients of the inputs from the gradient ``dh`` of the last hidden states."""
         if not ctx.pooled:
             raise RuntimeError("BiGRUFunction: backward ran twice through one graph (retain_graph is not supported)")
         ctx.pooled = False
+        if dh is None:  # the hidden states were not used (gradients are not materialised)
+            dh = torch.zeros_like(ctx.saved_tensors[2][:, -1])
         if ctx.native_ops is not None:
             xa, w_hh, hs, sv = ctx.saved_tensors
-            dw_ia, dw_hh, db_hh = ctx.native_ops.bigru_backward(dh.contiguous(), xa, w_hh, hs, sv)
+            dw_ia, dw_hh, db_hh = ctx.native_ops.bigru_backward(dh.contiguous(), xa, w_hh.contiguous(), hs, sv)
             _POOL.give(hs, sv)
             return None, dw_ia, dw_hh, db_hh, None
-        x2, w_hh, hs, fac, rzs = ctx.saved_tensors
+        xa, w_hh, hs, fac, rzs = ctx.saved_tensors
         D, S1, B, H = hs.shape
         S = S1 - 1
+        x2 = xa.reshape(D, S * B, xa.shape[-1])
         # per step [dL/da_n(input) | dL/da_r | dL/da_z | dL/da_n(hidden)] = dh * [P | R | Bz | Q]
         buf = _POOL.take((D, S, B, 4 * H), x2)
         dh = dh.contiguous()
@@ -167,6 +170,24 @@ class BiGRUFunction(torch.autograd.Function):
         db_hh = torch.cat([dw_ia[:, -1, H:], g[..., 3 * H :].sum(1)], 1)
         _POOL.give(hs, fac, rzs, buf)
         return None, dw_ia, dw_hh, db_hh, None
+
+    @staticmethod
+    def vmap(info, in_dims, xa, w_ia, w_hh, b_hh, save):
+        """``torch.func.vmap`` over K models: their directions folded into one axis of 2K, one call."""
+        k = info.batch_size
+
+        def fold(t: torch.Tensor, dim: int | None) -> torch.Tensor:
+            t = t.expand(k, *t.shape) if dim is None else t.movedim(dim, 0)
+            return t.reshape(k * t.shape[1], *t.shape[2:])
+
+        out = BiGRUFunction.apply(*(fold(t, d) for t, d in zip((xa, w_ia, w_hh, b_hh), in_dims[:4], strict=True)),
+                                  save)
+        return tuple(t.view(k, t.shape[0] // k, *t.shape[1:]) for t in out), (0,) * len(out)
+
+
+def bigru(xa: torch.Tensor, w_ia: torch.Tensor, w_hh: torch.Tensor, b_hh: torch.Tensor) -> torch.Tensor:
+    """``BiGRUFunction``'s last hidden states (D, B, H) (its inputs: see the class docstring)."""
+    return BiGRUFunction.apply(xa, w_ia, w_hh, b_hh, torch.is_grad_enabled())[0]
 
 
 NATIVE_HIDDEN = (16, 32, 64, 128)
@@ -243,9 +264,8 @@ class BRNN(nn.Module):
         if xd.shape[-1] == self.n_features:
             xd = torch.cat([xd, xd.new_ones((*xd.shape[:-1], 1))], -1)
         w_ia = torch.cat([self.weight_ih, self.bias_ih.unsqueeze(-1)], -1)[:, self._perm].transpose(1, 2)
-        save = torch.is_grad_enabled() and any(p.requires_grad for p in (self.weight_ih, self.weight_hh))
         # w_ia stays a transposed view (MKL was never slower with it, once 2x faster, than with a copy)
-        h = BiGRUFunction.apply(xd.contiguous(), w_ia, self.weight_hh, self.bias_hh, save)
+        h = bigru(xd.contiguous(), w_ia, self.weight_hh, self.bias_hh)
         return self.head(torch.cat([h[0], h[1]], 1))
 
     def gru_state_dicts(self) -> list[dict[str, torch.Tensor]]:
