@@ -75,6 +75,30 @@ AVX-512 and AVX2 builds (``-march=x86-64-v3``, ``ATEN_CPU_CAPABILITY=avx2``): at
 hybrid's third client, FedProx and a carried-on state); the weights differ by at most 2.2e-6 absolute."""
 
 
+@pytest.mark.parametrize("kernel", ["native", "torch"])
+def test_the_gru_under_vmap_equals_one_call_per_model(kernel, monkeypatch):
+    """BiGRUFunction's vmap rule (K models folded into the direction axis): outputs and weight gradients
+    equal K separate calls, with the input batched and shared (in_dims 0 and None). Measured on an AMD EPYC
+    (AVX2), both kernels: bit-equal (each direction's recurrence is independent of the others); the
+    tolerances leave room for another CPU's summation order of the weight gradients."""
+    if kernel == "torch":
+        monkeypatch.setattr(brnn, "_native_ops", lambda x, hidden: None)
+    g = torch.Generator().manual_seed(0)
+    K, S, B, F1, H = 3, 5, 7, 4, 16
+    shapes = ((F1, 3 * H), (3 * H, H), (3 * H,))
+    w = [(0.3 * torch.randn((K, 2, *shape), generator=g)).requires_grad_() for shape in shapes]
+    for shared in (False, True):
+        xa = torch.randn((2, S, B, F1) if shared else (K, 2, S, B, F1), generator=g)
+        out = torch.func.vmap(brnn.bigru, in_dims=(None if shared else 0, 0, 0, 0))(xa, *w)
+        grads = torch.autograd.grad(out.pow(2).sum(), w)
+        for k in range(K):
+            wk = [t[k].detach().requires_grad_() for t in w]
+            ref = brnn.bigru(xa if shared else xa[k], *wk)
+            torch.testing.assert_close(out[k], ref, rtol=1e-5, atol=1e-6)
+            for got, want in zip(grads, torch.autograd.grad(ref.pow(2).sum(), wk), strict=True):
+                torch.testing.assert_close(got[k], want, rtol=1e-4, atol=1e-5)
+
+
 def test_batched_refuses_mixed_models_and_an_absent_cuda(left_arm):
     s = paper_scaling(left_arm)
     ws = _client_windows(60, 0)
