@@ -60,8 +60,6 @@ from ifl_hybrid.config.federation import SECURE_MIN_CLIENTS
 from ifl_hybrid.errors import ConfigError, IflHybridError, MissingDependencyError
 from ifl_hybrid.federated.secure_codec import CLIPPING_RANGE, MODULUS, TARGET_RANGE, LimbCodec
 
-MIN_CLIENTS = SECURE_MIN_CLIENTS
-"""Secure aggregation needs at least this many clients: with two, each learns the other's array from the sum."""
 DEFAULT_CODEC = LimbCodec()
 """The limbs' codec of both sides unless told otherwise: 4 limbs at 2^-40."""
 LAYOUT_RECORD = "ifl.secure-layout"
@@ -114,10 +112,10 @@ def protocol_sizes(clients: int) -> tuple[int, int]:
     """(share number, threshold) for ``clients`` sampled clients: every client shares with all the others
     (SecAgg) up to 9, else with a ring of the nearest odd ~half (SecAgg+); the threshold is a majority of
     the shares (so no server can gather both kinds of share of one client from honest neighbours).
-    ConfigError below MIN_CLIENTS or above the codec's limit."""
-    if clients < MIN_CLIENTS:
-        raise ConfigError(f"secure aggregation needs at least {MIN_CLIENTS} clients a round, got {clients}: with "
-                          "fewer, a client learns the others' arrays from the sum")
+    ConfigError below SECURE_MIN_CLIENTS or above the codec's limit."""
+    if clients < SECURE_MIN_CLIENTS:
+        raise ConfigError(f"secure aggregation needs at least {SECURE_MIN_CLIENTS} clients a round, got {clients}: "
+                          "with fewer, a client learns the others' arrays from the sum")
     if clients > LimbCodec.max_clients():
         raise ConfigError(f"secure aggregation: at most {LimbCodec.max_clients()} clients a round "
                           f"(the limb sums would wrap modulo 2^32), got {clients}")

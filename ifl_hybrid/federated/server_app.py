@@ -347,11 +347,9 @@ def secure_groups(nodes: list[int]) -> list[list[int]]:
     """Round 0's groups under secure aggregation: the nodes (client order) dealt round-robin into
     ``len // 3`` groups of at least 3 (each group's statistics one secure sum, and one fold of the ridge by
     CV and the guard); ConfigError for fewer than 3 clients."""
-    from ifl_hybrid.federated.secure_aggregation import MIN_CLIENTS
-
-    count = len(nodes) // MIN_CLIENTS
+    count = len(nodes) // SECURE_MIN_CLIENTS
     if count < 1:
-        raise ConfigError(f"secure aggregation needs at least {MIN_CLIENTS} clients, the run has {len(nodes)}")
+        raise ConfigError(f"secure aggregation needs at least {SECURE_MIN_CLIENTS} clients, the run has {len(nodes)}")
     return [nodes[k::count] for k in range(count)]
 
 
