@@ -10,7 +10,9 @@ and backward pass of a step: ``torch.func.vmap`` runs the one model's forward
 leading client axis) over the K clients' batches, and one ``backward`` of the sum of the clients'
 losses gives each client the gradient of its own loss (the parameters are disjoint). The GRU runs
 as one ``BiGRUFunction`` call over 2K directions (its vmap rule folds the clients into the direction
-axis, which the native CPU kernels and the CUDA bmm recurrence batch over already).
+axis, which the native CPU kernels and the CUDA bmm recurrence batch over already). The forward
+reads no per-client buffer (the hybrid's linear stage enters through each client's encoded
+windows), so model 0's buffers serve every client.
 
 A step's batches are padded to the largest one with copies of a client's first window that carry
 zero loss weight; a client whose steps are done (fewer windows) drops out of the step, so neither
