@@ -178,7 +178,7 @@ class BiGRUFunction(torch.autograd.Function):
 
         def fold(t: torch.Tensor, dim: int | None) -> torch.Tensor:
             t = t.expand(k, *t.shape) if dim is None else t.movedim(dim, 0)
-            return t.reshape(k * t.shape[1], *t.shape[2:])
+            return t.reshape(k * t.shape[1], *t.shape[2:]).contiguous()  # the native kernels read dense rows
 
         out = BiGRUFunction.apply(*(fold(t, d) for t, d in zip((xa, w_ia, w_hh, b_hh), in_dims[:4], strict=True)),
                                   save)
