@@ -41,13 +41,11 @@ LOSSES = ("mse", "huber", "l1")
 """Training losses on the scaled targets (Huber: delta 1, one residual RMS for the hybrid's stage scale)."""
 
 
-def loss_function(name: str, reduction: str = "mean") -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
-    """The loss ``name`` (``LOSSES``) as a function (prediction, target) -> the mean loss, or with
-    ``reduction="none"`` the loss of every element (the batched trainer weighs them per client)."""
+def loss_function(name: str) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
+    """The loss ``name`` (``LOSSES``) as a function (prediction, target) -> mean loss."""
     if name == "huber":
-        return lambda a, b: F.huber_loss(a, b, delta=1.0, reduction=reduction)
-    fn = F.l1_loss if name == "l1" else F.mse_loss
-    return lambda a, b: fn(a, b, reduction=reduction)
+        return lambda a, b: F.huber_loss(a, b, delta=1.0)
+    return F.l1_loss if name == "l1" else F.mse_loss
 
 
 @dataclass(frozen=True)

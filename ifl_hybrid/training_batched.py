@@ -118,7 +118,7 @@ def train_batched(
     refs = [prox_reference(list(p.values()), r, device, f"client {k}: ") if c.prox_mu > 0 else []
             for k, (p, r, c) in enumerate(zip(params, refs_in, cfgs, strict=True))]
     opts = [make_adam(list(p.values()), c, st) for p, c, st in zip(params, cfgs, states, strict=True)]
-    losses = [loss_function(c.loss, reduction="none") for c in cfgs]
+    losses = [loss_function(c.loss) for c in cfgs]
     gens = [torch.Generator().manual_seed(int(c.seed)) for c in cfgs]
     base = models[0]
 
@@ -147,10 +147,9 @@ def train_batched(
             ts.append(encs[k].target[centre_rows])
         stacked = {name: torch.stack([params[k][name] for k in active]) for name in params[0]}
         out = batched_forward(stacked, torch.stack(xs))  # (A, B, n) scaled outputs
-        client_losses = []
-        for a, (k, b) in enumerate(zip(active, batches, strict=True)):
-            client_losses.append(losses[k](out[a, : b.shape[0]], ts[a][: b.shape[0]]).mean())
-        total = torch.stack(client_losses).sum()
+        client_losses = torch.stack([losses[k](out[a, : b.shape[0]], ts[a][: b.shape[0]])  # padding left out
+                                     for a, (k, b) in enumerate(zip(active, batches, strict=True))])
+        total = client_losses.sum()
         for k in active:
             if refs[k]:
                 total = total + proximal_term(list(params[k].values()), refs[k], cfgs[k].prox_mu)
@@ -158,7 +157,7 @@ def train_batched(
         total.backward()
         for k in active:
             opts[k].step()
-        for k, b, val in zip(active, batches, torch.stack(client_losses).detach().cpu().tolist(), strict=True):
+        for k, b, val in zip(active, batches, client_losses.detach().cpu().tolist(), strict=True):
             totals[k] += val * int(b.shape[0])
             if s % per_epoch[k] == per_epoch[k] - 1:
                 rk = results[k]
