@@ -14,8 +14,8 @@ axis, which the native CPU kernels and the CUDA bmm recurrence batch over alread
 reads no per-client buffer (the hybrid's linear stage enters through each client's encoded
 windows), so model 0's buffers serve every client.
 
-A step's batches are padded to the largest one with copies of a client's first window that carry
-zero loss weight; a client whose steps are done (fewer windows) drops out of the step, so neither
+A step's batches are padded to the largest one with copies of a client's first window left out of
+its loss; a client whose steps are done (fewer windows) drops out of the step, so neither
 its weights nor its Adam state change any more.
 
 The results equal the sequential ``train_local`` to float32 rounding (tests/test_training_batched.py:
