@@ -63,11 +63,11 @@ FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
 
 
 TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
-    "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 10, "threads": os.cpu_count() or 1}}
+    "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 20, "threads": os.cpu_count() or 1}}
 """``ifl-hybrid train``'s defaults beyond ``config.RUN_DEFAULTS``: validation on held-out whole files (blocks
-with fewer than 3 files), at most 100 epochs, stopped 10 epochs after the best validation MAE (the best
-epoch kept), every core. (A federated client trains a fixed number of local epochs a round; its
-validation blocks only report.)"""
+with fewer than 3 files), at most 100 epochs, stopped 20 epochs after the best validation MAE (the best
+epoch kept; 20, not 10: chosen on the real sets' leave-files-out CV folds, studies/residual_design), every
+core. (A federated client trains a fixed number of local epochs a round; its validation blocks only report.)"""
 
 
 class ConfigKeyDeprecated(FutureWarning):

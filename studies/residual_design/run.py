@@ -125,6 +125,7 @@ def main() -> int:
                    f"{TRAIN_DEFAULTS_VARIANT}, {', '.join(DEFAULTS_VARIANTS)}")
     p.add_argument("--random-heldout", action="store_true", help="Valencia: also train without Random, test on it")
     p.add_argument("--cv", action="store_true", help="also leave-files-out CV on the training files' folds")
+    p.add_argument("--no-test", action="store_true", help="leave out the test-file mode (with --cv / --random-heldout)")
     p.add_argument("--federated", type=int, default=0, metavar="ROUNDS",
                    help="also FedAvg and FedCubeNQ on the defaults, each training file a client, ROUNDS rounds")
     p.add_argument("--fed-local-epochs", type=int, default=2, help="local epochs of each federated round")
@@ -137,7 +138,8 @@ def main() -> int:
     done["provenance"] = run_metadata()
     for set_name in args.sets.split(","):
         files = training_files(set_name)
-        modes = [("test", files, [DATA_ROOT / SETS[set_name][0] / f for f in SETS[set_name][2]])]
+        test_files = [DATA_ROOT / SETS[set_name][0] / f for f in SETS[set_name][2]]
+        modes = [("test", files, test_files)]
         if args.random_heldout and set_name == "valencia":
             modes.append(("random-heldout", [f for f in files if not f.name.startswith("Random")],
                           [f for f in files if f.name.startswith("Random")]))
@@ -145,6 +147,8 @@ def main() -> int:
             folds = set_folds(set_name)
             modes += [(f"cv-fold{k}", [f for j, fold in enumerate(folds) if j != k for f in fold], fold)
                       for k, fold in enumerate(folds)]
+        if args.no_test:
+            modes = [m for m in modes if m[0] != "test"]
         for mode, train, test in modes:
             for name in args.variants.split(","):
                 key = f"{set_name}/{mode}/{name}"
@@ -156,7 +160,7 @@ def main() -> int:
                       f"(best epoch {res['best_epoch']} of {res['epochs']}, {res['seconds']:.0f} s)", flush=True)
                 write_json_atomic(path, done)
         if args.federated and f"{set_name}/federated" not in done:
-            done[f"{set_name}/federated"] = run_federated(set_name, files, modes[0][2], args.federated,
+            done[f"{set_name}/federated"] = run_federated(set_name, files, test_files, args.federated,
                                                           args.out / "runs", args.fed_local_epochs)
             write_json_atomic(path, done)
     return 0
