@@ -41,9 +41,13 @@ class CentralRun(NamedTuple):
 
 
 def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool = True,
-                   validate: bool = True, on_epoch: Callable[[dict[str, float]], None] | None = None) -> CentralRun:
+                   validate: bool = True, on_epoch: Callable[[dict[str, float]], None] | None = None,
+                   score_files: Sequence[str | Path] = ()) -> CentralRun:
     """Train ``cfg``'s model on ``paths`` (validation MAE per epoch when ``validate``; ``on_epoch`` is
-    called with each epoch's record, as ``train_local`` gives it)."""
+    called with each epoch's record, as ``train_local`` gives it).
+
+    ``score_files``: other files the model is scored on after every epoch, their mean MAE (N m) in the
+    epoch's record as ``score_mean_mae`` (a study's look at held-out files; it stops and chooses nothing)."""
     arm = cfg.robot.load()
     trajs = [load_trajectory(p, rate_hz=cfg.data.file_rate_hz) for p in paths]
     fit: dict[str, Any] | None = None
@@ -69,6 +73,14 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
             print(f"linear stage: residual RMS {np.mean(stage.rms_before):.4g} -> {np.mean(stage.residual_scale):.4g} "
                   f"N m on the training windows (joint mean{cv})")
     val = split.val if validate and len(split.val) else None
+    if score_files:
+        scored = make_windows(prepare_files(score_files, arm, cfg.data, model.reference_prior(arm)), cfg.data.window, 1)
+
+        def scoring(rec: dict[str, float], report: Callable[[dict[str, float]], None] | None = on_epoch) -> None:
+            rec["score_mean_mae"] = float(evaluate(model, scored)["mean_mae"])
+            if report:
+                report(rec)
+        on_epoch = scoring
     result = train_local(model, split.train, cfg.train, val=val, progress=progress, on_epoch=on_epoch)
     return CentralRun(arm, model, split, result)
 

@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pytest
+import torch
 
 from ifl_hybrid.cli import main
 from ifl_hybrid.data import load_trajectory, write_paper_file
@@ -119,3 +120,26 @@ def test_train_on_a_log_at_200_04_hz_resamples_and_says_so(known_motion, tmp_pat
                         lines[0]), lines[0]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["validation"]["blocks"].keys() == {"log", "exact"}
+
+
+def test_score_files_are_scored_each_epoch_and_change_nothing(small_data):
+    """``train_on_files(score_files=...)``: each epoch's record carries the scored files' MAE, the last one
+    equal to evaluating the final model on those files, and the training is the same as without them."""
+    from ifl_hybrid.centralised import train_on_files
+    from ifl_hybrid.config import RunConfig
+    from ifl_hybrid.data.windows import make_windows, prepare_files
+    from ifl_hybrid.training import evaluate
+
+    train, _ = small_data
+    files = sorted(train.iterdir())
+    cfg = RunConfig.from_mapping({"train": {"epochs": 2, "patience": 0, "threads": 1, "batch_size": 256}}, "t")
+    plain = train_on_files(cfg, files[:1], progress=False)
+    scored = train_on_files(cfg, files[:1], progress=False, score_files=files[1:])
+    assert [h["val_mean_mae"] for h in scored.result.history] == [h["val_mean_mae"] for h in plain.result.history]
+    assert all("score_mean_mae" in h for h in scored.result.history)
+    ws = make_windows(prepare_files(files[1:], scored.arm, cfg.data, scored.model.reference_prior(scored.arm)),
+                      cfg.data.window, 1)
+    final = evaluate(scored.model, ws)["mean_mae"]
+    assert scored.result.history[-1]["score_mean_mae"] == pytest.approx(final, rel=1e-12)
+    for name, w in plain.model.state_dict().items():
+        assert torch.equal(w, scored.model.state_dict()[name]), name
