@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -52,21 +53,19 @@ def kept_epoch(val: list[float], patience: int) -> int:
 def fold_curves(train: list[Path], held_out: list[Path], patience: int) -> dict[str, Any]:
     """Validation and held-out MAE (N m) of the defaults at epochs 0..E, trained with ``patience``."""
     tables = json.loads(json.dumps(TRAIN_DEFAULTS))
-    runs = {}
-    for what, epochs in (("start", 0), ("long", tables["train"]["epochs"])):
-        tables["train"] = {**tables["train"], "epochs": epochs, "patience": patience}
-        cfg = RunConfig.from_mapping(tables, f"patience-{what}", legacy="refuse")
-        runs[what] = train_on_files(cfg, train, progress=False, score_files=held_out)
-    start = runs["start"]
+    tables["train"]["patience"] = patience
+    cfg = RunConfig.from_mapping(tables, "patience", legacy="refuse")
+    long = train_on_files(cfg, train, progress=False, score_files=held_out)
+    start = train_on_files(replace(cfg, train=replace(cfg.train, epochs=0)), train, progress=False)
     assert start.result.validation is not None
     zero_val = float(start.result.validation["mean_mae"])
     ws = make_windows(prepare_files(held_out, start.arm, cfg.data, start.model.reference_prior(start.arm)),
                       cfg.data.window, 1)
     zero_held = float(evaluate(start.model, ws)["mean_mae"])
-    history = runs["long"].result.history
+    history = long.result.history
     return {"val": [zero_val] + [h["val_mean_mae"] for h in history],
             "held_out": [zero_held] + [h["score_mean_mae"] for h in history],
-            "best_epoch": runs["long"].result.best_epoch, "epochs": runs["long"].result.epochs,
+            "best_epoch": long.result.best_epoch, "epochs": long.result.epochs,
             "train_files": [p.name for p in train], "held_out_files": [p.name for p in held_out]}
 
 
