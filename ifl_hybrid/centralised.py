@@ -21,7 +21,7 @@ import numpy as np
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data import expand_paths, load_trajectory
-from ifl_hybrid.data.windows import Split, make_windows, prepare_files, prepare_trajectory, split_windows, with_ddq
+from ifl_hybrid.data.windows import Split, file_windows, prepare_trajectory, split_windows, with_ddq
 from ifl_hybrid.experiment_log import Tracking, report_metrics, start_run
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, build_model
 from ifl_hybrid.models.scaling import paper_scaling
@@ -74,7 +74,7 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
                   f"N m on the training windows (joint mean{cv})")
     val = split.val if validate and len(split.val) else None
     if score_files:
-        scored = make_windows(prepare_files(score_files, arm, cfg.data, model.reference_prior(arm)), cfg.data.window, 1)
+        scored = file_windows(score_files, arm, cfg.data, model.reference_prior(arm))
 
         def scoring(rec: dict[str, float], report: Callable[[dict[str, float]], None] | None = on_epoch) -> None:
             rec["score_mean_mae"] = float(evaluate(model, scored)["mean_mae"])
@@ -123,8 +123,7 @@ def evaluate_checkpoint(run: str | os.PathLike[str], files: Sequence[str | os.Pa
     paths = expand_paths(files)
     prior = model.reference_prior(arm)
     data = replace(ckpt.data, file_rate_hz=file_rate_hz) if file_rate_hz else ckpt.data
-    trajs = prepare_files(paths, arm, data, prior)
-    ws = make_windows(trajs, ckpt.data.window, 1)
+    ws = file_windows(paths, arm, data, prior)
     reports: dict[str, Any] = {name or model.kind: evaluate(model, ws, arm.short_joint_names)}
     reports[prior.name] = prior_report(ws, arm.short_joint_names)
     result = {

@@ -127,7 +127,7 @@ def test_score_files_are_scored_each_epoch_and_change_nothing(small_data):
     equal to evaluating the final model on those files, and the training is the same as without them."""
     from ifl_hybrid.centralised import train_on_files
     from ifl_hybrid.config import RunConfig
-    from ifl_hybrid.data.windows import make_windows, prepare_files
+    from ifl_hybrid.data.windows import file_windows
     from ifl_hybrid.training import evaluate
 
     train, _ = small_data
@@ -137,8 +137,7 @@ def test_score_files_are_scored_each_epoch_and_change_nothing(small_data):
     scored = train_on_files(cfg, files[:1], progress=False, score_files=files[1:])
     assert [h["val_mean_mae"] for h in scored.result.history] == [h["val_mean_mae"] for h in plain.result.history]
     assert all("score_mean_mae" in h for h in scored.result.history)
-    ws = make_windows(prepare_files(files[1:], scored.arm, cfg.data, scored.model.reference_prior(scored.arm)),
-                      cfg.data.window, 1)
+    ws = file_windows(files[1:], scored.arm, cfg.data, scored.model.reference_prior(scored.arm))
     final = evaluate(scored.model, ws)["mean_mae"]
     assert scored.result.history[-1]["score_mean_mae"] == pytest.approx(final, rel=1e-12)
     for name, w in plain.model.state_dict().items():

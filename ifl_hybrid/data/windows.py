@@ -382,3 +382,10 @@ def prepare_files(paths: Sequence[str | os.PathLike[str]], arm: Arm, data: DataC
     cfg = data if isinstance(data, DataConfig) else DataConfig(rate_hz=float(data), file_rate_hz=file_rate_hz)
     return [prepare_trajectory(load_trajectory(p, rate_hz=cfg.file_rate_hz), arm, cfg.rate_hz, prior, ddq=cfg.ddq)
             for p in paths]
+
+
+def file_windows(paths: Sequence[str | os.PathLike[str]], arm: Arm, data: DataConfig,
+                 prior: TorqueModel | None = None) -> WindowSet:
+    """Every window (stride 1) of the trajectory files ``paths``, prepared for a model on ``prior``
+    (``prepare_files`` with the run's DataConfig): the windows a model is scored on."""
+    return make_windows(prepare_files(paths, arm, data, prior), data.window, 1)

@@ -122,7 +122,7 @@ def train_centralised(settings: dict[str, Any], central_epochs: int, tracked: Tr
     loss, test figures, the model)."""
     from ifl_hybrid.centralised import train_on_files
     from ifl_hybrid.checkpoint import save_checkpoint
-    from ifl_hybrid.data.windows import make_windows, prepare_files
+    from ifl_hybrid.data.windows import file_windows
     from ifl_hybrid.federated.pools import build_pool
     from ifl_hybrid.training import evaluate, prior_report
 
@@ -135,7 +135,7 @@ def train_centralised(settings: dict[str, Any], central_epochs: int, tracked: Tr
     tracked.log_config(cfg)
     arm, model, split, res = train_on_files(cfg, files, progress=False, validate=False, on_epoch=tracked.log_epoch)
     prior = model.reference_prior(arm)
-    test = make_windows(prepare_files(list(pool.test_files), arm, cfg.data, prior), cfg.data.window, 1)
+    test = file_windows(list(pool.test_files), arm, cfg.data, prior)
     report = evaluate(model, test, arm.short_joint_names)
     folder = save_checkpoint(Path(fed.out) / "model", model, config=cfg,
                              metrics={"train": res.to_dict(), "test": report},

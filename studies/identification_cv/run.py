@@ -27,7 +27,7 @@ import numpy as np
 
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.data import load_trajectory
-from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
+from ifl_hybrid.data.windows import DataConfig, file_windows, with_ddq
 from ifl_hybrid.prior import identification_statistics, solve_identification
 from ifl_hybrid.prior.identified import huber_weights, robust_identification
 from ifl_hybrid.prior.rnea import RigidBodyPrior
@@ -63,7 +63,7 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
 
 def score(arm, prior, held: list[Path], data: DataConfig) -> dict[str, Any]:
     joints = list(arm.short_joint_names)
-    rep = prior_report(make_windows(prepare_files(held, arm, data, prior), data.window, 1), joints)
+    rep = prior_report(file_windows(held, arm, data, prior), joints)
     return {"mae": {j: float(rep["mae"][j]) for j in joints}, "mean_mae": float(rep["mean_mae"])}
 
 

@@ -35,7 +35,7 @@ from ifl_hybrid import centralised
 from ifl_hybrid.atomic_io import save_figure_atomic, write_json_atomic, write_text_atomic
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data import load_trajectory
-from ifl_hybrid.data.windows import DataConfig, make_windows, prepare_files, with_ddq
+from ifl_hybrid.data.windows import DataConfig, file_windows, with_ddq
 from ifl_hybrid.metrics import error_report
 from ifl_hybrid.prior.choice import PRIOR_KINDS, PriorConfig, build_prior, fit_prior
 from ifl_hybrid.provenance import run_metadata
@@ -84,7 +84,7 @@ def run_fold(arm, name: str, train: list[Path], held: list[Path], kinds: list[st
         t0 = time.time()
         cfg = PriorConfig(kind)
         prior = build_prior(arm, cfg, fit_prior(arm, cfg, trajs))
-        ws = make_windows(prepare_files(held, arm, data, prior), data.window, 1)
+        ws = file_windows(held, arm, data, prior)
         if ZERO not in rows:
             tgt = np.asarray(ws.target(), float)
             rows[ZERO] = {"kind": "zero", **_report(error_report(tgt, np.zeros_like(tgt), joints), joints)}
@@ -101,7 +101,7 @@ def run_fold(arm, name: str, train: list[Path], held: list[Path], kinds: list[st
         arm_m, model, split, result = centralised.train_on_files(cfg, train, progress=False, validate=True)
         train_s = time.time() - t0
         prior = model.make_prior(arm_m) if cfg.model.kind == "hybrid" else model.reference_prior(arm_m)
-        ws = make_windows(prepare_files(held, arm_m, cfg.data, prior), cfg.data.window, 1)
+        ws = file_windows(held, arm_m, cfg.data, prior)
         rep = evaluate(model, ws, joints)
         n_train, bs = len(split.train), cfg.train.batch_size
         steps_per_epoch = math.ceil(n_train / bs)

@@ -31,7 +31,7 @@ from real_sets import set_folds
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
 from ifl_hybrid.config import TRAIN_DEFAULTS, RunConfig
-from ifl_hybrid.data.windows import make_windows, prepare_files
+from ifl_hybrid.data.windows import file_windows
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.training import evaluate
 
@@ -59,8 +59,7 @@ def fold_curves(train: list[Path], held_out: list[Path], patience: int) -> dict[
     start = train_on_files(replace(cfg, train=replace(cfg.train, epochs=0)), train, progress=False)
     assert start.result.validation is not None
     zero_val = float(start.result.validation["mean_mae"])
-    ws = make_windows(prepare_files(held_out, start.arm, cfg.data, start.model.reference_prior(start.arm)),
-                      cfg.data.window, 1)
+    ws = file_windows(held_out, start.arm, cfg.data, start.model.reference_prior(start.arm))
     zero_held = float(evaluate(start.model, ws)["mean_mae"])
     history = long.result.history
     return {"val": [zero_val] + [h["val_mean_mae"] for h in history],

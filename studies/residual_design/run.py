@@ -33,7 +33,7 @@ from real_sets import DATA_ROOT, SETS, set_folds, training_files
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
 from ifl_hybrid.config import RunConfig
-from ifl_hybrid.data.windows import make_windows, prepare_files
+from ifl_hybrid.data.windows import file_windows
 from ifl_hybrid.provenance import run_metadata
 from ifl_hybrid.training import evaluate, prior_report
 
@@ -109,7 +109,7 @@ def run_variant(name: str, tables: dict[str, Any], files: list[Path], test: list
     t0 = time.perf_counter()
     run = train_on_files(cfg, files, progress=False)
     prior = run.model.reference_prior(run.arm)
-    ws = make_windows(prepare_files(test, run.arm, cfg.data, prior), cfg.data.window, 1)
+    ws = file_windows(test, run.arm, cfg.data, prior)
     val = run.result.validation or evaluate(run.model, run.split.val)
     return {"tables": tables, "seconds": round(time.perf_counter() - t0, 1), "epochs": run.result.epochs,
             "best_epoch": run.result.best_epoch, "train_windows": len(run.split.train),

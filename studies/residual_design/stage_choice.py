@@ -32,7 +32,7 @@ from real_sets import set_folds
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
 from ifl_hybrid.config import RunConfig
-from ifl_hybrid.data.windows import WindowSet, make_windows, prepare_files
+from ifl_hybrid.data.windows import WindowSet, file_windows
 from ifl_hybrid.models.linear_stage import (
     StageStatistics,
     StageWeighting,
@@ -93,7 +93,7 @@ def main() -> int:
             cfg = RunConfig.from_mapping(tables, "stage-choice", legacy="refuse")
             run = train_on_files(cfg, files, progress=False)
             prior = run.model.reference_prior(run.arm)
-            ws = make_windows(prepare_files(held, run.arm, cfg.data, prior), cfg.data.window, 1)
+            ws = file_windows(held, run.arm, cfg.data, prior)
             r = np.asarray(ws.tau[ws.centres], np.float64) - np.asarray(ws.prior[ws.centres], np.float64)
             row = {"held_out": [f.name for f in held], "prior": np.abs(r).mean(0).tolist()}
             for form in FORMS:
