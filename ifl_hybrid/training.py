@@ -52,7 +52,10 @@ def loss_function(name: str) -> Callable[[torch.Tensor, torch.Tensor], torch.Ten
 class TrainConfig:
     """Local training settings: epochs (the most, with early stopping), Adam learning rate, batch size,
     shuffling seed, FedProx mu (0: plain), device (auto | cpu | cuda[:k]), torch CPU threads (None: as
-    set), the loss (mse | huber | l1) and the early-stopping patience in epochs (0: off)."""
+    set), the loss (mse | huber | l1), the early-stopping patience in epochs (0: off) and, with early
+    stopping, the learning-rate drop: after ``lr_drop_patience`` epochs without a better validation MAE
+    (counted from the best epoch or the last drop, whichever is later) the learning rate is multiplied by
+    ``lr_drop_factor`` (0: never)."""
 
     epochs: int = setting(10, flag="--epochs", help="passes over the training windows (the most, with early "
                           "stopping; federated: per round, --local-epochs)")
@@ -66,6 +69,10 @@ class TrainConfig:
     loss: str = setting("mse", flag="--loss", choices=LOSSES, help="training loss on the scaled targets")
     patience: int = setting(0, flag="--patience", help="early stopping: epochs without a better validation MAE "
                             "(0: off)")
+    lr_drop_patience: int = setting(0, flag="--lr-drop-patience", help="with early stopping: epochs without a "
+                                    "better validation MAE (since the best or the last drop) after which the "
+                                    "learning rate is multiplied by lr-drop-factor (0: off)")
+    lr_drop_factor: float = setting(0.5, flag="--lr-drop-factor", help="the learning rate's factor at each drop")
 
     def __post_init__(self) -> None:
         if int(self.epochs) != self.epochs or self.epochs < 0:
@@ -84,6 +91,11 @@ class TrainConfig:
             raise ConfigError(f"train.loss must be one of {', '.join(LOSSES)}, got {self.loss!r}")
         if isinstance(self.patience, bool) or int(self.patience) != self.patience or self.patience < 0:
             raise ConfigError(f"train.patience (early-stopping epochs) must be an integer >= 0, got {self.patience}")
+        if (isinstance(self.lr_drop_patience, bool) or int(self.lr_drop_patience) != self.lr_drop_patience
+                or self.lr_drop_patience < 0):
+            raise ConfigError(f"train.lr-drop-patience must be an integer >= 0, got {self.lr_drop_patience}")
+        if not (isinstance(self.lr_drop_factor, int | float) and 0 < self.lr_drop_factor < 1):
+            raise ConfigError(f"train.lr-drop-factor must be in (0, 1), got {self.lr_drop_factor}")
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain dict."""
@@ -113,8 +125,8 @@ class TrainResult:
     Attributes:
         epochs: epochs run; window_passes: windows trained on (epochs x windows).
         seconds: wall time of the epochs; windows_per_s: window_passes / seconds.
-        history: per epoch {"epoch", "train_loss" (scaled, ``cfg.loss``), "window_passes", "val_mean_mae"
-            (N m, if val)}.
+        history: per epoch {"epoch", "train_loss" (scaled, ``cfg.loss``), "window_passes", "lr" (the learning
+            rate the epoch trained with), "val_mean_mae" (N m, if val)}.
         validation: the validation report (``evaluate``) of the weights the model holds at the end (the
             best epoch's with early stopping, else the last), or None.
         best_epoch: the epoch whose weights the model holds (0: the starting weights; the last epoch
@@ -269,6 +281,7 @@ def train_local(
         start = evaluate(model, venc)
         best = (float(start["mean_mae"]), 0, _weights_copy(model))
         result.validation = start
+    last_drop = 0  # the epoch of the learning rate's last drop
     model.train()
     t0 = time.perf_counter()
     for epoch in range(cfg.epochs):
@@ -284,7 +297,8 @@ def train_local(
             loss.backward()
             opt.step()
         result.epochs, result.window_passes = epoch + 1, result.window_passes + n
-        rec = {"epoch": epoch + 1, "train_loss": float(total) / n, "window_passes": result.window_passes}
+        rec = {"epoch": epoch + 1, "train_loss": float(total) / n, "window_passes": result.window_passes,
+               "lr": float(opt.param_groups[0]["lr"])}
         report = evaluate(model, venc) if venc is not None else None
         if report is not None:
             rec["val_mean_mae"] = float(report["mean_mae"])
@@ -303,6 +317,10 @@ def train_local(
             result.validation = report
         elif epoch + 1 - best[1] >= cfg.patience:
             break
+        elif cfg.lr_drop_patience and epoch + 1 - max(best[1], last_drop) >= cfg.lr_drop_patience:
+            for group in opt.param_groups:
+                group["lr"] *= cfg.lr_drop_factor
+            last_drop = epoch + 1
     if stopping and best[2] is not None:
         model.load_state_dict(best[2])
         result.best_epoch = best[1]

@@ -105,6 +105,45 @@ def test_same_seed_gives_identical_weights_and_training_learns(left_arm):
     assert ra.validation is not None and ra.validation["mean_mae"] == ra.history[-1]["val_mean_mae"]
 
 
+def test_early_stopping_keeps_the_best_epoch_and_the_learning_rate_drops_by_its_rule(left_arm):
+    """The best validation epoch's weights are kept, the run stops ``patience`` epochs after it, and the
+    learning rate drops exactly when the rule says, replayed by hand from the recorded validation curve;
+    without drops the run is the same up to the first one."""
+    s = paper_scaling(left_arm)
+    split = split_windows([_synthetic(500, 1), _synthetic(400, 2)], DataConfig(), seed=0)
+    base = TrainConfig(epochs=40, lr=3e-2, batch_size=128, device="cpu", patience=6)
+
+    def run(cfg: TrainConfig):
+        model = build_model(ModelConfig("brnn"), s, seed=0)
+        start = evaluate(model, split.val)["mean_mae"]
+        return model, start, train_local(model, split.train, cfg, val=split.val)
+
+    cfg = TrainConfig(**{**base.to_dict(), "lr_drop_patience": 2, "lr_drop_factor": 0.25})
+    model, start, res = run(cfg)
+    val = [start] + [h["val_mean_mae"] for h in res.history]
+    best_epoch = int(np.argmin(val))
+    assert res.best_epoch == best_epoch and evaluate(model, split.val)["mean_mae"] == pytest.approx(val[best_epoch])
+    assert res.epochs == min(best_epoch + base.patience, base.epochs)
+    lr, best, best_at, last_drop, drops = base.lr, start, 0, 0, 0
+    for h in res.history:  # the rule, by hand: the lr each epoch trained with
+        assert h["lr"] == pytest.approx(lr, rel=1e-12)
+        e = h["epoch"]
+        if h["val_mean_mae"] < best:
+            best, best_at = h["val_mean_mae"], e
+        elif e - best_at < base.patience and e - max(best_at, last_drop) >= 2:
+            lr, last_drop, drops = lr * 0.25, e, drops + 1
+    assert drops >= 1, "the run never dropped its learning rate: the test checks nothing"
+    _, _, plain = run(base)
+    assert all(h["lr"] == base.lr for h in plain.history)
+    first_drop = next(h["epoch"] for h in res.history if h["lr"] < base.lr)
+    assert [h["val_mean_mae"] for h in plain.history[: first_drop - 1]] == \
+        [h["val_mean_mae"] for h in res.history[: first_drop - 1]]
+    with pytest.raises(ConfigError, match="lr-drop-factor"):
+        TrainConfig(lr_drop_factor=1.0)
+    with pytest.raises(ConfigError, match="lr-drop-patience"):
+        TrainConfig(lr_drop_patience=-1)
+
+
 def test_hybrid_trains_on_the_residual(left_arm):
     split = split_windows([_synthetic(600, 3, prior=True)], DataConfig(), seed=0)
     model = build_model(ModelConfig("hybrid"), paper_scaling(left_arm), seed=0)

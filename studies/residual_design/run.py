@@ -60,6 +60,8 @@ DEFAULTS_VARIANTS: dict[str, dict[str, Any]] = {
     for h in ("", " no-history") for k, s in ((0, ""), (1, " seed1"), (2, " seed2")) if h or k}
 """The defaults with one change (the network's relative history off, another seed: other initial weights,
 other validation files, so compare history on and off at the same seed), on top of TRAIN_DEFAULTS."""
+DEFAULTS_VARIANTS["train-defaults lr-drop"] = {"train": {"lr_drop_patience": 5, "lr_drop_factor": 0.5}}
+"""The defaults with the learning rate halved after 5 epochs without a better validation MAE (a candidate)."""
 
 
 def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
