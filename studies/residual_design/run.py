@@ -62,6 +62,8 @@ DEFAULTS_VARIANTS: dict[str, dict[str, Any]] = {
 other validation files, so compare history on and off at the same seed), on top of TRAIN_DEFAULTS."""
 DEFAULTS_VARIANTS["train-defaults lr-drop"] = {"train": {"lr_drop_patience": 5, "lr_drop_factor": 0.5}}
 """The defaults with the learning rate halved after 5 epochs without a better validation MAE (a candidate)."""
+DEFAULTS_VARIANTS.update({f"train-defaults h{h}": {"model": {"hidden": h}} for h in (32, 128)})
+"""The defaults with another network size (GRU units per direction; the default 64)."""
 
 
 def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
