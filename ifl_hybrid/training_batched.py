@@ -163,7 +163,7 @@ def train_batched(
                 rk = results[k]
                 rk.epochs, rk.window_passes = rk.epochs + 1, rk.window_passes + sizes[k]
                 rk.history.append({"epoch": rk.epochs, "train_loss": totals[k] / sizes[k],
-                                   "window_passes": rk.window_passes})
+                                   "window_passes": rk.window_passes, "lr": float(opts[k].param_groups[0]["lr"])})
                 totals[k] = 0.0
     seconds = time.perf_counter() - t0
     for res, opt in zip(results, opts, strict=True):

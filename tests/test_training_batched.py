@@ -58,6 +58,8 @@ def test_batched_equals_sequential_for_clients_of_different_sizes(left_arm, kind
         assert bat_res[k].epochs == 2 and bat_res[k].window_passes == 2 * len(data[k])
         np.testing.assert_allclose([h["train_loss"] for h in bat_res[k].history],
                                    [h["train_loss"] for h in seq_res[k].history], rtol=1e-5)
+        assert [{**h, "train_loss": 0} for h in bat_res[k].history] == \
+            [{**h, "train_loss": 0} for h in seq_res[k].history]  # the same records (epoch, passes, lr)
         sa, sb = seq_res[k].optimizer_state, bat_res[k].optimizer_state
         assert sa is not None and sb is not None and sorted(sa) == sorted(sb)
         for name in sa:  # each state tensor to ADAM_STATE_RTOL of its own largest entry (not element-wise)
