@@ -64,6 +64,8 @@ DEFAULTS_VARIANTS["train-defaults lr-drop"] = {"train": {"lr_drop_patience": 5, 
 """The defaults with the learning rate halved after 5 epochs without a better validation MAE (a candidate)."""
 DEFAULTS_VARIANTS.update({f"train-defaults h{h}": {"model": {"hidden": h}} for h in (32, 128)})
 """The defaults with another network size (GRU units per direction; the default 64)."""
+DEFAULTS_VARIANTS["train-defaults w49"] = {"data": {"window": 49}}
+"""The defaults with 49-sample windows (0.49 s at 100 Hz; the default 25): the network's and the stage's dq history."""
 
 
 def merge(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
