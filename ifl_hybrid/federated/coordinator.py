@@ -36,7 +36,7 @@ import torch
 from ifl_hybrid.atomic_io import write_json_atomic, write_text_atomic
 from ifl_hybrid.checkpoint import save_checkpoint
 from ifl_hybrid.config.federation import parse_faults
-from ifl_hybrid.data.windows import WindowSet, make_windows, prepare_files
+from ifl_hybrid.data.windows import WindowSet, file_windows
 from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.experiment_log import RUN_ID_FILE, TrackedRun, Tracking, report_metrics, start_run
 from ifl_hybrid.federated.faults import fault_for
@@ -447,8 +447,7 @@ class Coordinator:
             if not files:
                 raise ConfigError("no test files: give test-files (deployment) or a pool's data folder")
             prior = self.model.reference_prior(self.arm)
-            trajs = prepare_files(files, self.arm, self.cfg.data, prior)
-            self._test = make_windows(trajs, self.cfg.data.window, 1)
+            self._test = file_windows(files, self.arm, self.cfg.data, prior)
             self._prior = prior_report(self._test, self.arm.short_joint_names) | {"name": prior.name}
         return self._test
 
