@@ -44,7 +44,8 @@ def _torch_float64(model, q, dq, ddq, prior):
         base = P[:, L // 2]
         if model.config.linear_stage:  # the stage's features of each window, by hand (models/linear_stage.py)
             c = L // 2
-            angles = [np.sin(q[:, c]), np.cos(q[:, c])] if model.config.stage_angles == "sincos" else [q[:, c]]
+            angles = {"none": [], "sincos": [np.sin(q[:, c]), np.cos(q[:, c])], "linear": [q[:, c]]}[
+                model.config.stage_angles]
             phi = np.concatenate([P[:, c], *angles, dq[:, c], np.tanh(dq[:, c] / 0.02), np.tanh(dq[:, c] / 0.2)]
                                  + [dq[:, c + k] - dq[:, c] for k in range(-c, c + 1) if k != 0]
                                  + [np.ones((q.shape[0], 1))], axis=1)
@@ -56,7 +57,8 @@ def _torch_float64(model, q, dq, ddq, prior):
 
 @pytest.mark.parametrize("kind,prior_feature,stage,gain", [
     ("brnn", False, False, 0.0), ("hybrid", False, False, 0.0), ("hybrid", True, False, 0.0),
-    ("hybrid", False, "linear", 0.0), ("hybrid", False, "sincos", 10.0), ("hybrid", True, False, 10.0)])
+    ("hybrid", False, "linear", 0.0), ("hybrid", False, "sincos", 10.0), ("hybrid", False, "none", 10.0),
+    ("hybrid", True, False, 10.0)])
 def test_casadi_model_equals_torch(left_arm, kind, prior_feature, stage, gain):
     angles = {"stage_angles": stage} if stage else {}
     model = build_model(ModelConfig(kind, hidden=H, prior_feature=prior_feature, linear_stage=bool(stage),

@@ -84,6 +84,15 @@ def test_sincos_angles_by_hand() -> None:
         stage_features(ws.q, ws.dq, _prior(ws), ws.centres[:2], 5, "polar")
 
 
+def test_angle_free_stage_by_hand() -> None:
+    """``none``: the linear form without its q columns, every other column in the same order."""
+    ws = make_windows(_trajectories(1, 40), 5)
+    phi = stage_features(ws.q, ws.dq, _prior(ws), ws.centres[:2], 5, "none")
+    assert phi.shape == (2, n_stage_features(7, 5, "none")) == (2, 7 * (2 + 2 + 4) + 1)
+    linear = stage_features(ws.q, ws.dq, _prior(ws), ws.centres[:2], 5, "linear")
+    np.testing.assert_array_equal(phi, np.delete(linear, np.s_[7:14], axis=1))
+
+
 def _spiky(count: int = 4, T: int = 500, seed: int = 7) -> tuple[list[PreparedTrajectory], np.ndarray]:
     """Trajectories whose residual is linear in the sincos stage's features (the coefficients returned,
     (p, 7)) plus small noise, and large spikes on 3 % of the samples (contacts)."""

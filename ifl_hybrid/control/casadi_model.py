@@ -253,7 +253,7 @@ def stage_expr(model: HybridModel, q: Any, dq: Any, tau_prior: Any) -> Any:
     h = L // 2
     dqc = dq[:, h]
     qc = q[:, h]
-    angles = [ca.sin(qc), ca.cos(qc)] if model.config.stage_angles == "sincos" else [qc]
+    angles = {"none": [], "sincos": [ca.sin(qc), ca.cos(qc)], "linear": [qc]}[model.config.stage_angles]
     parts = [tau_prior, *angles, dqc] + [ca.tanh(dqc / v) for v in TANH_VELOCITIES]
     parts += [dq[:, h + k] - dqc for k in range(-h, h + 1) if k != 0]
     phi = ca.vertcat(*parts, ca.DM.ones(1, 1))

@@ -77,7 +77,8 @@ class ModelConfig:
     linear_stage: bool = setting(False, flag="--linear-stage", negative="--no-linear-stage",
                                  help="hybrid: a ridge stage on window features between the prior and the network")
     stage_angles: str = setting("linear", flag="--stage-angles", choices=STAGE_ANGLES,
-                                help="hybrid's linear stage: the joint angles as sin q and cos q (bounded), or q")
+                                help="hybrid's linear stage: the joint angles not at all, as sin q and cos q "
+                                "(bounded), or as q")
     stage_huber_passes: int = setting(0, flag="--stage-huber-passes", help="hybrid's linear stage: passes of Huber "
                                       "reweighting after the least-squares fit (0: least squares)")
     stage_huber_delta: float = setting(HUBER_DELTA, flag="--stage-huber-delta", help="hybrid's linear stage: the "

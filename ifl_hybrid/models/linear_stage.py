@@ -4,9 +4,11 @@ Between the prior and the network, ``tau ~ prior + Phi(window) W + network``. Th
 ``Phi`` of a window centred on sample c (all joints, shape (p,), ``n_stage_features``):
 
 - the prior torque at c (n), N m: lets the stage rescale or mix the prior's joints;
-- the joint angles at c (``angles``): ``sincos``: sin q[c], cos q[c] (2 n): gravity-, spring- and
-  offset-like errors as the bounded functions of q they physically are; ``linear``: q[c] (n), which
-  a held-out motion outside the training workspace extrapolates without bound;
+- the joint angles at c (``angles``): ``none``: no angle features (0), configuration-dependent
+  errors left to the prior's identification and to the network; ``sincos``: sin q[c], cos q[c]
+  (2 n): gravity-, spring- and offset-like errors as the bounded functions of q they physically
+  are; ``linear``: q[c] (n), which a held-out motion outside the training workspace extrapolates
+  without bound;
 - dq[c] (n): viscous errors the prior misses;
 - tanh(dq[c] / v) for v in ``TANH_VELOCITIES`` (n each): Coulomb-like friction, two smoothings;
 - dq[c + k] - dq[c] for k = -h..h, k != 0 (n (L - 1)): the velocity history, which spans the
@@ -45,8 +47,10 @@ import numpy as np
 
 from ifl_hybrid.errors import ConfigError, DataFormatError
 
-STAGE_ANGLES = ("sincos", "linear")
-"""How the stage reads the joint angles (``model.stage-angles``): sin q and cos q, or q itself."""
+STAGE_ANGLES = ("none", "sincos", "linear")
+"""How the stage reads the joint angles (``model.stage-angles``): not at all, as sin q and cos q, or q itself."""
+ANGLE_COLUMNS = {"none": 0, "sincos": 2, "linear": 1}
+"""Angle features per joint of each form."""
 TANH_VELOCITIES = (0.02, 0.2)
 """rad/s: the smoothings of the two Coulomb-like features tanh(dq / v)."""
 RIDGE_GRID = tuple(float(x) for x in np.logspace(-8, 0, 17))
@@ -66,7 +70,7 @@ def check_stage_angles(angles: str) -> None:
 def n_stage_features(n: int, window: int, angles: str = "linear") -> int:
     """p: the number of stage features for n joints, ``window``-sample windows and the ``angles`` form."""
     check_stage_angles(angles)
-    return n * ((4 if angles == "sincos" else 3) + len(TANH_VELOCITIES) + window - 1) + 1
+    return n * (2 + ANGLE_COLUMNS[angles] + len(TANH_VELOCITIES) + window - 1) + 1
 
 
 def stage_features(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np.ndarray, window: int,
@@ -77,7 +81,7 @@ def stage_features(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np
     c = np.asarray(centres, dtype=np.int64)
     dqc = dq[c]
     qc = np.asarray(q[c], dtype=np.float64)
-    parts = [prior[c]] + ([np.sin(qc), np.cos(qc)] if angles == "sincos" else [qc])
+    parts = [prior[c]] + {"none": [], "sincos": [np.sin(qc), np.cos(qc)], "linear": [qc]}[angles]
     parts += [dqc] + [np.tanh(dqc / v) for v in TANH_VELOCITIES]
     parts += [dq[c + k] - dqc for k in range(-h, h + 1) if k != 0]
     parts.append(np.ones((c.shape[0], 1)))
