@@ -46,13 +46,14 @@ FLAT_KEYS: dict[str, tuple[str, str]] = {
 
 RUN_DEFAULTS: dict[str, dict[str, Any]] = {
     "prior": {"kind": "identified-rbd", "weighting": 2, "ridge_cv": True, "guard": True, "huber_passes": 3},
-    "model": {"kind": "hybrid", "linear_stage": True, "stage_angles": "sincos", "stage_huber_passes": 3,
+    "model": {"kind": "hybrid", "linear_stage": True, "stage_angles": "none", "stage_huber_passes": 3,
               "history_gain": 10.0}}
 """The validated choices every run starts from (``train``, ``federate``, study.toml, ``flwr run .``), where
 they differ from the tables' own defaults (which stay the plainest form for library use): the
 identified rigid-body prior (two passes of per-joint 1/RMS weighting, its ridge by leave-one-file-out
-CV, the per-joint guard, three passes of Huber reweighting) and the hybrid with its linear stage (the
-angles as sin q and cos q, three passes of Huber reweighting).
+CV, the per-joint guard, three passes of Huber reweighting) and the hybrid with its linear stage (no
+angle features: the prior and the network carry the configuration dependence; three passes of Huber
+reweighting).
 Chosen on the real recordings' training files (docs/learning.md, docs/prior.md, studies/residual_design)."""
 DEFAULT_FIT_OPTIONS: dict[str, Any] = PriorConfig(**RUN_DEFAULTS["prior"]).fit_options
 """How the default prior is identified (weighting, ridge by CV, guard, Huber passes): also what ``ifl-hybrid baseline
