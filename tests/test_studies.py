@@ -172,6 +172,26 @@ def test_anova_and_claims_match_hand_worked_figures(tmp_path):
     assert (study.results / "boxplot_mae.png").stat().st_size > 1000
 
 
+def test_report_takes_its_provenance_before_writing_its_outputs(tmp_path, monkeypatch):
+    """Rebuilding a committed report rewrites tracked files: the commit it records must be read before
+    the first of them is written, or a clean checkout reports itself dirty."""
+    import ifl_hybrid.studies.report as report
+
+    study = load_study(_write(tmp_path / "s", STUDY), "quick")
+    _fake_runs(study, {"o70/fedavg/hybrid": [0.5, 0.52], "o70/fedcubenq/hybrid": [0.4, 0.41]})
+    seen: list[list[str]] = []
+    real = report.run_metadata
+
+    def spy() -> dict:
+        seen.append(sorted(p.name for p in study.results.iterdir() if p.is_file()))
+        return {**real(), "git_commit": "c0ffee"}
+
+    monkeypatch.setattr(report, "run_metadata", spy)
+    build_report(study)
+    assert seen == [[]]  # called once, before results.json, anova.json, ... report.md existed
+    assert "report built at c0ffee (" in (study.results / "report.md").read_text()
+
+
 def test_paired_tests_and_ratio_interval_match_hand_worked_figures(tmp_path):
     study = load_study(_write(tmp_path / "s", STUDY.replace("seeds = 2", "seeds = 5")), "quick")
     a = [0.50, 0.52, 0.54, 0.47, 0.61]

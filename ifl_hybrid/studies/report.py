@@ -290,7 +290,10 @@ def _csv(study: Study, summary: dict[str, dict[str, Any]]) -> str:
 
 
 def build_report(study: Study) -> Path:
-    """Write every output from the saved runs; returns the report's path."""
+    """Write every output from the saved runs; returns the report's path. The provenance is taken
+    before the first output is written: rebuilding a committed report rewrites tracked files, which
+    must not mark the report's own commit dirty."""
+    meta = run_metadata()
     summary = summarise(study, load_results(study))
     tests = [anova(summary, a, b) for spec in study.anova for m in _kinds(study, spec)
              for a, b in [_expand([str(spec["a"]), str(spec["b"])], m)] if a in summary and b in summary]
@@ -301,12 +304,11 @@ def build_report(study: Study) -> Path:
     write_json_atomic(res / "anova.json", tests)
     write_json_atomic(res / "claims.json", claims)
     plots = boxplots(study, summary) + learning_curves(study, summary)
-    return write_text_atomic(res / "report.md", _markdown(study, summary, tests, claims, plots))
+    return write_text_atomic(res / "report.md", _markdown(study, summary, tests, claims, plots, meta))
 
 
 def _markdown(study: Study, summary: dict[str, dict[str, Any]], tests: list[dict[str, Any]],
-              claims: list[dict[str, Any]], plots: list[Path]) -> str:
-    meta = run_metadata()
+              claims: list[dict[str, Any]], plots: list[Path], meta: dict[str, Any]) -> str:
     commits = sorted({r["provenance"]["git_commit"] for rows in load_results(study).values() for r in rows
                       if r.get("provenance", {}).get("git_commit")})
     n_runs = sum(len(s["seeds"]) for s in summary.values())
