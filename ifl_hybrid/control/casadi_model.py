@@ -45,7 +45,7 @@ from ifl_hybrid.control.symbolic_rnea import rnea_function
 from ifl_hybrid.errors import ConfigError
 from ifl_hybrid.models.brnn import BRNN
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel
-from ifl_hybrid.models.linear_stage import TANH_VELOCITIES
+from ifl_hybrid.models.linear_stage import TANH_VELOCITIES, angle_features
 from ifl_hybrid.prior.choice import QuasiStaticPrior
 from ifl_hybrid.prior.design import COULOMB_SMOOTHING
 from ifl_hybrid.prior.identified import IdentifiedPrior
@@ -253,8 +253,8 @@ def stage_expr(model: HybridModel, q: Any, dq: Any, tau_prior: Any) -> Any:
     h = L // 2
     dqc = dq[:, h]
     qc = q[:, h]
-    angles = {"none": [], "sincos": [ca.sin(qc), ca.cos(qc)], "linear": [qc]}[model.config.stage_angles]
-    parts = [tau_prior, *angles, dqc] + [ca.tanh(dqc / v) for v in TANH_VELOCITIES]
+    parts = [tau_prior, *angle_features(qc, model.config.stage_angles, ca.sin, ca.cos), dqc]
+    parts += [ca.tanh(dqc / v) for v in TANH_VELOCITIES]
     parts += [dq[:, h + k] - dqc for k in range(-h, h + 1) if k != 0]
     phi = ca.vertcat(*parts, ca.DM.ones(1, 1))
     coef = ca.DM(model.stage_coef.detach().cpu().numpy())

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +68,16 @@ def check_stage_angles(angles: str) -> None:
         raise ConfigError(f"model.stage-angles: unknown form {angles!r}; forms: {', '.join(STAGE_ANGLES)}")
 
 
+def angle_features(qc: Any, angles: str, sin: Callable[[Any], Any] = np.sin,
+                   cos: Callable[[Any], Any] = np.cos) -> list[Any]:
+    """The angle feature blocks of the form ``angles`` at the centre angles ``qc``: [sin, cos], [q] or [];
+    ``sin`` / ``cos`` those of the array library (numpy here, CasADi in control/casadi_model.py)."""
+    check_stage_angles(angles)
+    if angles == "sincos":
+        return [sin(qc), cos(qc)]
+    return [qc] if angles == "linear" else []
+
+
 def n_stage_features(n: int, window: int, angles: str = "linear") -> int:
     """p: the number of stage features for n joints, ``window``-sample windows and the ``angles`` form."""
     check_stage_angles(angles)
@@ -81,7 +92,7 @@ def stage_features(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np
     c = np.asarray(centres, dtype=np.int64)
     dqc = dq[c]
     qc = np.asarray(q[c], dtype=np.float64)
-    parts = [prior[c]] + {"none": [], "sincos": [np.sin(qc), np.cos(qc)], "linear": [qc]}[angles]
+    parts = [prior[c], *angle_features(qc, angles)]
     parts += [dqc] + [np.tanh(dqc / v) for v in TANH_VELOCITIES]
     parts += [dq[c + k] - dqc for k in range(-h, h + 1) if k != 0]
     parts.append(np.ones((c.shape[0], 1)))
