@@ -50,8 +50,6 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 
 STAGE_ANGLES = ("none", "sincos", "linear")
 """How the stage reads the joint angles (``model.stage-angles``): not at all, as sin q and cos q, or q itself."""
-ANGLE_COLUMNS = {"none": 0, "sincos": 2, "linear": 1}
-"""Angle features per joint of each form."""
 TANH_VELOCITIES = (0.02, 0.2)
 """rad/s: the smoothings of the two Coulomb-like features tanh(dq / v)."""
 RIDGE_GRID = tuple(float(x) for x in np.logspace(-8, 0, 17))
@@ -80,8 +78,7 @@ def angle_features(qc: Any, angles: str, sin: Callable[[Any], Any] = np.sin,
 
 def n_stage_features(n: int, window: int, angles: str = "linear") -> int:
     """p: the number of stage features for n joints, ``window``-sample windows and the ``angles`` form."""
-    check_stage_angles(angles)
-    return n * (2 + ANGLE_COLUMNS[angles] + len(TANH_VELOCITIES) + window - 1) + 1
+    return n * (2 + len(angle_features(0.0, angles)) + len(TANH_VELOCITIES) + window - 1) + 1
 
 
 def stage_features(q: np.ndarray, dq: np.ndarray, prior: np.ndarray, centres: np.ndarray, window: int,
