@@ -46,35 +46,15 @@ FORMS = ("linear", "sincos", "none", "linear+huber", "sincos+huber", "none+huber
 PASSES = 3
 
 
-def fit_form(ws: WindowSet, window: int, form: str) -> tuple[str, np.ndarray, np.ndarray]:
-    """(angles, keep mask (p,), coefficients (p, n) with zeros outside the mask) of ``form`` on ``ws``."""
-    base, huber = form.split("+")[0], form.endswith("+huber")
-    angles = "linear" if base == "none" else base
-    n = ws.q.shape[1]
+def fit_form(ws: WindowSet, window: int, form: str) -> tuple[str, np.ndarray]:
+    """(angles, coefficients (p, n)) of ``form`` on ``ws``: the stage's angle form, least squares or Huber."""
+    angles, huber = form.split("+")[0], form.endswith("+huber")
     g = ws.segment_groups()
 
     def stats(around: StageWeighting | None = None) -> StageStatistics:
         return stage_statistics(ws.q, ws.dq, ws.tau, ws.prior, ws.centres, g, window, angles, around)
 
-    full = stats()
-    p = full.gram.shape[1]
-    keep = np.ones(p, bool)
-    if base == "none":
-        keep[n:2 * n] = False                          # the q columns of the linear form
-
-    def select(s: StageStatistics) -> StageStatistics:
-        gram = s.gram[..., keep, :][..., keep]
-        return StageStatistics(gram, s.moment[:, keep], s.energy, s.count)
-
-    def reweigh(around: StageWeighting) -> StageStatistics:
-        coef = np.zeros((p, n))
-        coef[keep] = around.coef                      # zero rows where dropped: the same prediction
-        return select(stats(StageWeighting(coef, around.delta)))
-
-    fit = robust_stage(select(full), reweigh, huber_passes=PASSES if huber else 0)
-    coef = np.zeros((p, n))
-    coef[keep] = fit.coef
-    return angles, keep, coef
+    return angles, robust_stage(stats(), stats, huber_passes=PASSES if huber else 0).coef
 
 
 def main() -> int:
@@ -97,7 +77,7 @@ def main() -> int:
             r = np.asarray(ws.tau[ws.centres], np.float64) - np.asarray(ws.prior[ws.centres], np.float64)
             row = {"held_out": [f.name for f in held], "prior": np.abs(r).mean(0).tolist()}
             for form in FORMS:
-                angles, _, coef = fit_form(run.split.train, cfg.data.window, form)
+                angles, coef = fit_form(run.split.train, cfg.data.window, form)
                 phi = stage_features(ws.q, ws.dq, ws.prior, ws.centres, cfg.data.window, angles)
                 row[form] = np.abs(r - phi @ coef).mean(0).tolist()
             res[f"fold{k}"] = row
