@@ -66,6 +66,8 @@ DEFAULTS_VARIANTS.update({f"train-defaults h{h}": {"model": {"hidden": h}} for h
 """The defaults with another network size (GRU units per direction; the default 64)."""
 DEFAULTS_VARIANTS["train-defaults w49"] = {"data": {"window": 49}}
 """The defaults with 49-sample windows (0.49 s at 100 Hz; the default 25): the network's and the stage's dq history."""
+DEFAULTS_VARIANTS["train-defaults e200"] = {"train": {"epochs": 200}}
+"""The defaults with at most 200 epochs (the default 100; the stop still 20 epochs after the best)."""
 DEFAULTS_VARIANTS["train-defaults stage-sincos"] = {"model": {"stage_angles": "sincos"}}
 """The defaults with the linear stage's angles as sin q, cos q (the default before baee1a3: none)."""
 
