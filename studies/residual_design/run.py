@@ -68,6 +68,8 @@ DEFAULTS_VARIANTS["train-defaults w49"] = {"data": {"window": 49}}
 """The defaults with 49-sample windows (0.49 s at 100 Hz; the default 25): the network's and the stage's dq history."""
 DEFAULTS_VARIANTS["train-defaults e200"] = {"train": {"epochs": 200}}
 """The defaults with at most 200 epochs (the default 100; the stop still 20 epochs after the best)."""
+DEFAULTS_VARIANTS["train-defaults b256"] = {"train": {"batch_size": 256}}
+"""The defaults with 256-window batches (the default 1,024): four times the optimizer steps an epoch."""
 DEFAULTS_VARIANTS["train-defaults stage-sincos"] = {"model": {"stage_angles": "sincos"}}
 """The defaults with the linear stage's angles as sin q, cos q (the default before baee1a3: none)."""
 
@@ -85,9 +87,10 @@ def variant_tables(name: str) -> dict[str, Any]:
 
 
 def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: int, out: Path,
-                  local_epochs: int = 2) -> dict[str, Any]:
+                  local_epochs: int = 2, optimizer_state: str = "fresh") -> dict[str, Any]:
     """FedAvg and FedCubeNQ on the defaults, each training file a client (pool ``files``), every client
-    every round, ``local_epochs`` local epochs; the final global model on the test files."""
+    every round, ``local_epochs`` local epochs, ``optimizer_state`` fresh or persistent (federation.optimizer-state);
+    the final global model on the test files."""
     from ifl_hybrid.cli import main as cli
 
     fleet = out / f"fleet-{set_name}"
@@ -102,6 +105,7 @@ def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: in
         run = out / f"fed-{set_name}-{strategy}"
         args = ["federate", "--data", str(fleet), "--pool", "files", "--strategy", strategy, "--rounds", str(rounds),
                 "--clients-per-round", str(len(files)), "--local-epochs", str(local_epochs),
+                "--optimizer-state", optimizer_state,
                 "--eval-every", str(rounds), "--out", str(run), "--force"]
         t0 = time.perf_counter()
         if cli(args) != 0:
@@ -139,6 +143,8 @@ def main() -> int:
     p.add_argument("--federated", type=int, default=0, metavar="ROUNDS",
                    help="also FedAvg and FedCubeNQ on the defaults, each training file a client, ROUNDS rounds")
     p.add_argument("--fed-local-epochs", type=int, default=2, help="local epochs of each federated round")
+    p.add_argument("--fed-optimizer-state", default="fresh", choices=("fresh", "persistent"),
+                   help="each client's Adam: new every round, or kept between its rounds")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     p.add_argument("--resume", action="store_true")
     args = p.parse_args()
@@ -171,7 +177,8 @@ def main() -> int:
                 write_json_atomic(path, done)
         if args.federated and f"{set_name}/federated" not in done:
             done[f"{set_name}/federated"] = run_federated(set_name, files, test_files, args.federated,
-                                                          args.out / "runs", args.fed_local_epochs)
+                                                          args.out / "runs", args.fed_local_epochs,
+                                                          args.fed_optimizer_state)
             write_json_atomic(path, done)
     return 0
 
