@@ -73,6 +73,8 @@ class TrainConfig:
                                     "better validation MAE (since the best or the last drop) after which the "
                                     "learning rate is multiplied by lr-drop-factor (0: off)")
     lr_drop_factor: float = setting(0.5, flag="--lr-drop-factor", help="the learning rate's factor at each drop")
+    weight_decay: float = setting(0.0, flag="--weight-decay", help="decoupled weight decay of the network's "
+                                  "weights (AdamW; 0: plain Adam)")
 
     def __post_init__(self) -> None:
         if int(self.epochs) != self.epochs or self.epochs < 0:
@@ -96,6 +98,9 @@ class TrainConfig:
             raise ConfigError(f"train.lr-drop-patience must be an integer >= 0, got {self.lr_drop_patience}")
         if not (isinstance(self.lr_drop_factor, int | float) and 0 < self.lr_drop_factor < 1):
             raise ConfigError(f"train.lr-drop-factor must be in (0, 1), got {self.lr_drop_factor}")
+        wd = self.weight_decay
+        if isinstance(wd, bool) or not (isinstance(wd, int | float) and math.isfinite(wd) and 0 <= wd <= 1):
+            raise ConfigError(f"train.weight-decay must be a number in [0, 1] (0: off), got {wd!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain dict."""
@@ -218,9 +223,10 @@ def encode_checked(model: BRNNModel, data: WindowSet | EncodedWindows, device: t
 
 def make_adam(params: Sequence[torch.Tensor], cfg: TrainConfig,
               optimizer_state: dict[str, np.ndarray] | None = None) -> torch.optim.Adam:
-    """The local optimizer: Adam at ``cfg.lr`` over ``params``, from ``optimizer_state`` (``adam_arrays``)
-    when given, else fresh."""
-    opt = torch.optim.Adam(list(params), lr=cfg.lr)
+    """The local optimizer: Adam at ``cfg.lr`` over ``params`` (AdamW, decoupled decay, with
+    ``cfg.weight_decay`` > 0), from ``optimizer_state`` (``adam_arrays``) when given, else fresh."""
+    opt: torch.optim.Adam = (torch.optim.AdamW(list(params), lr=cfg.lr, weight_decay=cfg.weight_decay)
+                             if cfg.weight_decay else torch.optim.Adam(list(params), lr=cfg.lr))
     if optimizer_state:
         load_adam_arrays(opt, optimizer_state)
     return opt

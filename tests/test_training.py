@@ -9,7 +9,7 @@ import torch
 from ifl_hybrid.data.windows import DataConfig, PreparedTrajectory, make_windows, split_windows
 from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models import ModelConfig, build_model, paper_scaling
-from ifl_hybrid.training import TrainConfig, evaluate, proximal_term, resolve_device, train_local
+from ifl_hybrid.training import TrainConfig, evaluate, make_adam, proximal_term, resolve_device, train_local
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -142,6 +142,22 @@ def test_early_stopping_keeps_the_best_epoch_and_the_learning_rate_drops_by_its_
         TrainConfig(lr_drop_factor=1.0)
     with pytest.raises(ConfigError, match="lr-drop-patience"):
         TrainConfig(lr_drop_patience=-1)
+
+
+def test_weight_decay_shrinks_the_weights_by_hand():
+    """train.weight-decay: AdamW's decoupled decay, worked by hand. With a zero gradient Adam's moments stay
+    zero, so one step is the decay alone, w <- w (1 - lr wd); without the option the weights stay put."""
+    w0 = torch.tensor([1.5, -0.25, 3.0])
+    for wd, factor in ((0.0, 1.0), (0.1, 1 - 2e-3 * 0.1)):
+        w = torch.nn.Parameter(w0.clone())
+        opt = make_adam([w], TrainConfig(lr=2e-3, weight_decay=wd))
+        assert isinstance(opt, torch.optim.AdamW) == (wd > 0)
+        w.grad = torch.zeros_like(w)
+        opt.step()
+        assert torch.allclose(w.detach(), w0 * factor, rtol=0, atol=1e-6)
+    for bad in (-0.1, 2.0, float("nan"), True):
+        with pytest.raises(ConfigError, match="weight-decay"):
+            TrainConfig(weight_decay=bad)
 
 
 def test_hybrid_trains_on_the_residual(left_arm):
