@@ -72,6 +72,11 @@ DEFAULTS_VARIANTS["train-defaults b256"] = {"train": {"batch_size": 256}}
 """The defaults with 256-window batches (the default 1,024): four times the optimizer steps an epoch."""
 DEFAULTS_VARIANTS.update({f"train-defaults wd{w:g}": {"train": {"weight_decay": w}} for w in (0.01, 0.1, 1.0)})
 """The defaults with decoupled weight decay (AdamW) of the network's weights: towards prior + stage (its zero head)."""
+DEFAULTS_VARIANTS["train-defaults as-client"] = {"data": {"validation": "blocks"},
+                                                 "train": {"epochs": 60, "patience": 0}}
+"""Centralised, trained as a federated client is: every file's last 20 % a validation block that only reports, a
+fixed 60 epochs (the federated runs' passes per sample), the last epoch's weights: the federated protocol without
+federation."""
 DEFAULTS_VARIANTS["train-defaults stage-sincos"] = {"model": {"stage_angles": "sincos"}}
 """The defaults with the linear stage's angles as sin q, cos q (the default before baee1a3: none)."""
 
