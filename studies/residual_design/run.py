@@ -94,10 +94,12 @@ def variant_tables(name: str) -> dict[str, Any]:
 
 
 def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: int, out: Path,
-                  local_epochs: int = 2, optimizer_state: str = "fresh", batch_size: int = 1024) -> dict[str, Any]:
+                  local_epochs: int = 2, optimizer_state: str = "fresh", batch_size: int = 1024,
+                  eval_every: int = 0) -> dict[str, Any]:
     """FedAvg and FedCubeNQ on the defaults, each training file a client (pool ``files``), every client
     every round, ``local_epochs`` local epochs of ``batch_size``-window batches, ``optimizer_state`` fresh or
-    persistent (federation.optimizer-state); the final global model on the test files."""
+    persistent (federation.optimizer-state), the clients' validation every ``eval_every`` rounds (0: the
+    last round only); the final global model on the test files."""
     from ifl_hybrid.cli import main as cli
 
     fleet = out / f"fleet-{set_name}"
@@ -113,7 +115,7 @@ def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: in
         args = ["federate", "--data", str(fleet), "--pool", "files", "--strategy", strategy, "--rounds", str(rounds),
                 "--clients-per-round", str(len(files)), "--local-epochs", str(local_epochs),
                 "--optimizer-state", optimizer_state, "--batch-size", str(batch_size),
-                "--eval-every", str(rounds), "--out", str(run), "--force"]
+                "--eval-every", str(eval_every or rounds), "--out", str(run), "--force"]
         t0 = time.perf_counter()
         if cli(args) != 0:
             raise SystemExit(f"federate failed: {' '.join(args)}")
@@ -153,6 +155,8 @@ def main() -> int:
     p.add_argument("--fed-optimizer-state", default="fresh", choices=("fresh", "persistent"),
                    help="each client's Adam: new every round, or kept between its rounds")
     p.add_argument("--fed-batch-size", type=int, default=1024, help="windows per batch of the federated clients")
+    p.add_argument("--fed-eval-every", type=int, default=0, metavar="ROUNDS",
+                   help="the federated clients' validation every ROUNDS rounds (default: the last round only)")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     p.add_argument("--resume", action="store_true")
     args = p.parse_args()
@@ -186,7 +190,8 @@ def main() -> int:
         if args.federated and f"{set_name}/federated" not in done:
             done[f"{set_name}/federated"] = run_federated(set_name, files, test_files, args.federated,
                                                           args.out / "runs", args.fed_local_epochs,
-                                                          args.fed_optimizer_state, args.fed_batch_size)
+                                                          args.fed_optimizer_state, args.fed_batch_size,
+                                                          args.fed_eval_every)
             write_json_atomic(path, done)
     return 0
 
