@@ -200,6 +200,8 @@ def test_flower_run_config_defaults_equal_federate_defaults():
     ({"strategy": "fedsgd"}, r"federation\.strategy: unknown strategy 'fedsgd'"),
     ({"pool": "everything"}, r"federation\.pool: unknown pool 'everything'"),
     ({"optimizer_state": "kept"}, r"federation\.optimizer-state must be one of fresh, persistent"),
+    ({"server_lr": 0.0}, r"federation\.server-lr must be a finite number > 0, got 0\.0"),
+    ({"server_momentum": 1.0}, r"federation\.server-momentum must be in \[0, 1\), got 1\.0"),
     ({"cube_low": 2.0}, r"federation\.cube-low"),
     ({"round_timeout": 0}, r"federation\.round-timeout must be > 0"),
     ({"min_replies": 5}, r"federation\.min-replies \(5\) is larger than clients-per-round \(4\)"),

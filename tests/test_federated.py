@@ -482,6 +482,42 @@ def test_ctrl_c_under_a_pipe_whose_reader_died_exits_130_at_once(tiny_sim, tmp_p
 
 
 @pytest.mark.slow
+def test_server_momentum_rounds_equal_the_recursion_by_hand_across_a_resume(tiny_sim, tmp_path):
+    """server-lr 0.7, server-momentum 0.5 (FedAvgM): each round's global weights equal w + 0.7 v with
+    v = 0.5 v_prev + (FedAvg of the round's replies - w), worked from the saved replies and the initial model;
+    round 2 runs after a resume, so the velocity round 1 left must come back from RUN/state.npz."""
+    from ifl_hybrid.federated.coordinator import Coordinator
+
+    run = tmp_path / "run"
+    cfg = _toml(tmp_path / "run.toml", **{"data-dir": str(tiny_sim), "pool": "all", "strategy": "fedavg",
+                                         "rounds": 1, "clients-per-round": 4, "seed": 3, "eval-every": 2,
+                                         "server-lr": 0.7, "server-momentum": 0.5})
+    assert main(["federate", "--config", str(cfg), "--out", str(run), "--save-replies", *TINY]) == 0
+    assert set(load_state(run).velocity) and load_state(run).round == 1
+    assert main(["federate", "--resume", str(run), "--rounds", "2"]) == 0
+    w = Coordinator(federated_config(data_dir=str(tiny_sim), pool="all", strategy="fedavg", model="hybrid",
+                                     hidden=4, seed=3, prior="nominal", linear_stage=False,
+                                     out=str(tmp_path / "scratch"))).arrays()
+    v: dict[str, np.ndarray] = {}
+    for r in (1, 2):
+        ups, glob = _load(run / "replies" / f"round_{r:04d}.npz")
+        avg = aggregate("fedavg", ups).arrays
+        v = {k: 0.5 * v[k] + (avg[k].astype(np.float64) - w[k].astype(np.float64)) if k in v else
+             avg[k].astype(np.float64) - w[k].astype(np.float64) for k in w}
+        w = {k: (w[k].astype(np.float64) + 0.7 * v[k]).astype(w[k].dtype) for k in w}
+        for k in w:
+            np.testing.assert_allclose(glob[k], w[k], rtol=1e-6, atol=1e-7)
+        plain_gap = max(float(np.abs(avg[k] - glob[k]).max()) for k in w)
+        assert plain_gap > 1e-4  # not the plain average
+    state = load_state(run)
+    assert "weight" in " ".join(state.velocity) and set(state.velocity) <= set(w)  # the trained arrays' velocity
+    for k in w:
+        np.testing.assert_allclose(state.arrays[k], w[k], rtol=1e-6, atol=1e-7)
+    for k in state.velocity:
+        np.testing.assert_allclose(state.velocity[k], v[k], rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.slow
 def test_persistent_optimizer_state_global_validation_and_regime(tiny_sim, tmp_path):
     """optimizer-state persistent: a client's round-2
     reply equals training from the round-1 global weights with the Adam state of its own round 1 (and

@@ -15,6 +15,7 @@ from ifl_hybrid.federated.strategies import (
     sample_clients,
     segments_used,
     selection_counts,
+    server_step,
     weighted_average,
 )
 
@@ -171,3 +172,24 @@ def test_frozen_arrays_are_kept_as_the_server_fixed_them():
     assert np.abs(agg.arrays["w"]).max() <= 0.5 + 1e-7 and agg.arrays["w"].max() > 0  # the others averaged, clipped
     with pytest.raises(ConfigError, match="frozen array"):
         aggregate("fedavg", ups, frozen=["stage"])
+
+
+def test_server_momentum_step_by_hand():
+    """FedAvgM: d = w_agg - w, v' = beta v + d, w' = w + lr v'; worked by hand with lr 0.5, beta 0.9."""
+    ref = {"w": np.array([1.0, 2.0], np.float32), "stage": np.array([3.0], np.float32)}
+    agg = {"w": np.array([2.0, 0.0], np.float32), "stage": np.array([9.0], np.float32)}
+    # round 1, no velocity yet: v = d = [1, -2], w = [1, 2] + 0.5 [1, -2] = [1.5, 1]
+    w1, v1 = server_step(ref, agg, {}, lr=0.5, momentum=0.9, frozen=("stage",))
+    np.testing.assert_array_equal(v1["w"], [1.0, -2.0])
+    np.testing.assert_array_equal(w1["w"], np.array([1.5, 1.0], np.float32))
+    assert w1["w"].dtype == np.float32 and "stage" not in v1
+    np.testing.assert_array_equal(w1["stage"], [3.0])  # frozen: the server's value, whatever was sent
+    # round 2 from w1, aggregate [2, 2]: d = [0.5, 1], v = 0.9 [1, -2] + [0.5, 1] = [1.4, -0.8],
+    # w = [1.5, 1] + 0.5 [1.4, -0.8] = [2.2, 0.6]
+    w2, v2 = server_step(w1, {"w": np.array([2.0, 2.0], np.float32), "stage": w1["stage"]}, v1, lr=0.5,
+                         momentum=0.9, frozen=("stage",))
+    np.testing.assert_allclose(v2["w"], [1.4, -0.8], rtol=1e-12)
+    np.testing.assert_allclose(w2["w"], [2.2, 0.6], rtol=1e-7)
+    # lr 1, no momentum: the aggregate itself, no velocity
+    same, none = server_step(ref, agg, v1, lr=1.0, momentum=0.0)
+    assert none == {} and all(np.array_equal(same[k], agg[k]) for k in agg)

@@ -137,6 +137,11 @@ class FederationConfig:
                              "after training")
     val_every: int = setting(0, flag="--val-every", help="the global model's MAE on every client's validation "
                              "block every N rounds (metrics.csv global_val_mae; 0: at the test evaluations)")
+    server_lr: float = setting(1.0, flag="--server-lr", help="the server's step on the round's averaged update "
+                               "d = w_avg - w: w + server-lr x v, v = server-momentum x v + d (1 with momentum 0: "
+                               "plain averaging; FedAvgM, docs/federated.md)")
+    server_momentum: float = setting(0.0, flag="--server-momentum", help="the server's momentum on the averaged "
+                                     "updates, in [0, 1) (0: none; FedAvgM's 0.9)")
     optimizer_state: str = setting("fresh", flag="--optimizer-state", choices=OPTIMIZER_STATES,
                                    help="fresh: a new Adam every round; persistent: each client keeps its Adam "
                                    "between the rounds it is sampled (Flower's context.state)")
@@ -250,6 +255,12 @@ class FederationConfig:
                               f"({self.clients_per_round})")
         for name in ("max_update_norm", "cube_min_volume", "dp_clip", "dp_noise"):
             _number(name, getattr(self, name))
+        lr = self.server_lr
+        if isinstance(lr, bool) or not isinstance(lr, int | float) or not (0 < lr < math.inf):
+            raise ConfigError(f"federation.server-lr must be a finite number > 0, got {lr!r}")
+        b = self.server_momentum
+        if isinstance(b, bool) or not isinstance(b, int | float) or not 0 <= b < 1:
+            raise ConfigError(f"federation.server-momentum must be in [0, 1), got {b!r}")
         m = self.max_weight
         if isinstance(m, bool) or not isinstance(m, int | float) or not (m in (-1, 0) or 1 <= m < math.inf):
             raise ConfigError(f"federation.max-weight must be -1 (default), 0 (no cap) or >= 1 (times the equal "

@@ -60,6 +60,7 @@ from ifl_hybrid.federated.strategies import (
     client_seed,
     round_weights,
     sample_clients,
+    server_step,
     weight_cap,
 )
 from ifl_hybrid.federated.validation import (
@@ -145,6 +146,7 @@ class Coordinator:
         self._test: WindowSet | None = None
         self._prior: dict[str, Any] | None = None
         self._pending: dict[int, dict[str, Any]] = {}
+        self._velocity: dict[int, dict[str, np.ndarray]] = {}  # a round's server-momentum velocity, till saved
         self.startup_s: float | None = None
         self.faults = parse_faults(fed.faults)
         self.tracked = self._start_tracking(tracking, resume)
@@ -342,6 +344,7 @@ class Coordinator:
         agg = aggregate(c.strategy, valid, low=c.cube_low, high=c.cube_high, max_weight=self.max_weight(),
                         robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
                         frozen=self.frozen_arrays())
+        agg = self._server_step(server_round, agg)
         self._record_aggregate(server_round, valid, agg, round_s, record)
         if c.save_replies:
             self._save_replies(server_round, sorted(valid, key=lambda u: (u.index, u.name)), agg)
@@ -393,9 +396,20 @@ class Coordinator:
         ups = sorted(survivors, key=lambda u: (u.index, u.name))
         a = np.array([weights[u.name] for u in ups])
         arrays = apply_weighted_sum(self.state.arrays, sums, float(a.sum()), fixed=self.frozen_arrays())
-        agg = Aggregate(arrays, a / a.sum(), tuple(u.name for u in ups), ())
+        agg = self._server_step(server_round, Aggregate(arrays, a / a.sum(), tuple(u.name for u in ups), ()))
         self._record_aggregate(server_round, ups, agg, round_s, record)
         return agg
+
+    def _server_step(self, server_round: int, agg: Aggregate) -> Aggregate:
+        """The aggregate after the server's own step (``server_step``: server-lr, server-momentum); the new
+        velocity is kept for ``after_round``'s checkpoint."""
+        c = self.fed
+        if c.server_lr == 1 and c.server_momentum == 0:
+            return agg
+        arrays, vel = server_step(self.state.arrays, agg.arrays, self.state.velocity, lr=c.server_lr,
+                                  momentum=c.server_momentum, frozen=self.frozen_arrays())
+        self._velocity[server_round] = vel
+        return replace(agg, arrays=arrays)
 
     def _record_aggregate(self, server_round: int, valid: list[ClientUpdate], agg: Aggregate, round_s: float,
                           record: dict[str, Any]) -> None:
@@ -467,7 +481,7 @@ class Coordinator:
         if server_round % self.fed.eval_every == 0 or server_round == self.fed.rounds:
             row["test_mean_mae"] = float(self.evaluate_global()["mean_mae"])
         self.state = ServerState(server_round, {k: np.array(v) for k, v in arrays.items()}, self.fp,
-                                 [*self.state.rows, row])
+                                 [*self.state.rows, row], self._velocity.pop(server_round, self.state.velocity))
         save_state(self.out, self.state)
         row["server_s"] = time.perf_counter() - t0
         write_metrics_csv(self.out / METRICS_FILE, self.state.rows)

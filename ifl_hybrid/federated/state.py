@@ -1,7 +1,8 @@
 """The server's checkpoint: written atomically after every round, enough to resume exactly.
 
 ``RUN/state.npz`` holds the global arrays after round ``round`` (``w/<name>``, float32 as
-sent) and ``meta``: a JSON string with the round, the resolved config's fingerprint and
+sent), the server momentum's velocity (``v/<name>``, float64; only with server-momentum or server-lr)
+and ``meta``: a JSON string with the round, the resolved config's fingerprint and
 the per-round metric rows so far. Nothing else is needed to resume: client sampling,
 client seeds and online-learning segment counts derive from (seed, round). The file is
 written to a temporary name, fsynced and renamed (``atomic_io.write_bytes_atomic``), so an interrupted
@@ -64,6 +65,8 @@ class ServerState:
     arrays: dict[str, np.ndarray]
     fingerprint: str
     rows: list[dict[str, Any]] = field(default_factory=list)
+    velocity: dict[str, np.ndarray] = field(default_factory=dict)
+    """The server momentum's velocity after ``round`` (``strategies.server_step``; empty without momentum)."""
 
 
 def save_state(run_dir: str | os.PathLike[str], state: ServerState) -> Path:
@@ -71,9 +74,10 @@ def save_state(run_dir: str | os.PathLike[str], state: ServerState) -> Path:
     root = Path(run_dir)
     root.mkdir(parents=True, exist_ok=True)
     meta = {"format": FORMAT, "round": int(state.round), "fingerprint": state.fingerprint, "rows": state.rows,
-            "keys": list(state.arrays)}
+            "keys": list(state.arrays), "velocity_keys": list(state.velocity)}
     buf = io.BytesIO()
     payload: dict[str, Any] = {f"w/{k}": np.asarray(v) for k, v in state.arrays.items()}
+    payload |= {f"v/{k}": np.asarray(v, np.float64) for k, v in state.velocity.items()}
     np.savez(buf, meta=np.array(json.dumps(meta, default=json_default)), **payload)
     return write_bytes_atomic(root / STATE_FILE, buf.getvalue())
 
@@ -87,11 +91,12 @@ def load_state(run_dir: str | os.PathLike[str]) -> ServerState:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {k: z[f"w/{k}"] for k in meta["keys"]}
+            velocity = {k: z[f"v/{k}"] for k in meta.get("velocity_keys", [])}
     except (OSError, KeyError, ValueError) as exc:
         raise DataFormatError(f"{path}: not a readable server state ({exc})") from exc
     if meta.get("format") != FORMAT:
         raise DataFormatError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
-    return ServerState(int(meta["round"]), arrays, str(meta["fingerprint"]), list(meta["rows"]))
+    return ServerState(int(meta["round"]), arrays, str(meta["fingerprint"]), list(meta["rows"]), velocity)
 
 
 def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]]) -> Path:

@@ -26,6 +26,10 @@ the cube strategies; see docs/robustness.md), applied in this order by ``aggrega
   floor(trim C) lowest and highest values, weighted average of the rest with their weights
   renormalised) or ``median`` (per coordinate, the weighted median);
 
+The server's own step (``server_step``, FedAvgM; ``server-lr`` and ``server-momentum``, off by default)
+treats the round's aggregate as a pseudo-gradient: d = w_agg - w_global, v <- beta v + d,
+w_global <- w_global + eta v (eta = 1, beta = 0: the aggregate itself).
+
 Everything the server decides is derived from (run seed, round, client index), so a
 resumed run replays the same choices from the round number alone.
 """
@@ -182,6 +186,32 @@ def aggregate(strategy: str, updates: Sequence[ClientUpdate], *, low: float = PA
             raise ConfigError(f"frozen array {k!r} needs the round's global arrays (reference)")
         out[k] = np.array(reference[k], copy=True)
     return Aggregate(out, w, tuple(names), norms)
+
+
+def server_step(reference: Mapping[str, np.ndarray], aggregated: Mapping[str, np.ndarray],
+                velocity: Mapping[str, np.ndarray], *, lr: float, momentum: float,
+                frozen: Sequence[str] = ()) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The server's momentum step on a round's aggregate (FedAvgM; Hsu, Qi and Brown 2019).
+
+    d = aggregated - reference (the round's averaged update), v' = momentum v + d (v: ``velocity``, zeros
+    where it has no entry yet), w' = reference + lr v'; float64 arithmetic, cast to the reference's dtype.
+    ``frozen`` arrays (a hybrid's linear stage) stay as in ``reference`` and get no velocity.
+    Returns (w', v'); lr = 1 with momentum = 0 returns the aggregate unchanged and no velocity."""
+    if lr == 1 and momentum == 0:
+        return dict(aggregated), {}
+    fixed = set(frozen)
+    arrays: dict[str, np.ndarray] = {}
+    vel: dict[str, np.ndarray] = {}
+    for k, ref in reference.items():
+        r = np.asarray(ref)
+        if k in fixed:
+            arrays[k] = np.array(r, copy=True)
+            continue
+        d = np.asarray(aggregated[k], np.float64) - r.astype(np.float64)
+        v = momentum * np.asarray(velocity[k], np.float64) + d if k in velocity else d
+        vel[k] = v
+        arrays[k] = (r.astype(np.float64) + lr * v).astype(r.dtype)
+    return arrays, vel
 
 
 def cap_weights(weights: Sequence[float] | np.ndarray, cap: float) -> np.ndarray:
