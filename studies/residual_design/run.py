@@ -94,12 +94,11 @@ def variant_tables(name: str) -> dict[str, Any]:
 
 
 def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: int, out: Path,
-                  local_epochs: int = 2, optimizer_state: str = "fresh", batch_size: int = 1024,
-                  eval_every: int = 0) -> dict[str, Any]:
+                  eval_every: int = 0, flags: tuple[str, ...] = ()) -> dict[str, Any]:
     """FedAvg and FedCubeNQ on the defaults, each training file a client (pool ``files``), every client
-    every round, ``local_epochs`` local epochs of ``batch_size``-window batches, ``optimizer_state`` fresh or
-    persistent (federation.optimizer-state), the clients' validation every ``eval_every`` rounds (0: the
-    last round only); the final global model on the test files."""
+    every round, the clients' validation every ``eval_every`` rounds (0: the last round only), ``flags``
+    (more of ``federate``'s: local epochs, batch, optimizer state, server step); the final global model on
+    the ``test`` files."""
     from ifl_hybrid.cli import main as cli
 
     fleet = out / f"fleet-{set_name}"
@@ -113,8 +112,7 @@ def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: in
     for strategy in ("fedavg", "fedcubenq"):
         run = out / f"fed-{set_name}-{strategy}"
         args = ["federate", "--data", str(fleet), "--pool", "files", "--strategy", strategy, "--rounds", str(rounds),
-                "--clients-per-round", str(len(files)), "--local-epochs", str(local_epochs),
-                "--optimizer-state", optimizer_state, "--batch-size", str(batch_size),
+                "--clients-per-round", str(len(files)), *flags,
                 "--eval-every", str(eval_every or rounds), "--out", str(run), "--force"]
         t0 = time.perf_counter()
         if cli(args) != 0:
@@ -157,6 +155,10 @@ def main() -> int:
     p.add_argument("--fed-batch-size", type=int, default=1024, help="windows per batch of the federated clients")
     p.add_argument("--fed-eval-every", type=int, default=0, metavar="ROUNDS",
                    help="the federated clients' validation every ROUNDS rounds (default: the last round only)")
+    p.add_argument("--fed-server-lr", type=float, default=1.0, help="federation.server-lr (1: plain averaging)")
+    p.add_argument("--fed-server-momentum", type=float, default=0.0, help="federation.server-momentum (FedAvgM)")
+    p.add_argument("--fed-modes", default="test", help="test (train on the training files, score on the test "
+                   "files) and/or cv (each leave-files-out fold: train on the others, score on it), comma-separated")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
     p.add_argument("--resume", action="store_true")
     args = p.parse_args()
@@ -187,12 +189,19 @@ def main() -> int:
                 print(f"{key}: validation {res['val']['mean_mae']:.4f}, test {res['test']['mean_mae']:.4f} N m "
                       f"(best epoch {res['best_epoch']} of {res['epochs']}, {res['seconds']:.0f} s)", flush=True)
                 write_json_atomic(path, done)
-        if args.federated and f"{set_name}/federated" not in done:
-            done[f"{set_name}/federated"] = run_federated(set_name, files, test_files, args.federated,
-                                                          args.out / "runs", args.fed_local_epochs,
-                                                          args.fed_optimizer_state, args.fed_batch_size,
-                                                          args.fed_eval_every)
-            write_json_atomic(path, done)
+        fed_modes = [("federated", files, test_files, args.out / "runs")] if "test" in args.fed_modes else []
+        if "cv" in args.fed_modes:
+            folds = set_folds(set_name)
+            fed_modes += [(f"federated-cv-fold{k}", [f for j, fold in enumerate(folds) if j != k for f in fold],
+                           fold, args.out / "runs" / f"cv-fold{k}") for k, fold in enumerate(folds)]
+        flags = ("--local-epochs", str(args.fed_local_epochs), "--optimizer-state", args.fed_optimizer_state,
+                 "--batch-size", str(args.fed_batch_size), "--server-lr", str(args.fed_server_lr),
+                 "--server-momentum", str(args.fed_server_momentum))
+        for mode, train, test, where in fed_modes if args.federated else []:
+            if f"{set_name}/{mode}" not in done:
+                done[f"{set_name}/{mode}"] = run_federated(set_name, train, test, args.federated, where,
+                                                           args.fed_eval_every, flags)
+                write_json_atomic(path, done)
     return 0
 
 
