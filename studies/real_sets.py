@@ -37,3 +37,9 @@ def make_folds(files: list[Path], k: int) -> list[list[Path]]:
 def set_folds(name: str, data_root: Path = DATA_ROOT) -> list[list[Path]]:
     """The folds of set ``name`` (its training files only)."""
     return make_folds(training_files(name, data_root), SETS[name][1])
+
+
+def cv_splits(name: str, data_root: Path = DATA_ROOT) -> list[tuple[list[Path], list[Path]]]:
+    """(training files, held-out fold) for each leave-files-out fold of ``set_folds``, in fold order."""
+    folds = set_folds(name, data_root)
+    return [([f for j, other in enumerate(folds) if j != k for f in other], fold) for k, fold in enumerate(folds)]

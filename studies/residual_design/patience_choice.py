@@ -26,7 +26,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from real_sets import set_folds
+from real_sets import cv_splits
 
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
@@ -78,17 +78,17 @@ def main() -> int:
     done: dict[str, Any] = json.loads(args.out.read_text()) if args.out.is_file() else {}
     done["provenance"] = run_metadata()
     for set_name in args.sets.split(","):
-        folds = set_folds(set_name)
-        for k, fold in enumerate(folds):
+        splits = cv_splits(set_name)
+        for k, (train, fold) in enumerate(splits):
             key = f"{set_name}/cv-fold{k}"
             if key not in done:
-                done[key] = fold_curves([f for j, o in enumerate(folds) if j != k for f in o], fold, args.patience)
+                done[key] = fold_curves(train, fold, args.patience)
                 write_json_atomic(args.out, done)
             curves = done[key]
             kept = {c: kept_epoch(curves["val"], c) for c in CANDIDATES if c <= args.patience}
             print(key + ": " + ", ".join(f"patience {c}: epoch {e} {curves['held_out'][e]:.4f}"
                                          for c, e in kept.items()), flush=True)
-        keys = [f"{set_name}/cv-fold{k}" for k in range(len(folds))]
+        keys = [f"{set_name}/cv-fold{k}" for k in range(len(splits))]
         means = {c: sum(done[key]["held_out"][kept_epoch(done[key]["val"], c)] for key in keys) / len(keys)
                  for c in CANDIDATES if c <= args.patience}
         print(f"{set_name}: folds mean " + ", ".join(f"patience {c} {m:.4f}" for c, m in means.items()), flush=True)

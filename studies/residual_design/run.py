@@ -28,7 +28,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from real_sets import DATA_ROOT, SETS, set_folds, training_files
+from real_sets import DATA_ROOT, SETS, cv_splits, training_files
 
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
@@ -173,10 +173,9 @@ def main() -> int:
         if args.random_heldout and set_name == "valencia":
             modes.append(("random-heldout", [f for f in files if not f.name.startswith("Random")],
                           [f for f in files if f.name.startswith("Random")]))
+        splits = cv_splits(set_name) if args.cv or "cv" in args.fed_modes else []
         if args.cv:
-            folds = set_folds(set_name)
-            modes += [(f"cv-fold{k}", [f for j, fold in enumerate(folds) if j != k for f in fold], fold)
-                      for k, fold in enumerate(folds)]
+            modes += [(f"cv-fold{k}", train, held) for k, (train, held) in enumerate(splits)]
         if args.no_test:
             modes = [m for m in modes if m[0] != "test"]
         for mode, train, test in modes:
@@ -191,9 +190,8 @@ def main() -> int:
                 write_json_atomic(path, done)
         fed_modes = [("federated", files, test_files, args.out / "runs")] if "test" in args.fed_modes else []
         if "cv" in args.fed_modes:
-            folds = set_folds(set_name)
-            fed_modes += [(f"federated-cv-fold{k}", [f for j, fold in enumerate(folds) if j != k for f in fold],
-                           fold, args.out / "runs" / f"cv-fold{k}") for k, fold in enumerate(folds)]
+            fed_modes += [(f"federated-cv-fold{k}", train, held, args.out / "runs" / f"cv-fold{k}")
+                          for k, (train, held) in enumerate(splits)]
         flags = ("--local-epochs", str(args.fed_local_epochs), "--optimizer-state", args.fed_optimizer_state,
                  "--batch-size", str(args.fed_batch_size), "--server-lr", str(args.fed_server_lr),
                  "--server-momentum", str(args.fed_server_momentum))

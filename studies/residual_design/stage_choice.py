@@ -27,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from real_sets import set_folds
+from real_sets import cv_splits
 
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
@@ -66,10 +66,8 @@ def main() -> int:
     out: dict[str, Any] = {"provenance": run_metadata(), "forms": list(FORMS), "huber_passes": PASSES}
     tables = {"train": {"epochs": 0}, "data": {"validation": "files"}}
     for set_name in args.sets.split(","):
-        folds = set_folds(set_name)
         res: dict[str, Any] = {}
-        for k, held in enumerate(folds):
-            files = [f for j, fold in enumerate(folds) if j != k for f in fold]
+        for k, (files, held) in enumerate(cv_splits(set_name)):
             cfg = RunConfig.from_mapping(tables, "stage-choice", legacy="refuse")
             run = train_on_files(cfg, files, progress=False)
             prior = run.model.reference_prior(run.arm)
