@@ -402,10 +402,8 @@ class Coordinator:
 
     def _server_step(self, server_round: int, agg: Aggregate) -> Aggregate:
         """The aggregate after the server's own step (``server_step``: server-lr, server-momentum); the new
-        velocity is kept for ``after_round``'s checkpoint."""
+        velocity is kept for ``after_round``'s checkpoint (empty with plain averaging)."""
         c = self.fed
-        if c.server_lr == 1 and c.server_momentum == 0:
-            return agg
         arrays, vel = server_step(self.state.arrays, agg.arrays, self.state.velocity, lr=c.server_lr,
                                   momentum=c.server_momentum, frozen=self.frozen_arrays())
         self._velocity[server_round] = vel
