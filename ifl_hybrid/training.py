@@ -11,7 +11,10 @@ FedProx proximal term ``mu / 2 * ||w - w_global||^2`` is added to the loss (auto
 gives its gradient ``mu (w - w_global)``); ``w_global`` is ``global_weights``, or
 the model's weights when the call starts (the model the server sent). Adam starts
 fresh at every call unless ``optimizer_state`` (``TrainResult.optimizer_state`` of an earlier
-call, as numpy arrays: ``adam_arrays``) carries its moments and step count on.
+call, as numpy arrays: ``adam_arrays``) carries its moments and step count on. With
+``cfg.weight_average`` = d > 0 the loop keeps an exponential moving average of the weights,
+``a <- d a + (1 - d) w`` after every optimizer step from ``a = w`` at the start (Polyak averaging):
+validation, early stopping and the weights the model ends with are the average's.
 
 Data are encoded once (scaled, on the device) and each batch gathers its windows
 from the contiguous rows by index. ``evaluate`` returns ``metrics.error_report``:
@@ -22,7 +25,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -55,7 +59,8 @@ class TrainConfig:
     set), the loss (mse | huber | l1), the early-stopping patience in epochs (0: off) and, with early
     stopping, the learning-rate drop: after ``lr_drop_patience`` epochs without a better validation MAE
     (counted from the best epoch or the last drop, whichever is later) the learning rate is multiplied by
-    ``lr_drop_factor`` (0: never)."""
+    ``lr_drop_factor`` (0: never); the decoupled weight decay (AdamW, 0: plain Adam) and the weight
+    average's decay per optimizer step (0: off; ``WeightAverage``)."""
 
     epochs: int = setting(10, flag="--epochs", help="passes over the training windows (the most, with early "
                           "stopping; federated: per round, --local-epochs)")
@@ -75,6 +80,9 @@ class TrainConfig:
     lr_drop_factor: float = setting(0.5, flag="--lr-drop-factor", help="the learning rate's factor at each drop")
     weight_decay: float = setting(0.0, flag="--weight-decay", help="decoupled weight decay of the network's "
                                   "weights (AdamW; 0: plain Adam)")
+    weight_average: float = setting(0.0, flag="--weight-average", help="decay per optimizer step of an "
+                                    "exponential moving average of the weights that validation, early stopping "
+                                    "and the result use (0: off, the last weights)")
 
     def __post_init__(self) -> None:
         if int(self.epochs) != self.epochs or self.epochs < 0:
@@ -101,6 +109,9 @@ class TrainConfig:
         wd = self.weight_decay
         if isinstance(wd, bool) or not (isinstance(wd, int | float) and math.isfinite(wd) and 0 <= wd <= 1):
             raise ConfigError(f"train.weight-decay must be a number in [0, 1] (0: off), got {wd!r}")
+        wa = self.weight_average
+        if isinstance(wa, bool) or not (isinstance(wa, int | float) and math.isfinite(wa) and 0 <= wa < 1):
+            raise ConfigError(f"train.weight-average must be a number in [0, 1) (0: off), got {wa!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a plain dict."""
@@ -232,6 +243,41 @@ def make_adam(params: Sequence[torch.Tensor], cfg: TrainConfig,
     return opt
 
 
+class WeightAverage:
+    """An exponential moving average of parameters: ``a <- decay a + (1 - decay) w`` at each ``update()``
+    (after an optimizer step), from ``a = w`` when made. ``applied()`` holds the average in the
+    parameters for its block and puts the trained weights back after; ``load()`` keeps it there."""
+
+    def __init__(self, params: Sequence[torch.Tensor], decay: float) -> None:
+        self.params = list(params)
+        self.decay = float(decay)
+        self.average = [p.detach().clone() for p in self.params]
+
+    @torch.no_grad()
+    def update(self) -> None:
+        """One step of the average towards the parameters as they are now."""
+        for a, p in zip(self.average, self.params, strict=True):
+            a.lerp_(p.detach(), 1.0 - self.decay)
+
+    @torch.no_grad()
+    def load(self) -> None:
+        """Copy the average into the parameters."""
+        for a, p in zip(self.average, self.params, strict=True):
+            p.copy_(a)
+
+    @contextmanager
+    def applied(self) -> Iterator[None]:
+        """The average in the parameters inside the block, the trained weights back after it."""
+        trained = [p.detach().clone() for p in self.params]
+        self.load()
+        try:
+            yield
+        finally:
+            with torch.no_grad():
+                for t, p in zip(trained, self.params, strict=True):
+                    p.copy_(t)
+
+
 def _weights_copy(model: BRNNModel) -> dict[str, torch.Tensor]:
     return {k: v.detach().clone() for k, v in model.state_dict().items()}
 
@@ -272,6 +318,7 @@ def train_local(
     params = [p for p in model.parameters() if p.requires_grad]
     ref = prox_reference(params, global_weights, device) if cfg.prox_mu > 0 else []
     opt = make_adam(params, cfg, optimizer_state)
+    average = WeightAverage(params, cfg.weight_average) if cfg.weight_average > 0 else None
     gen = torch.Generator().manual_seed(int(cfg.seed))
     result = TrainResult(0, 0, 0.0, 0.0, gru_kernel=gru_kernel(model.net.hidden, device))
     bar = None
@@ -302,12 +349,18 @@ def train_local(
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
+            if average is not None:
+                average.update()
         result.epochs, result.window_passes = epoch + 1, result.window_passes + n
         rec = {"epoch": epoch + 1, "train_loss": float(total) / n, "window_passes": result.window_passes,
                "lr": float(opt.param_groups[0]["lr"])}
-        report = evaluate(model, venc) if venc is not None else None
-        if report is not None:
-            rec["val_mean_mae"] = float(report["mean_mae"])
+        with average.applied() if average is not None else nullcontext():
+            report = evaluate(model, venc) if venc is not None else None
+            if report is not None:
+                rec["val_mean_mae"] = float(report["mean_mae"])
+            improved = report is not None and rec["val_mean_mae"] < best[0]
+            if stopping and improved:
+                best = (rec["val_mean_mae"], epoch + 1, _weights_copy(model))
         result.history.append(rec)
         if on_epoch:
             on_epoch(rec)
@@ -318,8 +371,7 @@ def train_local(
             result.validation, result.best_epoch = report, epoch + 1
             continue
         assert report is not None
-        if rec["val_mean_mae"] < best[0]:
-            best = (rec["val_mean_mae"], epoch + 1, _weights_copy(model))
+        if improved:
             result.validation = report
         elif epoch + 1 - best[1] >= cfg.patience:
             break
@@ -330,6 +382,8 @@ def train_local(
     if stopping and best[2] is not None:
         model.load_state_dict(best[2])
         result.best_epoch = best[1]
+    elif average is not None:
+        average.load()
     result.seconds = time.perf_counter() - t0
     result.optimizer_state = adam_arrays(opt)
     result.windows_per_s = result.window_passes / result.seconds if result.seconds > 0 else 0.0

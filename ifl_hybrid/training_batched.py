@@ -64,6 +64,10 @@ def _check_alike(models: Sequence[BRNNModel], cfgs: Sequence[TrainConfig]) -> No
                               f"from model 0 ({type(models[0]).__name__}); batched clients share one architecture")
         if not all(p.requires_grad for p in m.parameters()):
             raise ConfigError(f"train_batched: model {k} has frozen parameters (not supported batched)")
+    averaged = [k for k, c in enumerate(cfgs) if c.weight_average > 0]
+    if averaged:
+        raise ConfigError(f"train_batched: client {averaged[0]} asks for train.weight-average, which only the "
+                          "sequential train_local keeps (batched clients: weight-average 0)")
     devices = {c.device for c in cfgs}
     if len(devices) > 1:
         raise ConfigError(f"train_batched: the clients ask for different devices {sorted(devices)}")

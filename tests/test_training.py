@@ -160,6 +160,47 @@ def test_weight_decay_shrinks_the_weights_by_hand():
             TrainConfig(weight_decay=bad)
 
 
+def test_weight_average_is_the_moving_average_of_the_trained_weights_by_hand(left_arm):
+    """train.weight-average d: one optimizer step an epoch (a batch over every window), the trained weights
+    recorded after each epoch equal a plain run's (the average does not touch training), and the model ends
+    with a <- d a + (1 - d) w worked by hand over them from the starting weights; with early stopping the
+    reported validation is the averaged weights' and the model holds them."""
+    s = paper_scaling(left_arm)
+    split = split_windows([_synthetic(500, 1), _synthetic(400, 2)], DataConfig(), seed=0)
+    d = 0.6
+
+    def run(cfg: TrainConfig):
+        model = build_model(ModelConfig("brnn"), s, seed=0)
+        trained = [[p.detach().clone() for p in model.parameters()]]
+        res = train_local(model, split.train, cfg, val=split.val,
+                          on_epoch=lambda _: trained.append([p.detach().clone() for p in model.parameters()]))
+        return model, trained, res
+
+    base = TrainConfig(epochs=4, lr=3e-2, batch_size=100_000, device="cpu")
+    _, plain, _ = run(base)
+    model, trained, res = run(TrainConfig(**{**base.to_dict(), "weight_average": d}))
+    for a, b in zip(plain, trained, strict=True):
+        for pa, pb in zip(a, b, strict=True):
+            torch.testing.assert_close(pa, pb, rtol=0, atol=1e-6)
+    average = trained[0]
+    for w in trained[1:]:
+        average = [d * a + (1 - d) * p for a, p in zip(average, w, strict=True)]
+    moved = max(float((a - p).abs().max()) for a, p in zip(average, trained[-1], strict=True))
+    assert moved > 1e-3, "the average equals the last weights: the test checks nothing"
+    for p, a in zip(model.parameters(), average, strict=True):
+        torch.testing.assert_close(p.detach(), a, rtol=0, atol=1e-6)
+    assert res.validation["mean_mae"] == pytest.approx(evaluate(model, split.val)["mean_mae"], rel=1e-12)
+    stopping = TrainConfig(**{**base.to_dict(), "weight_average": 0.9, "batch_size": 64, "epochs": 12,
+                              "patience": 3})
+    model, _, res = run(stopping)
+    assert res.best_epoch > 0
+    assert evaluate(model, split.val)["mean_mae"] == pytest.approx(res.history[res.best_epoch - 1]["val_mean_mae"],
+                                                                 rel=1e-12)
+    for bad in (-0.1, 1.0, float("nan"), True):
+        with pytest.raises(ConfigError, match="weight-average"):
+            TrainConfig(weight_average=bad)
+
+
 def test_hybrid_trains_on_the_residual(left_arm):
     split = split_windows([_synthetic(600, 3, prior=True)], DataConfig(), seed=0)
     model = build_model(ModelConfig("hybrid"), paper_scaling(left_arm), seed=0)

@@ -101,12 +101,15 @@ def test_the_gru_under_vmap_equals_one_call_per_model(kernel, monkeypatch):
                 torch.testing.assert_close(got[k], want, rtol=1e-4, atol=1e-5)
 
 
-def test_batched_refuses_mixed_models_and_an_absent_cuda(left_arm):
+def test_batched_refuses_mixed_models_a_weight_average_and_an_absent_cuda(left_arm):
     s = paper_scaling(left_arm)
     ws = _client_windows(60, 0)
     models = [build_model(ModelConfig("brnn"), s, seed=0), build_model(ModelConfig("brnn", hidden=32), s, seed=0)]
     with pytest.raises(ConfigError, match="model 1"):
         train_batched(models, [ws, ws], [TrainConfig(epochs=1, device="cpu")] * 2)
+    with pytest.raises(ConfigError, match=r"client 1 asks for train\.weight-average"):
+        train_batched(models[:1] * 2, [ws, ws], [TrainConfig(epochs=1, device="cpu"),
+                                                  TrainConfig(epochs=1, device="cpu", weight_average=0.9)])
     if not torch.cuda.is_available():
         with pytest.raises(ConfigError, match="no CUDA device"):
             train_batched(models[:1], [ws], [TrainConfig(epochs=1, device="cuda")])

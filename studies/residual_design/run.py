@@ -77,6 +77,8 @@ DEFAULTS_VARIANTS["train-defaults as-client"] = {"data": {"validation": "blocks"
 """Centralised, trained as a federated client is: every file's last 20 % a validation block that only reports, a
 fixed 60 epochs (the federated runs' passes per sample), the last epoch's weights: the federated protocol without
 federation."""
+DEFAULTS_VARIANTS.update({f"train-defaults ema{d:g}": {"train": {"weight_average": d}} for d in (0.99, 0.998)})
+"""The defaults with an exponential moving average of the weights (train.weight-average, decay per step)."""
 DEFAULTS_VARIANTS["train-defaults stage-sincos"] = {"model": {"stage_angles": "sincos"}}
 """The defaults with the linear stage's angles as sin q, cos q (the default before baee1a3: none)."""
 
