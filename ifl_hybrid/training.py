@@ -12,9 +12,10 @@ gives its gradient ``mu (w - w_global)``); ``w_global`` is ``global_weights``, o
 the model's weights when the call starts (the model the server sent). Adam starts
 fresh at every call unless ``optimizer_state`` (``TrainResult.optimizer_state`` of an earlier
 call, as numpy arrays: ``adam_arrays``) carries its moments and step count on. With
-``cfg.weight_average`` = d > 0 the loop keeps an exponential moving average of the weights,
-``a <- d a + (1 - d) w`` after every optimizer step from ``a = w`` at the start (Polyak averaging):
-validation, early stopping and the weights the model ends with are the average's.
+``cfg.weight_average`` = d > 0 the loop keeps an exponential moving average of the weights after
+each optimizer step, bias-corrected like Adam's moments (``WeightAverage``: the weighted mean of the
+steps' weights w_1..w_t with weights d^(t-i), so the starting weights weigh nothing): validation,
+early stopping and the weights the model ends with are the average's.
 
 Data are encoded once (scaled, on the device) and each batch gathers its windows
 from the contiguous rows by index. ``evaluate`` returns ``metrics.error_report``:
@@ -80,9 +81,9 @@ class TrainConfig:
     lr_drop_factor: float = setting(0.5, flag="--lr-drop-factor", help="the learning rate's factor at each drop")
     weight_decay: float = setting(0.0, flag="--weight-decay", help="decoupled weight decay of the network's "
                                   "weights (AdamW; 0: plain Adam)")
-    weight_average: float = setting(0.0, flag="--weight-average", help="decay per optimizer step of an "
-                                    "exponential moving average of the weights that validation, early stopping "
-                                    "and the result use (0: off, the last weights)")
+    weight_average: float = setting(0.0, flag="--weight-average", help="decay per optimizer step of a "
+                                    "bias-corrected exponential moving average of the weights that validation, "
+                                    "early stopping and the result use (0: off, the last weights)")
 
     def __post_init__(self) -> None:
         if int(self.epochs) != self.epochs or self.epochs < 0:
@@ -244,20 +245,26 @@ def make_adam(params: Sequence[torch.Tensor], cfg: TrainConfig,
 
 
 class WeightAverage:
-    """An exponential moving average of parameters: ``a <- decay a + (1 - decay) w`` at each ``update()``
-    (after an optimizer step), from ``a = w`` when made. ``applied()`` holds the average in the
-    parameters for its block and puts the trained weights back after; ``load()`` keeps it there."""
+    """The bias-corrected exponential moving average of parameters over ``update()`` calls (one after
+    each optimizer step): after t updates with weights w_1..w_t,
+    ``a_t = sum_i d^(t-i) (1 - d) w_i / (1 - d^t)``, by the recursion ``a_t = a_(t-1) + c_t (w_t - a_(t-1))``,
+    ``c_t = (1 - d) / (1 - d^t)`` (``a_1 = w_1``; before any update, the weights as made). ``applied()``
+    holds the average in the parameters for its block and puts the trained weights back after;
+    ``load()`` keeps it there."""
 
     def __init__(self, params: Sequence[torch.Tensor], decay: float) -> None:
         self.params = list(params)
         self.decay = float(decay)
+        self.steps = 0
         self.average = [p.detach().clone() for p in self.params]
 
     @torch.no_grad()
     def update(self) -> None:
         """One step of the average towards the parameters as they are now."""
+        self.steps += 1
+        c = (1.0 - self.decay) / (1.0 - self.decay**self.steps)
         for a, p in zip(self.average, self.params, strict=True):
-            a.lerp_(p.detach(), 1.0 - self.decay)
+            a.lerp_(p.detach(), c)
 
     @torch.no_grad()
     def load(self) -> None:

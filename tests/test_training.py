@@ -163,7 +163,7 @@ def test_weight_decay_shrinks_the_weights_by_hand():
 def test_weight_average_is_the_moving_average_of_the_trained_weights_by_hand(left_arm):
     """train.weight-average d: one optimizer step an epoch (a batch over every window), the trained weights
     recorded after each epoch equal a plain run's (the average does not touch training), and the model ends
-    with a <- d a + (1 - d) w worked by hand over them from the starting weights; with early stopping the
+    with their mean weighted d^(t-i) / sum (bias-corrected, the start weighs nothing), by hand; with early stopping the
     reported validation is the averaged weights' and the model holds them."""
     s = paper_scaling(left_arm)
     split = split_windows([_synthetic(500, 1), _synthetic(400, 2)], DataConfig(), seed=0)
@@ -182,9 +182,9 @@ def test_weight_average_is_the_moving_average_of_the_trained_weights_by_hand(lef
     for a, b in zip(plain, trained, strict=True):
         for pa, pb in zip(a, b, strict=True):
             torch.testing.assert_close(pa, pb, rtol=0, atol=1e-6)
-    average = trained[0]
-    for w in trained[1:]:
-        average = [d * a + (1 - d) * p for a, p in zip(average, w, strict=True)]
+    t = len(trained) - 1  # the steps' weights w_1..w_t, weighted d^(t-i) and normalised (the start weighs nothing)
+    average = [sum(d ** (t - i) * (1 - d) * w[k] for i, w in enumerate(trained) if i) / (1 - d**t)
+               for k in range(len(trained[0]))]
     moved = max(float((a - p).abs().max()) for a, p in zip(average, trained[-1], strict=True))
     assert moved > 1e-3, "the average equals the last weights: the test checks nothing"
     for p, a in zip(model.parameters(), average, strict=True):
