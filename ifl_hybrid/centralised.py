@@ -3,7 +3,8 @@
 ``train_on_files(cfg, paths)``: load the files, fit the prior when it is an identified one (on
 these training files only, with the run's ddq estimator), prepare them (model rate, the prior
 torque for the hybrid), hold out one validation block per trajectory (from the run seed) and
-run the one local training loop. ``train_checkpoint`` adds the validation figures and writes the
+run the one local training loop (with ``train.refit``, then a fresh model on every window for the
+best validation epoch's count). ``train_checkpoint`` adds the validation figures and writes the
 checkpoint folder (``ifl-hybrid train``); ``evaluate_checkpoint`` gives a checkpoint's per-joint
 figures, beside its prior's, on trajectory files (``ifl-hybrid evaluate``).
 """
@@ -82,7 +83,27 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
                 report(rec)
         on_epoch = scoring
     result = train_local(model, split.train, cfg.train, val=val, progress=progress, on_epoch=on_epoch)
+    if cfg.train.refit and val is not None and cfg.train.patience > 0:
+        model = _refit(cfg, arm, model, prepared, result, progress)
     return CentralRun(arm, model, split, result)
+
+
+def _refit(cfg: RunConfig, arm: Arm, first: BRNNModel, prepared: Sequence[Any], result: TrainResult,
+           progress: bool) -> BRNNModel:
+    """``train.refit``: a fresh model like ``first`` (same seed and prior fit) trained on every window of
+    ``prepared`` (the validation data included: no held-out block) for ``result.best_epoch`` epochs,
+    without early stopping; its record goes to ``result.refit``."""
+    every = split_windows(prepared, replace(cfg.data, validation="blocks", val_fraction=0.0), seed=cfg.seed)
+    model = build_model(cfg.model, paper_scaling(arm, cfg.model.residual_fraction), seed=cfg.seed,
+                        window=cfg.data.window, prior=cfg.prior, prior_fit=first.prior_fit)
+    if isinstance(model, HybridModel) and cfg.model.linear_stage:
+        model.fit_stage(every.train)
+    refit = train_local(model, every.train, replace(cfg.train, epochs=result.best_epoch, patience=0), progress=progress)
+    result.refit = {"epochs": refit.epochs, "train_windows": len(every.train), "window_passes": refit.window_passes,
+                    "seconds": refit.seconds}
+    if progress:
+        print(f"refit: {refit.epochs} epochs (the best validation epoch) on all {len(every.train)} windows")
+    return model
 
 
 def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.PathLike[str],
@@ -100,7 +121,9 @@ def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.
         arm, model, split, result = run
         reports: dict[str, Any] = {}
         if len(split.val):
-            reports[cfg.model.kind] = evaluate(model, split.val)
+            # refit: the model trained on the validation data too; its figures are the first fit's
+            refit_val = result.validation if result.refit is not None else None
+            reports[cfg.model.kind] = refit_val or evaluate(model, split.val)
             if split.val.prior is not None:
                 reports[model.reference_prior(arm).name] = prior_report(split.val, arm.short_joint_names)
         metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks,

@@ -61,7 +61,8 @@ class TrainConfig:
     stopping, the learning-rate drop: after ``lr_drop_patience`` epochs without a better validation MAE
     (counted from the best epoch or the last drop, whichever is later) the learning rate is multiplied by
     ``lr_drop_factor`` (0: never); the decoupled weight decay (AdamW, 0: plain Adam) and the weight
-    average's decay per optimizer step (0: off; ``WeightAverage``)."""
+    average's decay per optimizer step (0: off; ``WeightAverage``); ``refit`` is
+    ``centralised.train_on_files``' (the loop itself ignores it)."""
 
     epochs: int = setting(10, flag="--epochs", help="passes over the training windows (the most, with early "
                           "stopping; federated: per round, --local-epochs)")
@@ -81,6 +82,10 @@ class TrainConfig:
     lr_drop_factor: float = setting(0.5, flag="--lr-drop-factor", help="the learning rate's factor at each drop")
     weight_decay: float = setting(0.0, flag="--weight-decay", help="decoupled weight decay of the network's "
                                   "weights (AdamW; 0: plain Adam)")
+    refit: bool = setting(False, flag="--refit", help="centralised, with early stopping on held-out data: a "
+                          "fresh model (same seed, its linear stage on every file) trained on all the data, "
+                          "validation included, for the best epoch's count of epochs; the checkpoint's validation "
+                          "figures are the first fit's")
     weight_average: float = setting(0.0, flag="--weight-average", help="decay per optimizer step of a "
                                     "bias-corrected exponential moving average of the weights that validation, "
                                     "early stopping and the result use (0: off, the last weights)")
@@ -110,6 +115,8 @@ class TrainConfig:
         wd = self.weight_decay
         if isinstance(wd, bool) or not (isinstance(wd, int | float) and math.isfinite(wd) and 0 <= wd <= 1):
             raise ConfigError(f"train.weight-decay must be a number in [0, 1] (0: off), got {wd!r}")
+        if not isinstance(self.refit, bool):
+            raise ConfigError(f"train.refit must be true or false, got {self.refit!r}")
         wa = self.weight_average
         if isinstance(wa, bool) or not (isinstance(wa, int | float) and math.isfinite(wa) and 0 <= wa < 1):
             raise ConfigError(f"train.weight-average must be a number in [0, 1) (0: off), got {wa!r}")
@@ -151,6 +158,8 @@ class TrainResult:
         gru_kernel: the GRU recurrence that ran: ``native`` (ifl_hybrid.native) or ``torch``.
         optimizer_state: Adam's state after the last step as numpy arrays (``adam_arrays``): pass it as
             ``train_local(optimizer_state=...)`` to carry the moments on; not in ``to_dict``.
+        refit: with ``train.refit`` (``centralised.train_on_files``): the refit on all the data,
+            {"epochs", "train_windows", "window_passes", "seconds"}; the fields above are the first fit's.
     """
 
     epochs: int
@@ -162,6 +171,7 @@ class TrainResult:
     gru_kernel: str = ""
     best_epoch: int = 0
     optimizer_state: dict[str, np.ndarray] | None = field(default=None, repr=False)
+    refit: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The result as a plain dict (without the optimizer state)."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from typing import Any
 
 import numpy as np
 import pytest
@@ -142,3 +143,29 @@ def test_score_files_are_scored_each_epoch_and_change_nothing(small_data):
     assert scored.result.history[-1]["score_mean_mae"] == pytest.approx(final, rel=1e-12)
     for name, w in plain.model.state_dict().items():
         assert torch.equal(w, scored.model.state_dict()[name]), name
+
+
+def test_refit_trains_a_fresh_model_on_every_window_for_the_best_epoch_count(small_data):
+    """``train.refit``: after early stopping, the model is a fresh one trained on all the windows (the
+    validation blocks too) for the best epoch's count; it equals a plain run with no validation block
+    (``val-fraction`` 0) for that many epochs, a path that never calls the refit."""
+    from ifl_hybrid.centralised import train_on_files
+    from ifl_hybrid.config import RunConfig
+
+    train, _ = small_data
+    files = sorted(train.iterdir())
+    train_table: dict[str, Any] = {"epochs": 6, "patience": 3, "threads": 1, "batch_size": 128, "lr": 3e-3}
+    table: dict[str, Any] = {"prior": {"kind": "nominal"}}  # the hybrid and its stage; no prior to identify
+    run = train_on_files(RunConfig.from_mapping({**table, "train": {**train_table, "refit": True}}, "t"), files,
+                         progress=False)
+    res = run.result
+    assert res.best_epoch >= 1, "the first fit never improved: the refit trains nothing"
+    assert res.epochs == res.best_epoch + 3 or res.epochs == 6  # the first fit's record: it stopped early
+    assert res.refit is not None and res.refit["epochs"] == res.best_epoch
+    assert res.refit["train_windows"] > len(run.split.train)
+    by_hand = RunConfig.from_mapping({**table, "train": {**train_table, "epochs": res.best_epoch, "patience": 0},
+                                      "data": {"val_fraction": 0.0}}, "t")
+    plain = train_on_files(by_hand, files, progress=False)
+    assert len(plain.split.train) == res.refit["train_windows"]
+    for name, w in plain.model.state_dict().items():
+        assert torch.equal(w, run.model.state_dict()[name]), name

@@ -79,6 +79,8 @@ fixed 60 epochs (the federated runs' passes per sample), the last epoch's weight
 federation."""
 DEFAULTS_VARIANTS.update({f"train-defaults ema{d:g}": {"train": {"weight_average": d}} for d in (0.99, 0.998)})
 """The defaults with an exponential moving average of the weights (train.weight-average, decay per step)."""
+DEFAULTS_VARIANTS["train-defaults refit"] = {"train": {"refit": True}}
+"""The defaults, then a fresh model on every training file (the validation files too) for the best epoch's count."""
 DEFAULTS_VARIANTS["train-defaults stage-sincos"] = {"model": {"stage_angles": "sincos"}}
 """The defaults with the linear stage's angles as sin q, cos q (the default before baee1a3: none)."""
 
