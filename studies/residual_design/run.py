@@ -81,6 +81,11 @@ DEFAULTS_VARIANTS.update({f"train-defaults ema{d:g}": {"train": {"weight_average
 """The defaults with an exponential moving average of the weights (train.weight-average, decay per step)."""
 DEFAULTS_VARIANTS["train-defaults refit"] = {"train": {"refit": True}}
 """The defaults, then a fresh model on every training file (the validation files too) for the best epoch's count."""
+DEFAULTS_VARIANTS.update({f"train-defaults val34{s}": {"data": {"val_fraction": 0.34},
+                                                       **({"train": {"seed": k}} if k else {})}
+                          for k, s in ((0, ""), (1, " seed1"), (2, " seed2"))})
+"""The defaults with a third of the training files held out to stop on (data.val-fraction 0.34; the default 0.2):
+2 files of a 6-file CV fold where 0.2 holds out 1, 3 of Valencia's 9 and of Polydoros' 8 training files."""
 DEFAULTS_VARIANTS["train-defaults stage-sincos"] = {"model": {"stage_angles": "sincos"}}
 """The defaults with the linear stage's angles as sin q, cos q (the default before baee1a3: none)."""
 
