@@ -199,7 +199,7 @@ def test_weight_average_is_the_moving_average_of_the_trained_weights_by_hand(lef
     for bad in (-0.1, 1.0, float("nan"), True):
         with pytest.raises(ConfigError, match="weight-average"):
             TrainConfig(weight_average=bad)
-    with pytest.raises(ConfigError, match="train.refit must be true or false"):
+    with pytest.raises(ConfigError, match=r"train\.refit must be true or false"):
         TrainConfig(refit="yes")  # type: ignore[arg-type]
 
 
