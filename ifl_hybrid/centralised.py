@@ -12,6 +12,7 @@ figures, beside its prior's, on trajectory files (``ifl-hybrid evaluate``).
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -85,6 +86,9 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
     result = train_local(model, split.train, cfg.train, val=val, progress=progress, on_epoch=on_epoch)
     if cfg.train.refit and val is not None and cfg.train.patience > 0:
         model = _refit(cfg, arm, model, prepared, result, progress)
+    elif cfg.train.refit:
+        warnings.warn("train.refit needs early stopping on validation data (train.patience > 0 and validation "
+                      "windows): the model is the first fit's, not refitted", UserWarning, stacklevel=2)
     return CentralRun(arm, model, split, result)
 
 

@@ -169,3 +169,7 @@ def test_refit_trains_a_fresh_model_on_every_window_for_the_best_epoch_count(sma
     assert len(plain.split.train) == res.refit["train_windows"]
     for name, w in plain.model.state_dict().items():
         assert torch.equal(w, run.model.state_dict()[name]), name
+    no_stop = RunConfig.from_mapping({**table, "train": {**train_table, "epochs": 1, "patience": 0, "refit": True}},
+                                     "t")  # no early stopping: nothing to refit for, said
+    with pytest.warns(UserWarning, match=r"train\.refit needs early stopping"):
+        assert train_on_files(no_stop, files[:1], progress=False).result.refit is None
