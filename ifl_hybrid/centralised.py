@@ -26,6 +26,7 @@ from ifl_hybrid.data import expand_paths, load_trajectory
 from ifl_hybrid.data.windows import Split, file_windows, prepare_trajectory, split_windows, with_ddq
 from ifl_hybrid.experiment_log import Tracking, report_metrics, start_run
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, build_model
+from ifl_hybrid.models.linear_stage import StageFit
 from ifl_hybrid.models.scaling import paper_scaling
 from ifl_hybrid.prior.choice import fit_prior
 from ifl_hybrid.provenance import run_metadata
@@ -56,8 +57,7 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
     if cfg.prior.identified:
         trajs = [with_ddq(t, cfg.data.ddq) for t in trajs]
         fit = fit_prior(arm, cfg.prior, trajs)
-    model = build_model(cfg.model, paper_scaling(arm, cfg.model.residual_fraction), seed=cfg.seed,
-                        window=cfg.data.window, prior=cfg.prior, prior_fit=fit)
+    model = _fresh_model(cfg, arm, fit)
     prior = model.make_prior(arm)
     prepared = [prepare_trajectory(t, arm, cfg.data.rate_hz, prior, ddq=cfg.data.ddq) for t in trajs]
     for path, p in zip(paths, prepared, strict=True):  # files at other rates than the model's: say so
@@ -68,12 +68,11 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
         print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "
               f"windows at {cfg.data.rate_hz:g} Hz; model {cfg.model.kind} on prior "
               f"{model.reference_prior(arm).name}, device {resolve_device(cfg.train.device)}")
-    if isinstance(model, HybridModel) and cfg.model.linear_stage:
-        stage = model.fit_stage(split.train)
-        if progress:
-            cv = "" if np.isnan(stage.cv_rms).all() else f", leave-one-file-out {np.mean(stage.cv_rms):.4g}"
-            print(f"linear stage: residual RMS {np.mean(stage.rms_before):.4g} -> {np.mean(stage.residual_scale):.4g} "
-                  f"N m on the training windows (joint mean{cv})")
+    stage = _fit_stage(cfg, model, split)
+    if stage is not None and progress:
+        cv = "" if np.isnan(stage.cv_rms).all() else f", leave-one-file-out {np.mean(stage.cv_rms):.4g}"
+        print(f"linear stage: residual RMS {np.mean(stage.rms_before):.4g} -> {np.mean(stage.residual_scale):.4g} "
+              f"N m on the training windows (joint mean{cv})")
     val = split.val if validate and len(split.val) else None
     if score_files:
         scored = file_windows(score_files, arm, cfg.data, model.reference_prior(arm))
@@ -92,16 +91,27 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
     return CentralRun(arm, model, split, result)
 
 
+def _fresh_model(cfg: RunConfig, arm: Arm, fit: dict[str, Any] | None) -> BRNNModel:
+    """``cfg``'s model with its seed's initial weights, on the prior fitted as ``fit`` (None: none identified)."""
+    return build_model(cfg.model, paper_scaling(arm, cfg.model.residual_fraction), seed=cfg.seed,
+                       window=cfg.data.window, prior=cfg.prior, prior_fit=fit)
+
+
+def _fit_stage(cfg: RunConfig, model: BRNNModel, split: Split) -> StageFit | None:
+    """The hybrid's linear stage solved on ``split``'s training windows (None: no stage in ``cfg``'s model)."""
+    if isinstance(model, HybridModel) and cfg.model.linear_stage:
+        return model.fit_stage(split.train)
+    return None
+
+
 def _refit(cfg: RunConfig, arm: Arm, first: BRNNModel, prepared: Sequence[Any], result: TrainResult,
            progress: bool) -> BRNNModel:
     """``train.refit``: a fresh model like ``first`` (same seed and prior fit) trained on every window of
     ``prepared`` (the validation data included: no held-out block) for ``result.best_epoch`` epochs,
     without early stopping; its record goes to ``result.refit``."""
     every = split_windows(prepared, replace(cfg.data, validation="blocks", val_fraction=0.0), seed=cfg.seed)
-    model = build_model(cfg.model, paper_scaling(arm, cfg.model.residual_fraction), seed=cfg.seed,
-                        window=cfg.data.window, prior=cfg.prior, prior_fit=first.prior_fit)
-    if isinstance(model, HybridModel) and cfg.model.linear_stage:
-        model.fit_stage(every.train)
+    model = _fresh_model(cfg, arm, first.prior_fit)
+    _fit_stage(cfg, model, every)
     refit = train_local(model, every.train, replace(cfg.train, epochs=result.best_epoch, patience=0), progress=progress)
     result.refit = {"epochs": refit.epochs, "train_windows": len(every.train), "window_passes": refit.window_passes,
                     "seconds": refit.seconds}
