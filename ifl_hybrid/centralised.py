@@ -135,9 +135,9 @@ def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.
         arm, model, split, result = run
         reports: dict[str, Any] = {}
         if len(split.val):
-            # refit: the model trained on the validation data too; its figures are the first fit's
-            refit_val = result.validation if result.refit is not None else None
-            reports[cfg.model.kind] = refit_val or evaluate(model, split.val)
+            # the loop's report of the weights it kept (with the refit: the first fit's, the model having
+            # trained on the validation data too); evaluated here only when the loop made none (0 epochs)
+            reports[cfg.model.kind] = result.validation or evaluate(model, split.val)
             if split.val.prior is not None:
                 reports[model.reference_prior(arm).name] = prior_report(split.val, arm.short_joint_names)
         metrics = {"train": result.to_dict(), "validation": {"models": reports, "blocks": split.blocks,
