@@ -179,15 +179,15 @@ def test_weight_average_is_the_moving_average_of_the_trained_weights_by_hand(lef
     base = TrainConfig(epochs=4, lr=3e-2, batch_size=100_000, device="cpu")
     _, plain, _ = run(base)
     model, trained, res = run(TrainConfig(**{**base.to_dict(), "weight_average": d}))
-    for a, b in zip(plain, trained, strict=True):
+    for a, b in zip(plain, trained, strict=True):  # the same steps, bit for bit (swapping weights is exact)
         for pa, pb in zip(a, b, strict=True):
-            torch.testing.assert_close(pa, pb, rtol=0, atol=1e-6)
+            assert torch.equal(pa, pb)
     t = len(trained) - 1  # the steps' weights w_1..w_t, weighted d^(t-i) and normalised (the start weighs nothing)
     average = [sum(d ** (t - i) * (1 - d) * w[k] for i, w in enumerate(trained) if i) / (1 - d**t)
                for k in range(len(trained[0]))]
     moved = max(float((a - p).abs().max()) for a, p in zip(average, trained[-1], strict=True))
     assert moved > 1e-3, "the average equals the last weights: the test checks nothing"
-    for p, a in zip(model.parameters(), average, strict=True):
+    for p, a in zip(model.parameters(), average, strict=True):  # float32 recursion against the sum: 3e-8 measured
         torch.testing.assert_close(p.detach(), a, rtol=0, atol=1e-6)
     assert res.validation["mean_mae"] == pytest.approx(evaluate(model, split.val)["mean_mae"], rel=1e-12)
     stopping = TrainConfig(**{**base.to_dict(), "weight_average": 0.9, "batch_size": 64, "epochs": 12,
