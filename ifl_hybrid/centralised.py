@@ -4,7 +4,9 @@
 these training files only, with the run's ddq estimator), prepare them (model rate, the prior
 torque for the hybrid), hold out one validation block per trajectory (from the run seed) and
 run the one local training loop (with ``train.refit``, then a fresh model on every window for the
-best validation epoch's count). ``train_checkpoint`` adds the validation figures and writes the
+best validation epoch's count). With ``model.ensemble`` K > 1, K such runs (seeds seed .. seed + K - 1:
+each its own initial weights and validation files) on the same prior, averaged into one model
+(models/ensemble.py). ``train_checkpoint`` adds the validation figures and writes the
 checkpoint folder (``ifl-hybrid train``); ``evaluate_checkpoint`` gives a checkpoint's per-joint
 figures, beside its prior's, on trajectory files (``ifl-hybrid evaluate``).
 """
@@ -23,8 +25,9 @@ import numpy as np
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.config import RunConfig
 from ifl_hybrid.data import expand_paths, load_trajectory
-from ifl_hybrid.data.windows import Split, file_windows, prepare_trajectory, split_windows, with_ddq
+from ifl_hybrid.data.windows import Split, WindowSet, file_windows, prepare_trajectory, split_windows, with_ddq
 from ifl_hybrid.experiment_log import Tracking, report_metrics, start_run
+from ifl_hybrid.models.ensemble import average_members
 from ifl_hybrid.models.hybrid import BRNNModel, HybridModel, build_model
 from ifl_hybrid.models.linear_stage import StageFit
 from ifl_hybrid.models.scaling import paper_scaling
@@ -57,15 +60,49 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
     if cfg.prior.identified:
         trajs = [with_ddq(t, cfg.data.ddq) for t in trajs]
         fit = fit_prior(arm, cfg.prior, trajs)
-    model = _fresh_model(cfg, arm, fit)
-    prior = model.make_prior(arm)
+    first = _fresh_model(cfg, arm, fit) if cfg.model.ensemble == 1 else None
+    proto = first or _fresh_model(_member_config(cfg, 0), arm, fit)
+    prior = proto.make_prior(arm)
     prepared = [prepare_trajectory(t, arm, cfg.data.rate_hz, prior, ddq=cfg.data.ddq) for t in trajs]
     for path, p in zip(paths, prepared, strict=True):  # files at other rates than the model's: say so
         if p.resampling:
             print(f"{path}: {p.resampling}")
+    scored = file_windows(score_files, arm, cfg.data, proto.reference_prior(arm)) if score_files else None
+    if first is not None:
+        return _train_member(cfg, arm, first, prepared, progress, validate, on_epoch, scored)
+    runs = []
+    for k in range(cfg.model.ensemble):
+        member = _member_config(cfg, k)
+        if progress:
+            print(f"ensemble member {k + 1} of {cfg.model.ensemble} (seed {member.seed})")
+        runs.append(_train_member(member, arm, _fresh_model(member, arm, fit), prepared, progress, validate,
+                                  on_epoch, scored))
+    model = average_members([r.model for r in runs])
+    result = replace(runs[0].result, members=[_member_record(r, cfg.seed + k) for k, r in enumerate(runs)])
+    return CentralRun(arm, model, runs[0].split, result)
+
+
+def _member_config(cfg: RunConfig, k: int) -> RunConfig:
+    """Ensemble member k's configuration: one network (``model.ensemble = 1``), the run seed + k."""
+    return replace(cfg, model=replace(cfg.model, ensemble=1), train=replace(cfg.train, seed=cfg.seed + k))
+
+
+def _member_record(run: CentralRun, seed: int) -> dict[str, Any]:
+    """What ``TrainResult.members`` keeps of one member's run."""
+    r = run.result
+    return {"seed": seed, "epochs": r.epochs, "best_epoch": r.best_epoch, "window_passes": r.window_passes,
+            "seconds": r.seconds, "held_out_files": list(run.split.held_out), "validation": r.validation,
+            "refit": r.refit}
+
+
+def _train_member(cfg: RunConfig, arm: Arm, model: BRNNModel, prepared: Sequence[Any], progress: bool,
+                  validate: bool, on_epoch: Callable[[dict[str, float]], None] | None,
+                  scored: WindowSet | None) -> CentralRun:
+    """One network's run on the prepared trajectories: its seed's validation split, the linear stage, the
+    training loop with early stopping (and ``train.refit``)."""
     split = split_windows(prepared, cfg.data, seed=cfg.seed)
     if progress:
-        print(f"{arm.name}: {len(paths)} file(s), {len(split.train)} training and {len(split.val)} validation "
+        print(f"{arm.name}: {len(prepared)} file(s), {len(split.train)} training and {len(split.val)} validation "
               f"windows at {cfg.data.rate_hz:g} Hz; model {cfg.model.kind} on prior "
               f"{model.reference_prior(arm).name}, device {resolve_device(cfg.train.device)}")
     stage = _fit_stage(cfg, model, split)
@@ -74,9 +111,7 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
         print(f"linear stage: residual RMS {np.mean(stage.rms_before):.4g} -> {np.mean(stage.residual_scale):.4g} "
               f"N m on the training windows (joint mean{cv})")
     val = split.val if validate and len(split.val) else None
-    if score_files:
-        scored = file_windows(score_files, arm, cfg.data, model.reference_prior(arm))
-
+    if scored is not None:
         def scoring(rec: dict[str, float], report: Callable[[dict[str, float]], None] | None = on_epoch) -> None:
             rec["score_mean_mae"] = float(evaluate(model, scored)["mean_mae"])
             if report:
@@ -87,7 +122,7 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
         model = _refit(cfg, arm, model, prepared, result, progress)
     elif cfg.train.refit:
         warnings.warn("train.refit needs early stopping on validation data (train.patience > 0 and validation "
-                      "windows): the model is the first fit's, not refitted", UserWarning, stacklevel=2)
+                      "windows): the model is the first fit's, not refitted", UserWarning, stacklevel=3)
     return CentralRun(arm, model, split, result)
 
 
@@ -134,7 +169,11 @@ def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.
         run = train_on_files(cfg, paths, progress=progress, on_epoch=tracked.log_epoch)
         arm, model, split, result = run
         reports: dict[str, Any] = {}
-        if len(split.val):
+        if result.members:
+            # an ensemble has no held-out files of its own: each member's report on the files it was stopped on
+            reports = {f"{cfg.model.kind} member {k + 1} (seed {m['seed']})": m["validation"]
+                       for k, m in enumerate(result.members) if m["validation"]}
+        elif len(split.val):
             # the loop's report of the weights it kept (with the refit: the first fit's, the model having
             # trained on the validation data too); evaluated here only when the loop made none (0 epochs)
             reports[cfg.model.kind] = result.validation or evaluate(model, split.val)

@@ -160,6 +160,9 @@ class TrainResult:
             ``train_local(optimizer_state=...)`` to carry the moments on; not in ``to_dict``.
         refit: with ``train.refit`` (``centralised.train_on_files``): the refit on all the data,
             {"epochs", "train_windows", "window_passes", "seconds"}; the fields above are the first fit's.
+        members: with ``model.ensemble`` K > 1 (``centralised.train_on_files``): each member's {"seed", "epochs",
+            "best_epoch", "window_passes", "seconds", "held_out_files", "validation" (its report on its own
+            validation files), "refit"}; the fields above are the first member's.
     """
 
     epochs: int
@@ -172,6 +175,7 @@ class TrainResult:
     best_epoch: int = 0
     optimizer_state: dict[str, np.ndarray] | None = field(default=None, repr=False)
     refit: dict[str, Any] | None = None
+    members: list[dict[str, Any]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The result as a plain dict (without the optimizer state)."""

@@ -41,15 +41,18 @@ def test_train_then_evaluate_matches_the_baseline_json(small_data, tmp_path, cap
     code, out, _ = _train(["--data", str(train), "--epochs", "2", "--seed", "3", "--patience", "0",
                            "--out", str(run), "--batch-size", "256"], capsys)
     assert code == 0, out
-    # the defaults: the hybrid with its linear stage on the identified rigid-body prior; two files are too
-    # few to hold one out, so each keeps a validation block
-    assert "validation blocks" in out and "hybrid MAE" in out and "identified-rbd MAE" in out
+    # the defaults: an ensemble of 3 hybrids with their linear stage on the identified rigid-body prior; two
+    # files are too few to hold one out, so each keeps a validation block
+    assert "member seed 3: validation blocks" in out and "member seed 5: validation blocks" in out
+    assert "hybrid member 1 (seed 3) MAE" in out and "hybrid member 3 (seed 5) MAE" in out
     metrics = json.loads((run / "metrics.json").read_text())
+    assert [len(m["validation"]["mae"]) for m in metrics["train"]["members"]] == [7, 7, 7]
     assert len(metrics["train"]["history"]) == 2 and set(metrics["validation"]["blocks"]) == {
         "Random_ang_vel_torq", "sin_XYZ_8s_T2_Tz_4T_r10_ang_vel_torq"}
     config = json.loads((run / "config.json").read_text())
     assert config["model"]["kind"] == "hybrid" and config["train"]["seed"] == 3
     assert config["model"]["linear_stage"] and config["prior"]["config"]["kind"] == "identified-rbd"
+    assert config["model"]["ensemble"] == 3
     assert config["robot"]["robot"] == "baxter" and config["data"]["rate_hz"] == 100.0
 
     files = sorted(str(p) for p in train.iterdir())
@@ -173,3 +176,48 @@ def test_refit_trains_a_fresh_model_on_every_window_for_the_best_epoch_count(sma
                                      "t")  # no early stopping: nothing to refit for, said
     with pytest.warns(UserWarning, match=r"train\.refit needs early stopping"):
         assert train_on_files(no_stop, files[:1], progress=False).result.refit is None
+
+
+def test_ensemble_is_the_mean_of_its_members_trained_apart(small_data, tmp_path, capsys):
+    """``model.ensemble`` K: the model's torque equals the mean of K single-network runs at seeds seed ..
+    seed + K - 1, each trained by hand as its own run (measured: 2.4e-6 N m, float32 networks, on torques
+    up to 26 N m); its checkpoint reloads and evaluates to the same; a federated run refuses it."""
+    from ifl_hybrid.centralised import train_on_files
+    from ifl_hybrid.checkpoint import load_checkpoint
+    from ifl_hybrid.config import RunConfig
+    from ifl_hybrid.data.windows import file_windows
+    from ifl_hybrid.errors import ConfigError
+
+    train, _ = small_data
+    files = sorted(train.iterdir())
+    tables: dict[str, Any] = {"train": {"epochs": 3, "patience": 2, "threads": 1, "batch_size": 128, "lr": 3e-3,
+                                        "seed": 4}}
+    run = train_on_files(RunConfig.from_mapping({**tables, "model": {"ensemble": 2}}, "t"), files, progress=False)
+    assert run.model.config.ensemble == 2 and run.model.net.hidden == 2 * run.model.config.hidden
+    assert [m["seed"] for m in run.result.members] == [4, 5]
+    ws = file_windows(files, run.arm, RunConfig.from_mapping(tables, "t").data, run.model.reference_prior(run.arm))
+    singles = []
+    for seed, member in zip((4, 5), run.result.members, strict=True):
+        one = train_on_files(RunConfig.from_mapping({"train": {**tables["train"], "seed": seed}}, "t"), files,
+                             progress=False)
+        assert one.result.best_epoch == member["best_epoch"] and one.result.validation == member["validation"]
+        singles.append(one.model.predict(ws).torque)
+    assert not np.allclose(singles[0], singles[1], atol=1e-3), "the members are not independent"
+    ens = run.model.predict(ws).torque
+    assert np.abs(ens - np.mean(singles, 0)).max() < 2e-5
+    assert np.abs(ens - singles[0]).max() > 1e-3
+
+    out = tmp_path / "ens"
+    code, printed, _ = _train(["--data", str(train), "--epochs", "2", "--seed", "4", "--ensemble", "2",
+                               "--batch-size", "128", "--out", str(out)], capsys)
+    assert code == 0, printed
+    assert "member seed 4" in printed and "member seed 5" in printed and "the average of the 2 members" in printed
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert [m["seed"] for m in metrics["train"]["members"]] == [4, 5]
+    assert set(metrics["validation"]["models"]) == {"hybrid member 1 (seed 4)", "hybrid member 2 (seed 5)"}
+    ckpt = load_checkpoint(out)
+    assert ckpt.model.config.ensemble == 2 and ckpt.model.net.hidden == 128
+    with pytest.raises(ConfigError, match=r"ensemble = 2 in a federated run"):
+        RunConfig.from_mapping({"model": {"ensemble": 2}}, "t", federated=True)
+    with pytest.raises(ConfigError, match=r"model\.ensemble"):
+        RunConfig.from_mapping({"model": {"ensemble": 0}}, "t")

@@ -61,10 +61,21 @@ def _train(args: argparse.Namespace) -> int:
     run, reports, out = train_checkpoint(cfg, paths, args.out, progress=not args.no_progress,
                                          tracking=resolve(args.tracking_uri))
     result = run.result
-    print(f"{result.window_passes} window passes in {result.seconds:.1f} s ({result.windows_per_s:,.0f} windows/s)")
-    if result.best_epoch != result.epochs:
-        print(f"early stopping: kept epoch {result.best_epoch} of {result.epochs} (best validation MAE)")
-    if reports:
+    for m in result.members or [{"seed": cfg.seed, "epochs": result.epochs, "best_epoch": result.best_epoch,
+                                 "window_passes": result.window_passes, "seconds": result.seconds}]:
+        who = f"member seed {m['seed']}: " if result.members else ""
+        print(f"{who}{m['window_passes']} window passes in {m['seconds']:.1f} s "
+              f"({m['window_passes'] / max(m['seconds'], 1e-9):,.0f} windows/s)")
+        if m["best_epoch"] != m["epochs"]:
+            print(f"{who}early stopping: kept epoch {m['best_epoch']} of {m['epochs']} (best validation MAE)")
+    if result.members:
+        for m in result.members:
+            held = m["held_out_files"]
+            where = f"validation files ({', '.join(held)})" if held else "validation blocks"
+            print(f"member seed {m['seed']}: {where}")
+        print(format_joint_table(reports))
+        print(f"the model: the average of the {len(result.members)} members")
+    elif reports:
         held = run.split.held_out
         print(f"validation files ({', '.join(held)}):" if held else "validation blocks:")
         print(format_joint_table(reports))

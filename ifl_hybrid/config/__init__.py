@@ -64,11 +64,14 @@ FEDERATED_DEFAULTS: dict[str, dict[str, Any]] = {
 
 
 TRAIN_DEFAULTS: dict[str, dict[str, Any]] = {
-    "data": {"validation": "files"}, "train": {"epochs": 100, "patience": 20, "threads": os.cpu_count() or 1}}
+    "data": {"validation": "files"}, "model": {"ensemble": 3},
+    "train": {"epochs": 100, "patience": 20, "threads": os.cpu_count() or 1}}
 """``ifl-hybrid train``'s defaults beyond ``config.RUN_DEFAULTS``: validation on held-out whole files (blocks
-with fewer than 3 files), at most 100 epochs, stopped 20 epochs after the best validation MAE (the best
-epoch kept; 20, not 10: chosen on the real sets' leave-files-out CV folds, studies/residual_design), every
-core. (A federated client trains a fixed number of local epochs a round; its validation blocks only report.)"""
+with fewer than 3 files), an ensemble of 3 networks (seeds seed .. seed + 2, each stopped on its own
+validation files, averaged: chosen on the same CV folds), at most 100 epochs, stopped 20 epochs after the
+best validation MAE (the best epoch kept; 20, not 10: chosen on the real sets' leave-files-out CV folds,
+studies/residual_design), every core. (A federated client trains a fixed number of local epochs a round;
+its validation blocks only report.)"""
 
 
 class ConfigKeyDeprecated(FutureWarning):
@@ -198,6 +201,10 @@ class RunConfig:
             raise ConfigError(f"{where}: a [federation] table, but this is not a federated run")
         built = {t: _build(t, tables.get(t, {}), where) for t in TABLES if t != "federation"}
         fed = _build("federation", tables.get("federation", {}), where) if federated else None
+        if federated and built["model"].ensemble != 1:
+            raise ConfigError(f"{where}: [model] ensemble = {built['model'].ensemble} in a federated run: a federation "
+                              f"trains one network (model.ensemble = 1); an ensemble is centralised training's "
+                              f"(ifl-hybrid train)")
         if federated and built["train"].prox_mu:
             raise ConfigError(f"{where}: [train] prox-mu = {built['train'].prox_mu:g} in a federated run: FedProx's mu "
                               f"is the federation's (federation.mu, --mu, with strategy fedprox); the server sets "

@@ -274,3 +274,38 @@ class BRNN(nn.Module):
         return [{"weight_ih_l0": self.weight_ih[d].detach().clone(), "weight_hh_l0": self.weight_hh[d].detach().clone(),
                  "bias_ih_l0": self.bias_ih[d].detach().clone(), "bias_hh_l0": self.bias_hh[d].detach().clone()}
                 for d in range(2)]
+
+
+@torch.no_grad()
+def block_diagonal(nets: list[BRNN], gains: list[torch.Tensor]) -> BRNN:
+    """One BRNN of K x H units whose output is ``sum_k gains[k] * nets[k](x)`` (``gains[k]`` per output, (n,)).
+
+    Every member reads the same inputs, so the wide input weights are the members' stacked within each
+    gate block (r, z, n); the recurrent weights are block-diagonal (member k's units see only their own
+    state: the zero blocks keep the members independent through every step); the head reads each
+    member's forward and backward units with that member's weights times its gain, and its bias is the
+    gained sum of theirs. Exact up to float rounding (the same products, summed in another order)."""
+    if not nets or len(gains) != len(nets):
+        raise ValueError(f"block_diagonal: {len(nets)} networks and {len(gains)} gains")
+    f, n, h, L = nets[0].n_features, nets[0].n_outputs, nets[0].hidden, nets[0].window
+    if any((m.n_features, m.n_outputs, m.hidden, m.window) != (f, n, h, L) for m in nets):
+        raise ValueError("block_diagonal: the networks differ in inputs, outputs, units or window")
+    k = len(nets)
+    wide = BRNN(f, n, k * h, L).to(dtype=nets[0].weight_ih.dtype)
+    wide.weight_hh.zero_()
+    head_w = torch.zeros_like(wide.head.weight)
+    head_b = torch.zeros_like(wide.head.bias)
+    for i, (m, g) in enumerate(zip(nets, gains, strict=True)):
+        g = torch.as_tensor(g, dtype=head_w.dtype).reshape(n)
+        for gate in range(3):
+            rows, src = slice(gate * k * h + i * h, gate * k * h + (i + 1) * h), slice(gate * h, (gate + 1) * h)
+            wide.weight_ih[:, rows] = m.weight_ih[:, src]
+            wide.bias_ih[:, rows] = m.bias_ih[:, src]
+            wide.bias_hh[:, rows] = m.bias_hh[:, src]
+            wide.weight_hh[:, rows, i * h:(i + 1) * h] = m.weight_hh[:, src]
+        for d in range(2):  # the head's columns: [forward units of every member, backward units of every member]
+            head_w[:, d * k * h + i * h:d * k * h + (i + 1) * h] = g[:, None] * m.head.weight[:, d * h:(d + 1) * h]
+        head_b += g * m.head.bias
+    wide.head.weight.copy_(head_w)
+    wide.head.bias.copy_(head_b)
+    return wide

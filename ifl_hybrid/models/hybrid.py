@@ -71,6 +71,11 @@ class ModelConfig:
     kind: str = setting("brnn", flag="--model", choices=MODEL_KINDS, help="model kind: the paper's pure BRNN, or the "
                         "hybrid (the prior plus a learned residual)")
     hidden: int = setting(HIDDEN, flag="--hidden", help="GRU units per direction")
+    ensemble: int = setting(1, flag="--ensemble", help="networks trained independently (seeds seed .. seed + K - 1, "
+                            "each with its own validation files and early stop) and averaged; centralised only")
+    """K: the model is the average of K independently trained members (models/ensemble.py), stored as one
+    BiGRU of K x ``hidden`` units with block-diagonal recurrent weights, so every consumer of a model
+    (evaluate, track, the CasADi model, export) takes it as it is. A federated run trains one network (1)."""
     prior_feature: bool = setting(False, flag="--prior-feature", help="hybrid: the prior torque as extra inputs")
     residual_fraction: float = setting(0.2, flag="--residual-fraction", help="hybrid without the linear stage: the "
                                        "residual scale, fraction of the torque limits")
@@ -96,6 +101,10 @@ class ModelConfig:
             raise ConfigError(f"model.kind: unknown model kind {self.kind!r}; kinds: {', '.join(MODEL_KINDS)}")
         if isinstance(self.hidden, bool) or int(self.hidden) != self.hidden or self.hidden < 1:
             raise ConfigError(f"model.hidden (GRU units) must be an integer >= 1, got {self.hidden}")
+        e = self.ensemble
+        if isinstance(e, bool) or not isinstance(e, int) or not 1 <= e <= 16:
+            raise ConfigError(f"model.ensemble (independently trained networks) must be an integer in [1, 16], "
+                              f"got {e!r}")
         if self.prior_feature and self.kind != "hybrid":
             raise ConfigError("model.prior-feature needs the hybrid model (the pure BRNN has no prior)")
         if not isinstance(self.linear_stage, bool):
@@ -235,7 +244,7 @@ class BRNNModel(nn.Module):
         self.prior_fit = prior_fit
         if self.kind == "hybrid" and self.prior_config.identified and not prior_fit:
             raise ConfigError(f"the hybrid on prior {self.prior_config.kind!r} needs the prior's fitted parameters")
-        self.net = BRNN(config.n_features(scaling.n), scaling.n, config.hidden, self.window)
+        self.net = BRNN(config.n_features(scaling.n), scaling.n, config.hidden * config.ensemble, self.window)
 
     # ------------------------------------------------------------------ data
     def make_prior(self, arm: Arm) -> TorqueModel | None:

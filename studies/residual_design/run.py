@@ -145,7 +145,9 @@ def run_variant(name: str, tables: dict[str, Any], files: list[Path], test: list
             "best_epoch": run.result.best_epoch, "train_windows": len(run.split.train),
             "val_files": sorted(n for n, (a, b) in run.split.blocks.items() if b > a),
             "val": val, "test": evaluate(run.model, ws), "test_prior": prior_report(ws, run.arm.short_joint_names),
-            "curve": [h.get("val_mean_mae") for h in run.result.history]}
+            "curve": [h.get("val_mean_mae") for h in run.result.history],
+            "members": [{k: v for k, v in m.items() if k != "validation"}
+                        | {"val_mean_mae": (m["validation"] or {}).get("mean_mae")} for m in run.result.members or []]}
 
 
 def main() -> int:
