@@ -76,7 +76,7 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
         if progress:
             print(f"ensemble member {k + 1} of {cfg.model.ensemble} (seed {member.seed})")
         runs.append(_train_member(member, arm, _fresh_model(member, arm, fit), prepared, progress, validate,
-                                  on_epoch, scored))
+                                  _member_epochs(on_epoch, k), scored))
     model = average_members([r.model for r in runs])
     result = replace(runs[0].result, members=[_member_record(r, cfg.seed + k) for k, r in enumerate(runs)])
     return CentralRun(arm, model, runs[0].split, result)
@@ -85,6 +85,18 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
 def _member_config(cfg: RunConfig, k: int) -> RunConfig:
     """Ensemble member k's configuration: one network (``model.ensemble = 1``), the run seed + k."""
     return replace(cfg, model=replace(cfg.model, ensemble=1), train=replace(cfg.train, seed=cfg.seed + k))
+
+
+def _member_epochs(on_epoch: Callable[[dict[str, float]], None] | None, k: int
+                   ) -> Callable[[dict[str, float]], None] | None:
+    """Member k's epoch records as ``on_epoch`` gets them: every figure named ``member{k + 1}.KEY``."""
+    if on_epoch is None:
+        return None
+    report = on_epoch
+
+    def renamed(rec: dict[str, float]) -> None:
+        report({"epoch": rec["epoch"], **{f"member{k + 1}.{key}": v for key, v in rec.items() if key != "epoch"}})
+    return renamed
 
 
 def _member_record(run: CentralRun, seed: int) -> dict[str, Any]:
@@ -183,7 +195,8 @@ def train_checkpoint(cfg: RunConfig, paths: Sequence[str | Path], out: str | os.
                                                              "held_out_files": list(split.held_out)}}
         folder = save_checkpoint(out, model, config=cfg, metrics=metrics, inputs={"files": [str(p) for p in paths]})
         for i, report in enumerate(reports.values()):
-            tracked.log_metrics(report_metrics(report, "val" if i == 0 else "val_prior"), step=result.epochs)
+            prefix = f"member{i + 1}.val" if result.members else "val" if i == 0 else "val_prior"
+            tracked.log_metrics(report_metrics(report, prefix), step=result.epochs)
         tracked.log_artifacts([folder], under="checkpoint")
     return run, reports, folder
 

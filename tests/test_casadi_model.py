@@ -98,6 +98,41 @@ def test_casadi_model_equals_torch(left_arm, kind, prior_feature, stage, gain):
     assert np.abs(mine["tau"] - pred).max() < 2e-3
 
 
+def _random_hybrid(arm, seed: int) -> HybridModel:
+    """A hybrid with its angle-free stage and relative history, random weights and stage (outputs of tens of N m)."""
+    model = build_model(ModelConfig("hybrid", hidden=H, linear_stage=True, stage_angles="none", history_gain=10.0),
+                        paper_scaling(arm), seed=seed)
+    assert isinstance(model, HybridModel)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.mul_(4.0)
+        g = torch.Generator().manual_seed(seed + 100)
+        model.net.head.weight.uniform_(-1.0, 1.0, generator=g)
+        model.stage_coef.copy_(0.05 * torch.randn(model.stage_coef.shape, generator=g, dtype=torch.float64))
+        model.stage_scale.copy_(0.2 + torch.rand(arm.n, generator=g, dtype=torch.float64))
+    return model
+
+
+def test_casadi_model_of_an_ensemble_is_the_mean_of_its_members(left_arm):
+    """``average_members``: the CasADi model of the ensemble (one block-diagonal BiGRU of 3 x H units, the
+    members' mean stage, their residual scales in its head) equals the mean of the members' float64 torch
+    models, each computed by hand on the same windows (measured 1.5e-7 N m on torques of tens of N m: the
+    gains rounded into the float32 head; 1e-6 asserted)."""
+    from ifl_hybrid.models.ensemble import average_members
+
+    members = [_random_hybrid(left_arm, s) for s in (3, 4, 5)]
+    ens = average_members(members)
+    assert ens.config.ensemble == 3 and ens.net.hidden == 3 * H
+    prior = ens.make_prior(left_arm)
+    q, dq, ddq = _windows(left_arm)
+    out = model_function(ens, prior).evaluate(q, dq, ddq)
+    refs = [_torch_float64(m, q, dq, ddq, prior) for m in members]
+    assert np.abs(refs[0] - refs[1]).max() > 1.0
+    assert np.abs(out["tau"] - np.mean(refs, 0)).max() < 1e-6
+    with pytest.raises(ConfigError, match="share"):
+        average_members([members[0], build_model(ModelConfig("hybrid", hidden=H), paper_scaling(left_arm), seed=1)])
+
+
 def test_prior_function_and_spring_expression(left_arm):
     spring = S1Spring(k=9.9, offset=0.03)
     x = ca.SX.sym("q")

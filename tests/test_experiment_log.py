@@ -46,7 +46,7 @@ def test_train_run_is_logged_with_config_epochs_and_checkpoint(store, valencia_s
         write_paper_file(data / name, load_trajectory(valencia_slice / name).slice(0, 400))
     out = tmp_path / "hyb"
     assert main(["train", "--data", str(data), "--model", "hybrid", "--hidden", "4", "--epochs", "3", "--seed", "2",
-                 "--threads", "1", "--no-progress", "--out", str(out), "--tracking-uri", store]) == 0
+                 "--ensemble", "1", "--threads", "1", "--no-progress", "--out", str(out), "--tracking-uri", store]) == 0
     capsys.readouterr()
     (run,) = _runs(store, "train")
     client = mlflow_tracking.MlflowClient(store)
@@ -71,6 +71,16 @@ def test_train_run_is_logged_with_config_epochs_and_checkpoint(store, valencia_s
     assert tags["ifl_hybrid.git_commit"] == str(provenance["git_commit"])
     assert tags["ifl_hybrid.version"] == provenance["version"]
     assert run.info.status == "FINISHED"
+    # an ensemble (train's default): each member's curve and validation figures under its own name
+    ens = tmp_path / "ens"
+    assert main(["train", "--data", str(data), "--model", "hybrid", "--hidden", "4", "--epochs", "2", "--seed", "2",
+                 "--ensemble", "2", "--threads", "1", "--no-progress", "--out", str(ens), "--tracking-uri", store]) == 0
+    capsys.readouterr()
+    (run,) = [r for r in _runs(store, "train") if r.data.tags["mlflow.runName"] == "ens"]
+    for k in (1, 2):
+        assert [m.step for m in client.get_metric_history(run.info.run_id, f"member{k}.train_loss")] == [1, 2]
+        assert run.data.metrics[f"member{k}.val.mean_mae"] > 0
+    assert "train_loss" not in run.data.metrics
 
 
 STUDY = """
