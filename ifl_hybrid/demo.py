@@ -180,7 +180,8 @@ def run_demo(out: Path, seed: int = 0, epochs: int = 20, fed_rounds: int = 4) ->
     write_json_atomic(out / "learned.json", {"models": table, "epochs": epochs, "seed": seed})
     plot_mae_bars(table, out / "learned.png", f"test motions: prior vs learned ({epochs} epochs, seed {seed})")
     sections.append(f"## Learned models (test motions, N m)\n\nCentralised training on the training motions, "
-                    f"at most {epochs} epochs with early stopping on held-out training files, seed {seed} (a short "
+                    f"`train`'s default ensemble of 3 networks (seeds {seed} .. {seed + 2}, each stopped on its own "
+                    f"held-out training files, averaged), at most {epochs} epochs each (a short "
                     "demo budget; docs/learning.md has longer runs), beside the best analytic model (the identified "
                     "rigid-body prior, the hybrid's own). The learned models are scored at window centres, the "
                     "prior at every sample.\n\n"
