@@ -58,6 +58,9 @@ DEFAULTS_VARIANTS: dict[str, dict[str, Any]] = {
     f"train-defaults{h}{s}": {**({"model": {"history_gain": 0.0}} if h else {}),
                               **({"train": {"seed": k}} if k else {})}
     for h in ("", " no-history") for k, s in ((0, ""), (1, " seed1"), (2, " seed2")) if h or k}
+DEFAULTS_VARIANTS.update({f"train-defaults seed{k}": {"train": {"seed": k}} for k in (3, 6)})
+"""Seeds 3 and 6: with train's ensemble of 3 (members seed .. seed + 2), two ensembles sharing no member
+with each other nor with seed 0's."""
 """The defaults with one change (the network's relative history off, another seed: other initial weights,
 other validation files, so compare history on and off at the same seed), on top of TRAIN_DEFAULTS."""
 DEFAULTS_VARIANTS["train-defaults lr-drop"] = {"train": {"lr_drop_patience": 5, "lr_drop_factor": 0.5}}
