@@ -60,30 +60,30 @@ def train_on_files(cfg: RunConfig, paths: Sequence[str | Path], progress: bool =
     if cfg.prior.identified:
         trajs = [with_ddq(t, cfg.data.ddq) for t in trajs]
         fit = fit_prior(arm, cfg.prior, trajs)
-    first = _fresh_model(cfg, arm, fit) if cfg.model.ensemble == 1 else None
-    proto = first or _fresh_model(_member_config(cfg, 0), arm, fit)
-    prior = proto.make_prior(arm)
+    k = cfg.model.ensemble
+    members = [_member_config(cfg, i) for i in range(k)]   # k = 1: the run's own configuration
+    models = [_fresh_model(m, arm, fit) for m in members]
+    prior = models[0].make_prior(arm)
     prepared = [prepare_trajectory(t, arm, cfg.data.rate_hz, prior, ddq=cfg.data.ddq) for t in trajs]
     for path, p in zip(paths, prepared, strict=True):  # files at other rates than the model's: say so
         if p.resampling:
             print(f"{path}: {p.resampling}")
-    scored = file_windows(score_files, arm, cfg.data, proto.reference_prior(arm)) if score_files else None
-    if first is not None:
-        return _train_member(cfg, arm, first, prepared, progress, validate, on_epoch, scored)
+    scored = file_windows(score_files, arm, cfg.data, models[0].reference_prior(arm)) if score_files else None
     runs = []
-    for k in range(cfg.model.ensemble):
-        member = _member_config(cfg, k)
-        if progress:
-            print(f"ensemble member {k + 1} of {cfg.model.ensemble} (seed {member.seed})")
-        runs.append(_train_member(member, arm, _fresh_model(member, arm, fit), prepared, progress, validate,
-                                  _member_epochs(on_epoch, k), scored))
-    model = average_members([r.model for r in runs])
-    result = replace(runs[0].result, members=[_member_record(r, cfg.seed + k) for k, r in enumerate(runs)])
-    return CentralRun(arm, model, runs[0].split, result)
+    for i, (member, model) in enumerate(zip(members, models, strict=True)):
+        if progress and k > 1:
+            print(f"ensemble member {i + 1} of {k} (seed {member.seed})")
+        runs.append(_train_member(member, arm, model, prepared, progress, validate,
+                                  on_epoch if k == 1 else _member_epochs(on_epoch, i), scored))
+    if k == 1:
+        return runs[0]
+    result = replace(runs[0].result, members=[_member_record(r, m.seed) for r, m in zip(runs, members, strict=True)])
+    return CentralRun(arm, average_members([r.model for r in runs]), runs[0].split, result)
 
 
 def _member_config(cfg: RunConfig, k: int) -> RunConfig:
-    """Ensemble member k's configuration: one network (``model.ensemble = 1``), the run seed + k."""
+    """Ensemble member k's configuration: one network (``model.ensemble = 1``), the run seed + k (a run of
+    one network: member 0 is its own configuration)."""
     return replace(cfg, model=replace(cfg.model, ensemble=1), train=replace(cfg.train, seed=cfg.seed + k))
 
 
