@@ -194,7 +194,7 @@ def test_ensemble_is_the_mean_of_its_members_trained_apart(small_data, tmp_path,
                                         "seed": 4}}
     run = train_on_files(RunConfig.from_mapping({**tables, "model": {"ensemble": 2}}, "t"), files, progress=False)
     assert run.model.config.ensemble == 2 and run.model.net.hidden == 2 * run.model.config.hidden
-    assert [m["seed"] for m in run.result.members] == [4, 5]
+    assert run.result.members is not None and [m["seed"] for m in run.result.members] == [4, 5]
     ws = file_windows(files, run.arm, RunConfig.from_mapping(tables, "t").data, run.model.reference_prior(run.arm))
     singles = []
     for seed, member in zip((4, 5), run.result.members, strict=True):
