@@ -116,7 +116,7 @@ def _random_hybrid(arm, seed: int) -> HybridModel:
 def test_casadi_model_of_an_ensemble_is_the_mean_of_its_members(left_arm):
     """``average_members``: the CasADi model of the ensemble (one block-diagonal BiGRU of 3 x H units, the
     members' mean stage, their residual scales in its head) equals the mean of the members' float64 torch
-    models, each computed by hand on the same windows (measured 1.5e-7 N m on torques of tens of N m: the
+    models, each computed by hand on the same windows (measured 8.7e-8 N m on torques of tens of N m: the
     gains rounded into the float32 head; 1e-6 asserted)."""
     from ifl_hybrid.models.ensemble import average_members
 

@@ -180,7 +180,7 @@ def test_refit_trains_a_fresh_model_on_every_window_for_the_best_epoch_count(sma
 
 def test_ensemble_is_the_mean_of_its_members_trained_apart(small_data, tmp_path, capsys):
     """``model.ensemble`` K: the model's torque equals the mean of K single-network runs at seeds seed ..
-    seed + K - 1, each trained by hand as its own run (measured: 2.4e-6 N m, float32 networks, on torques
+    seed + K - 1, each trained by hand as its own run (measured: 1.9e-6 N m, float32 networks, on torques
     up to 26 N m); its checkpoint reloads and evaluates to the same; a federated run refuses it."""
     from ifl_hybrid.centralised import train_on_files
     from ifl_hybrid.checkpoint import load_checkpoint

@@ -45,10 +45,10 @@ def average_members(members: Sequence[BRNNModel]) -> BRNNModel:
     if cfg.ensemble != 1:
         raise ConfigError(f"ensemble members are single networks (model.ensemble = 1), got {cfg.ensemble}")
     k = len(members)
-    ens = type(first)(replace(cfg, ensemble=k), first.scaling, first.window, first.prior_config, first.prior_fit)
-    ens = ens.to(dtype=first.net.weight_ih.dtype)
     n = first.scaling.n
     gains = [torch.full((n,), 1.0 / k, dtype=torch.float64) for _ in members]
+    with torch.random.fork_rng(devices=[]):  # the initial weights built here are all overwritten: draw nothing
+        ens = type(first)(replace(cfg, ensemble=k), first.scaling, first.window, first.prior_config, first.prior_fit)
     if isinstance(first, HybridModel) and cfg.linear_stage:
         assert isinstance(ens, HybridModel)
         hybrids = [m for m in members if isinstance(m, HybridModel)]
@@ -59,5 +59,6 @@ def average_members(members: Sequence[BRNNModel]) -> BRNNModel:
         gains = [torch.as_tensor(s / (k * scale)) for s in scales]
         ens.stage_coef.copy_(torch.stack([m.stage_coef for m in hybrids]).mean(0))
         ens.stage_scale.copy_(torch.as_tensor(scale))
-    ens.net.load_state_dict(block_diagonal([m.net for m in members], gains).state_dict())
+    with torch.random.fork_rng(devices=[]):
+        ens.net = block_diagonal([m.net for m in members], gains)  # the members' dtype; the stage stays float64
     return ens
