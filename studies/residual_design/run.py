@@ -171,6 +171,9 @@ def main() -> int:
                    help="the federated clients' validation every ROUNDS rounds (default: the last round only)")
     p.add_argument("--fed-server-lr", type=float, default=1.0, help="federation.server-lr (1: plain averaging)")
     p.add_argument("--fed-server-momentum", type=float, default=0.0, help="federation.server-momentum (FedAvgM)")
+    p.add_argument("--fed-client-trainer", default="sequential", choices=("sequential", "batched"),
+                   help="federation.client-trainer (batched: the simulation's clients trained as one batched model "
+                   "in the server's process, their replies equal to float32 rounding; faster on a CPU)")
     p.add_argument("--fed-modes", default="test", help="test (train on the training files, score on the test "
                    "files) and/or cv (each leave-files-out fold: train on the others, score on it), comma-separated")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
@@ -208,7 +211,7 @@ def main() -> int:
                           for k, (train, held) in enumerate(splits)]
         flags = ("--local-epochs", str(args.fed_local_epochs), "--optimizer-state", args.fed_optimizer_state,
                  "--batch-size", str(args.fed_batch_size), "--server-lr", str(args.fed_server_lr),
-                 "--server-momentum", str(args.fed_server_momentum))
+                 "--server-momentum", str(args.fed_server_momentum), "--client-trainer", args.fed_client_trainer)
         for mode, train, test, where in fed_modes if args.federated else []:
             if f"{set_name}/{mode}" not in done:
                 done[f"{set_name}/{mode}"] = run_federated(set_name, train, test, args.federated, where,
