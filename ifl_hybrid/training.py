@@ -15,7 +15,10 @@ call, as numpy arrays: ``adam_arrays``) carries its moments and step count on. W
 ``cfg.weight_average`` = d > 0 the loop keeps an exponential moving average of the weights after
 each optimizer step, bias-corrected like Adam's moments (``WeightAverage``: the weighted mean of the
 steps' weights w_1..w_t with weights d^(t-i), so the starting weights weigh nothing): validation,
-early stopping and the weights the model ends with are the average's.
+early stopping and the weights the model ends with are the average's. With ``correction`` (SCAFFOLD's
+c - c_i, federation.drift-correction) every step's gradient is the loss's plus that fixed correction
+(``DriftCorrection``), and ``TrainResult.mean_gradient`` is the mean of the loss's own gradients over the
+call's steps: the client's next control variate c_i.
 
 Data are encoded once (scaled, on the device) and each batch gathers its windows
 from the contiguous rows by index. ``evaluate`` returns ``metrics.error_report``:
@@ -26,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -160,6 +163,9 @@ class TrainResult:
             ``train_local(optimizer_state=...)`` to carry the moments on; not in ``to_dict``.
         refit: with ``train.refit`` (``centralised.train_on_files``): the refit on all the data,
             {"epochs", "train_windows", "window_passes", "seconds"}; the fields above are the first fit's.
+        mean_gradient: with a drift correction (``train_local(correction=...)``): the loss's own gradient
+            (the correction not in it) averaged over the call's steps, by parameter name (float32): SCAFFOLD's
+            c_i; not in ``to_dict``.
         members: with ``model.ensemble`` K > 1 (``centralised.train_on_files``): each member's {"seed", "epochs",
             "best_epoch", "window_passes", "seconds", "held_out_files", "validation" (its report on its own
             validation files), "refit"}; the fields above are the first member's.
@@ -176,11 +182,13 @@ class TrainResult:
     optimizer_state: dict[str, np.ndarray] | None = field(default=None, repr=False)
     refit: dict[str, Any] | None = None
     members: list[dict[str, Any]] | None = None
+    mean_gradient: dict[str, np.ndarray] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
-        """The result as a plain dict (without the optimizer state)."""
+        """The result as a plain dict (without the optimizer state and mean gradient)."""
         d = asdict(self)
         d.pop("optimizer_state")
+        d.pop("mean_gradient")
         return d
 
 
@@ -216,6 +224,44 @@ def load_adam_arrays(opt: torch.optim.Optimizer, arrays: dict[str, np.ndarray]) 
     sd = opt.state_dict()
     sd["state"] = state
     opt.load_state_dict(sd)
+
+
+class DriftCorrection:
+    """SCAFFOLD's correction of a client's steps (Karimireddy et al. 2020, with Adam as the local optimizer):
+    after each backward pass ``apply()`` adds the fixed ``correction`` c - c_i to every parameter's gradient,
+    having first summed the loss's own gradient; ``mean()`` is that gradient's mean over the steps, the
+    client's next c_i. ``correction``: by parameter name, each the parameter's shape; a name it lacks
+    counts as zeros (a client's first round). ConfigError naming the entry when one does not fit."""
+
+    def __init__(self, named: Mapping[str, torch.Tensor], correction: Mapping[str, np.ndarray], what: str = "") -> None:
+        unknown = sorted(set(correction) - set(named))
+        if unknown:
+            raise ConfigError(f"{what}drift correction for unknown parameter(s) {', '.join(unknown)}")
+        self.named = named
+        self.add: dict[str, torch.Tensor] = {}
+        for k, v in correction.items():
+            t = torch.as_tensor(np.asarray(v), dtype=named[k].dtype, device=named[k].device)
+            if t.shape != named[k].shape or not torch.isfinite(t).all():
+                raise ConfigError(f"{what}drift correction {k!r}: shape {tuple(t.shape)} for a parameter of shape "
+                                  f"{tuple(named[k].shape)}, or not finite")
+            self.add[k] = t
+        self.sums = {k: torch.zeros_like(p) for k, p in named.items()}
+        self.steps = 0
+
+    def apply(self) -> None:
+        """After ``backward()``: note the loss's gradients, then add the correction to them."""
+        self.steps += 1
+        for k, p in self.named.items():
+            if p.grad is None:
+                continue
+            self.sums[k] += p.grad
+            if k in self.add:
+                p.grad += self.add[k]
+
+    def mean(self) -> dict[str, np.ndarray]:
+        """The loss's gradient averaged over the steps so far (zeros before the first), float32 numpy."""
+        n = max(self.steps, 1)
+        return {k: (v / n).detach().cpu().numpy().astype(np.float32) for k, v in self.sums.items()}
 
 
 def proximal_term(params: Sequence[torch.Tensor], global_params: Sequence[torch.Tensor], mu: float) -> torch.Tensor:
@@ -313,6 +359,7 @@ def train_local(
     progress: bool = False,
     on_epoch: Callable[[dict[str, float]], None] | None = None,
     optimizer_state: dict[str, np.ndarray] | None = None,
+    correction: dict[str, np.ndarray] | None = None,
 ) -> TrainResult:
     """Train ``model`` in place on ``train`` windows; returns what was done and the validation figures.
 
@@ -326,6 +373,8 @@ def train_local(
         on_epoch: called with each epoch's history record.
         optimizer_state: Adam's state to start from (``TrainResult.optimizer_state`` of an earlier call on
             the same model kind); None: a fresh Adam.
+        correction: SCAFFOLD's c - c_i by parameter name, added to every step's gradient (``DriftCorrection``;
+            {}: zeros); the result's ``mean_gradient`` is then set. None: no correction.
     """
     device = resolve_device(cfg.device)
     if cfg.threads:
@@ -336,9 +385,11 @@ def train_local(
     n = len(enc)
     if n == 0 and cfg.epochs > 0:
         raise DataFormatError("no training windows (every trajectory shorter than a window, or all in validation)")
-    params = [p for p in model.parameters() if p.requires_grad]
+    named = {k: p for k, p in model.named_parameters() if p.requires_grad}
+    params = list(named.values())
     ref = prox_reference(params, global_weights, device) if cfg.prox_mu > 0 else []
     opt = make_adam(params, cfg, optimizer_state)
+    drift = DriftCorrection(named, correction) if correction is not None else None
     average = WeightAverage(params, cfg.weight_average) if cfg.weight_average > 0 else None
     gen = torch.Generator().manual_seed(int(cfg.seed))
     result = TrainResult(0, 0, 0.0, 0.0, gru_kernel=gru_kernel(model.net.hidden, device))
@@ -369,6 +420,8 @@ def train_local(
                 loss = loss + proximal_term(params, ref, cfg.prox_mu)
             opt.zero_grad(set_to_none=True)
             loss.backward()
+            if drift is not None:
+                drift.apply()
             opt.step()
             if average is not None:
                 average.update()
@@ -407,6 +460,8 @@ def train_local(
         average.load()
     result.seconds = time.perf_counter() - t0
     result.optimizer_state = adam_arrays(opt)
+    if drift is not None:
+        result.mean_gradient = drift.mean()
     result.windows_per_s = result.window_passes / result.seconds if result.seconds > 0 else 0.0
     if bar is not None:
         bar.close()

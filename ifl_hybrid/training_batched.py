@@ -40,6 +40,7 @@ from ifl_hybrid.errors import ConfigError, DataFormatError
 from ifl_hybrid.models.brnn import gru_kernel
 from ifl_hybrid.models.hybrid import BRNNModel, EncodedWindows
 from ifl_hybrid.training import (
+    DriftCorrection,
     TrainConfig,
     TrainResult,
     adam_arrays,
@@ -80,6 +81,7 @@ def train_batched(
     *,
     global_weights: Sequence[Sequence[torch.Tensor] | None] | None = None,
     optimizer_states: Sequence[dict[str, np.ndarray] | None] | None = None,
+    corrections: Sequence[dict[str, np.ndarray] | None] | None = None,
 ) -> list[TrainResult]:
     """Train the K ``models`` in place, each on its ``trains[k]`` with ``cfgs[k]``, in batched steps.
 
@@ -92,6 +94,7 @@ def train_batched(
         global_weights: per client, FedProx reference weights in ``model.parameters()`` order
             (None: the model's weights at the start, as in ``train_local``).
         optimizer_states: per client, Adam's state to start from (``TrainResult.optimizer_state``).
+        corrections: per client, SCAFFOLD's c - c_i (``train_local``'s ``correction``; None: none).
     Returns: per client a TrainResult as ``train_local`` returns it (history with the per-epoch
     ``train_loss``; no validation). ``seconds`` is the batched run's wall time, shared by all.
     """
@@ -101,8 +104,10 @@ def train_batched(
         raise ConfigError(f"train_batched: {K} models but {len(trains)} training sets")
     states = list(optimizer_states) if optimizer_states is not None else [None] * K
     refs_in = list(global_weights) if global_weights is not None else [None] * K
-    if len(states) != K or len(refs_in) != K:
-        raise ConfigError(f"train_batched: optimizer_states and global_weights need one entry per model ({K})")
+    corr_in = list(corrections) if corrections is not None else [None] * K
+    if len(states) != K or len(refs_in) != K or len(corr_in) != K:
+        raise ConfigError(f"train_batched: optimizer_states, global_weights and corrections need one entry per "
+                          f"model ({K})")
     device = resolve_device(cfgs[0].device)
     if cfgs[0].threads:
         torch.set_num_threads(int(cfgs[0].threads))
@@ -122,6 +127,8 @@ def train_batched(
     refs = [prox_reference(list(p.values()), r, device, f"client {k}: ") if c.prox_mu > 0 else []
             for k, (p, r, c) in enumerate(zip(params, refs_in, cfgs, strict=True))]
     opts = [make_adam(list(p.values()), c, st) for p, c, st in zip(params, cfgs, states, strict=True)]
+    drifts = [DriftCorrection(p, c, f"client {k}: ") if c is not None else None
+              for k, (p, c) in enumerate(zip(params, corr_in, strict=True))]
     losses = [loss_function(c.loss) for c in cfgs]
     gens = [torch.Generator().manual_seed(int(c.seed)) for c in cfgs]
     base = models[0]
@@ -160,6 +167,9 @@ def train_batched(
             opts[k].zero_grad(set_to_none=True)
         total.backward()
         for k in active:
+            drift = drifts[k]
+            if drift is not None:
+                drift.apply()
             opts[k].step()
         for k, b, val in zip(active, batches, client_losses.detach().cpu().tolist(), strict=True):
             totals[k] += val * int(b.shape[0])
@@ -170,8 +180,9 @@ def train_batched(
                                    "window_passes": rk.window_passes, "lr": float(opts[k].param_groups[0]["lr"])})
                 totals[k] = 0.0
     seconds = time.perf_counter() - t0
-    for res, opt in zip(results, opts, strict=True):
+    for res, opt, drift in zip(results, opts, drifts, strict=True):
         res.seconds = seconds
         res.windows_per_s = res.window_passes / seconds if seconds > 0 else 0.0
         res.optimizer_state = adam_arrays(opt)
+        res.mean_gradient = drift.mean() if drift is not None else None
     return results

@@ -210,6 +210,14 @@ def test_flower_run_config_defaults_equal_federate_defaults():
     ({"trim": 0.5}, r"federation\.trim must be in \[0, 0\.5\)"),
     ({"dp_noise": 1.0}, r"federation\.dp-noise needs dp-clip > 0"),
     ({"faults": "3:1:melt"}, r"faults: unknown kind 'melt'"),
+    ({"drift_correction": "scaffolds"}, r"federation\.drift-correction must be one of none, scaffold"),
+    ({"drift_correction": "scaffold", "dp_clip": 1.0}, r"federation\.drift-correction = scaffold: with dp-clip"),
+    ({"drift_correction": "scaffold", "secure_aggregation": True},
+     r"federation\.drift-correction = scaffold: under secure-aggregation"),
+    ({"drift_correction": "scaffold", "robust": "median"},
+     r"federation\.drift-correction = scaffold averages the control variates plainly"),
+    ({"drift_correction": "scaffold", "strategy": "fedprox"},
+     r"federation\.drift-correction = scaffold corrects the drift FedProx"),
 ])
 def test_an_invalid_federation_table_cannot_be_constructed(settings, message):
     """Every way to make a FederationConfig checks it: the constructor, dataclasses.replace and from_dict,

@@ -518,6 +518,59 @@ def test_server_momentum_rounds_equal_the_recursion_by_hand_across_a_resume(tiny
 
 
 @pytest.mark.slow
+def test_scaffold_rounds_replayed_by_hand_across_a_resume(tiny_sim, tmp_path):
+    """drift-correction scaffold: round 2 (after a resume) of a client equals its training, replayed here,
+    from round 1's global weights with the correction c - c_i round 1 left in RUN/state.npz, and differs from
+    training without it; the client's c_i after round 2 is the replay's mean gradient; the server's c is the
+    FedAvg-weighted mean of the round's clients' c_i; a reply without its control variate is rejected."""
+    from ifl_hybrid.federated.coordinator import Coordinator
+    from ifl_hybrid.federated.validation import Rejection
+
+    run = tmp_path / "run"
+    cfg = _toml(tmp_path / "run.toml", **{"data-dir": str(tiny_sim), "pool": "all", "strategy": "fedavg",
+                                         "rounds": 1, "clients-per-round": 4, "seed": 3, "eval-every": 2,
+                                         "drift-correction": "scaffold"})
+    assert main(["federate", "--config", str(cfg), "--out", str(run), "--save-replies", *TINY]) == 0
+    first = load_state(run)
+    assert len(first.client_controls) == 4 and set(first.control) == set(next(iter(first.client_controls.values())))
+    assert main(["federate", "--resume", str(run), "--rounds", "2"]) == 0
+    state = load_state(run)
+    flat = dict(data_dir=str(tiny_sim), pool="all", strategy="fedavg", model="hybrid", hidden=4, seed=3,
+                prior="nominal", linear_stage=False, local_epochs=1, batch_size=256, validate=False, threads=1,
+                clients_per_round=4, drift_correction="scaffold", out=str(tmp_path / "scratch"))
+    coord = Coordinator(federated_config(**flat))
+    pool = build_pool("all", tiny_sim)
+    coord.names = [c.name for c in pool.clients]
+    ups2, g2 = _load(run / "replies" / "round_0002.npz")
+    g1 = {k: first.arrays[k] for k in g2}  # round 1's global weights, as the state kept them
+    controls = {}
+    for i, task in coord.plan(2):
+        name = coord.names[i]
+        own = first.client_controls.get(name, {})
+        corr = {k: (c - own[k]) if k in own else c for k, c in first.control.items()}
+        replay = train_round(task, pool.clients[i], g1, correction=corr)
+        reply = next(u for u in ups2 if u.name == name).arrays
+        for k in reply:
+            np.testing.assert_allclose(replay.arrays[k], reply[k], rtol=1e-5, atol=1e-7, err_msg=f"{name} {k}")
+        assert replay.control is not None
+        for k, v in replay.control.items():
+            np.testing.assert_allclose(state.client_controls[name][k], v, rtol=1e-5, atol=1e-8)
+        plain = train_round(task, pool.clients[i], g1)
+        assert plain.control is None
+        assert max(float(np.abs(plain.arrays[k] - reply[k]).max()) for k in reply) > 1e-4
+        controls[name] = replay.control
+    w = np.array([u.windows for u in sorted(ups2, key=lambda u: u.index)], float)
+    names = [u.name for u in sorted(ups2, key=lambda u: u.index)]
+    for k, v in state.control.items():
+        mean = sum(wi / w.sum() * controls[n][k].astype(np.float64) for wi, n in zip(w, names, strict=True))
+        np.testing.assert_allclose(v, mean, rtol=1e-5, atol=1e-8)
+    coord.state = state
+    u = next(iter(ups2))
+    good, bad = coord.check([ClientUpdate(u.name, u.index, g2, u.windows, u.cube, {}, None)])
+    assert not good and isinstance(bad[0], Rejection) and "control variate" in bad[0].reason
+
+
+@pytest.mark.slow
 def test_persistent_optimizer_state_global_validation_and_regime(tiny_sim, tmp_path):
     """optimizer-state persistent: a client's round-2
     reply equals training from the round-1 global weights with the Adam state of its own round 1 (and

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import torch
@@ -158,6 +160,60 @@ def test_weight_decay_shrinks_the_weights_by_hand():
     for bad in (-0.1, 2.0, float("nan"), True):
         with pytest.raises(ConfigError, match="weight-decay"):
             TrainConfig(weight_decay=bad)
+
+
+def test_drift_correction_adds_to_every_gradient_and_reports_the_loss_mean_gradient(left_arm):
+    """SCAFFOLD's correction (``train_local(correction=...)``), by hand: three full-batch steps of a plain Adam
+    on the loss's gradient plus the fixed correction give the same weights, and ``mean_gradient`` is the
+    mean of the loss's own gradients (the correction not in it); an empty correction is a plain run, bit for
+    bit; a correction naming no parameter is refused. Measured on an AMD EPYC (AVX-512): the weights equal,
+    the mean gradients 7.5e-9 apart (the loop divides the sum once, the hand adds each step's share)."""
+    from ifl_hybrid.training import encode_checked, loss_function
+
+    s = paper_scaling(left_arm)
+    ws = make_windows([_synthetic(300, 4)])
+    cfg = TrainConfig(epochs=3, lr=1e-2, batch_size=100_000, device="cpu", seed=2)
+    names = [k for k, _ in build_model(ModelConfig("brnn"), s, seed=0).named_parameters()]
+    rng = np.random.default_rng(1)
+    shapes = {k: tuple(p.shape) for k, p in build_model(ModelConfig("brnn"), s, seed=0).named_parameters()}
+    corr = {k: rng.normal(scale=0.05, size=shapes[k]).astype(np.float32) for k in names[::2]}  # some, not all
+
+    model = build_model(ModelConfig("brnn"), s, seed=0)
+    res = train_local(model, ws, cfg, correction=corr)
+    by_hand = build_model(ModelConfig("brnn"), s, seed=0)
+    params = dict(by_hand.named_parameters())
+    opt = torch.optim.Adam(params.values(), lr=cfg.lr)
+    enc = encode_checked(by_hand, ws, torch.device("cpu"), "training")
+    gen = torch.Generator().manual_seed(cfg.seed)
+    raw = {k: torch.zeros_like(p) for k, p in params.items()}
+    by_hand.train()
+    for _ in range(cfg.epochs):
+        xd, c = enc.gather(torch.randperm(len(enc), generator=gen))
+        opt.zero_grad()
+        loss_function(cfg.loss)(by_hand(xd), enc.target[c]).backward()
+        for k, p in params.items():
+            assert p.grad is not None
+            raw[k] += p.grad / cfg.epochs
+            if k in corr:
+                p.grad += torch.as_tensor(corr[k])
+        opt.step()
+    assert res.mean_gradient is not None
+    for k, p in model.named_parameters():
+        torch.testing.assert_close(p.detach(), params[k].detach(), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(res.mean_gradient[k], raw[k].numpy(), rtol=0, atol=1e-7)
+    plain = build_model(ModelConfig("brnn"), s, seed=0)
+    assert train_local(plain, ws, cfg).mean_gradient is None
+    moved = max(float((p.detach() - q.detach()).abs().max()) for p, q in zip(plain.parameters(), model.parameters(),
+                                                                          strict=True))
+    assert moved > 1e-3, "the correction changed nothing: the test checks nothing"
+    empty = build_model(ModelConfig("brnn"), s, seed=0)
+    assert set(train_local(empty, ws, cfg, correction={}).mean_gradient or {}) == set(names)
+    for p, q in zip(plain.parameters(), empty.parameters(), strict=True):
+        assert torch.equal(p, q)
+    with pytest.raises(ConfigError, match=r"unknown parameter\(s\) nope"):
+        train_local(build_model(ModelConfig("brnn"), s, seed=0), ws, cfg, correction={"nope": np.zeros(3)})
+    with pytest.raises(ConfigError, match=re.escape(f"drift correction '{names[0]}'")):
+        train_local(build_model(ModelConfig("brnn"), s, seed=0), ws, cfg, correction={names[0]: np.zeros(3)})
 
 
 def test_weight_average_is_the_moving_average_of_the_trained_weights_by_hand(left_arm):

@@ -68,6 +68,32 @@ def test_batched_equals_sequential_for_clients_of_different_sizes(left_arm, kind
                                        err_msg=f"client {k} {name}")
 
 
+def test_batched_drift_corrections_equal_the_sequential_ones(left_arm):
+    """SCAFFOLD's corrections in the batched trainer: a client with a correction, one with an empty one (its
+    first round) and one without give the sequential trainer's weights and mean gradients (none for the
+    third). Measured on an AMD EPYC (AVX-512): weights 1.7e-7 apart, mean gradients 2.3e-7 of their largest entry."""
+    s = paper_scaling(left_arm)
+    data = [_client_windows(T, seed) for T, seed in ((175, 1), (110, 2), (64, 3))]
+    rng = np.random.default_rng(0)
+    corr = {k: rng.normal(scale=0.05, size=tuple(p.shape)).astype(np.float32)
+            for k, p in build_model(ModelConfig("hybrid"), s, seed=0).named_parameters()}
+    corrections = [corr, {}, None]
+    cfgs = [TrainConfig(epochs=2, lr=3e-3, batch_size=32, seed=10 + k, device="cpu") for k in range(3)]
+    seq, bat = ([build_model(ModelConfig("hybrid"), s, seed=k) for k in range(3)] for _ in range(2))
+    seq_res = [train_local(m, d, c, correction=e) for m, d, c, e in zip(seq, data, cfgs, corrections, strict=True)]
+    bat_res = train_batched(bat, data, cfgs, corrections=corrections)
+    for k in range(3):
+        np.testing.assert_allclose(_flat(bat[k]), _flat(seq[k]), rtol=1e-5, atol=1e-5, err_msg=f"client {k}")
+        ga, gb = seq_res[k].mean_gradient, bat_res[k].mean_gradient
+        if k == 2:
+            assert ga is None and gb is None
+            continue
+        assert ga is not None and gb is not None and sorted(ga) == sorted(gb)
+        for name in ga:
+            np.testing.assert_allclose(gb[name], ga[name], rtol=0, atol=ADAM_STATE_RTOL * float(np.abs(ga[name]).max()),
+                                       err_msg=f"client {k} {name}")
+
+
 ADAM_STATE_RTOL = 2e-5
 """The batched and sequential Adam moments agree to this fraction of each state tensor's largest entry.
 The two trainers sum the same float32 products in different orders, so an element near zero (a first

@@ -100,6 +100,8 @@ def parse_faults(text: str) -> tuple[Fault, ...]:
 CLIENT_TRAINERS = ("sequential", "batched")
 """How a simulation trains a round's clients: each in its own node (a Ray actor), or all in the server's
 process as one batched model (``training_batched``; the way to use a GPU: ``train.device = "cuda"``)."""
+DRIFT_CORRECTIONS = ("none", "scaffold")
+"""Client-drift correction: none, or SCAFFOLD's control variates (Karimireddy et al. 2020; strategies.py)."""
 OPTIMIZER_STATES = ("fresh", "persistent")
 """Client optimizer across rounds: a new Adam each round, or each client's Adam kept (its moments, step count)."""
 RUN_SETTINGS = ("rounds", "eval_every", "val_every", "ray_address", "out", "client_cpus", "ray_cpus", "round_timeout",
@@ -142,6 +144,11 @@ class FederationConfig:
                                "plain averaging; FedAvgM, docs/federated.md)")
     server_momentum: float = setting(0.0, flag="--server-momentum", help="the server's momentum on the averaged "
                                      "updates, in [0, 1) (0: none; FedAvgM's 0.9)")
+    drift_correction: str = setting("none", flag="--drift-correction", choices=DRIFT_CORRECTIONS,
+                                    help="scaffold: each client's gradient corrected by c - c_i (the round's "
+                                    "weighted mean gradient less its own, from the last round it trained), so "
+                                    "clients with other motions stop pulling apart; each sends its mean gradient "
+                                    "beside its weights (docs/federated.md)")
     optimizer_state: str = setting("fresh", flag="--optimizer-state", choices=OPTIMIZER_STATES,
                                    help="fresh: a new Adam every round; persistent: each client keeps its Adam "
                                    "between the rounds it is sampled (Flower's context.state)")
@@ -235,6 +242,9 @@ class FederationConfig:
             raise ConfigError(f"federation.secure-aggregation must be true or false, got {self.secure_aggregation!r}")
         if self.secure_aggregation:
             self._check_secure()
+        if self.drift_correction not in DRIFT_CORRECTIONS:
+            raise ConfigError(f"federation.drift-correction must be one of {', '.join(DRIFT_CORRECTIONS)}, "
+                              f"got {self.drift_correction!r}")
         if self.client_trainer == "batched" and self.faults:
             raise ConfigError("federation.client-trainer = batched trains the clients in the server's process, "
                               "which does not inject faults: use client-trainer = sequential with faults")
@@ -274,6 +284,25 @@ class FederationConfig:
             raise ConfigError(f"federation.dp-noise is calibrated for the weighted average; it cannot be used with "
                               f"robust {self.robust!r}")
         parse_faults(self.faults)
+        if self.drift_correction == "scaffold":
+            self._check_scaffold()
+
+    def _check_scaffold(self) -> None:
+        """What SCAFFOLD's control variates rule out: each client sends its mean gradient in clear, and the
+        server averages them plainly."""
+        head = "federation.drift-correction = scaffold"
+        if self.secure_aggregation:
+            raise ConfigError(f"{head}: under secure-aggregation the server sees sums only, but each client's mean "
+                              "gradient (its control variate) would travel unmasked")
+        if self.dp_clip > 0:
+            raise ConfigError(f"{head}: with dp-clip the weights are clipped and noised, but the mean gradient would "
+                              "leave the robot unclipped and un-noised")
+        if self.robust != "none":
+            raise ConfigError(f"federation.drift-correction = scaffold averages the control variates plainly; with "
+                              f"robust {self.robust!r} one forged gradient would still steer every client")
+        if self.strategy == "fedprox":
+            raise ConfigError("federation.drift-correction = scaffold corrects the drift FedProx's proximal term "
+                              "damps: use fedavg (or a cube strategy) with it, not fedprox")
 
     def _check_secure(self) -> None:
         """What secure aggregation rules out: the server sees only the round's sum, never one reply."""

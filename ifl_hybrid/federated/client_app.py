@@ -15,7 +15,11 @@
   end) and the cube (ConfigRecord ``cube``: ``lo``, ``hi`` (m), ``name``, ``index``) out. With
   ``optimizer-state = "persistent"`` the client keeps its Adam state (moments, step count) in the
   node's ``context.state`` (ArrayRecord ``adam:<run>``, which Flower keeps between the node's
-  messages) and starts its next round from it; entries of other runs are dropped.
+  messages) and starts its next round from it; entries of other runs are dropped. With
+  ``drift-correction = "scaffold"`` the message also carries ``control`` (ArrayRecord: c - c_i, the
+  correction of its gradients; absent in its first round) and the reply its control variate c_i
+  (``control``: its loss's mean gradient over the round); the server keeps each client's c_i, so the
+  client keeps nothing between rounds;
 
 - ``query.describe`` (a secure round's first step): the round's training windows and cube, no training;
 - ``train`` under secure aggregation (SecAgg+'s collect stage, the task carrying every client's weight):
@@ -57,7 +61,7 @@ from ifl_hybrid.federated.local import (
     train_round,
     validate_global,
 )
-from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
+from ifl_hybrid.federated.records import CONTROL_KEY, from_arrayrecord, to_arrayrecord
 from ifl_hybrid.federated.secure_aggregation import secure_reply
 from ifl_hybrid.federated.secure_training import check_secure_weights, weighted_update
 from ifl_hybrid.federated.strategies import weight_cap
@@ -221,8 +225,12 @@ def train(msg: Message, context: Context) -> Message:
     key = f"{ADAM_PREFIX}{task.run}"
     keep = task.optimizer_state == "persistent"
     kept = context.state.array_records.get(key) if keep else None
+    correction = None
+    if task.fed.drift_correction == "scaffold":  # c - c_i from the server; none yet in the first round
+        records = msg.content.array_records
+        correction = from_arrayrecord(records[CONTROL_KEY]) if CONTROL_KEY in records else {}
     res = train_round(task, spec, arrays, allow_faults=faults_allowed(dict(context.node_config)),
-                      optimizer_state=from_arrayrecord(kept) if kept is not None else None)
+                      optimizer_state=from_arrayrecord(kept) if kept is not None else None, correction=correction)
     for old in [k for k in context.state if k.startswith(ADAM_PREFIX)]:
         del context.state[old]
     if keep and res.optimizer_state:
@@ -234,6 +242,8 @@ def train(msg: Message, context: Context) -> Message:
         "metrics": MetricRecord({"num-examples": int(res.windows), **res.metrics}),
         "cube": _cube_record(res.cube, spec.name, index),
     })
+    if res.control is not None:
+        content[CONTROL_KEY] = to_arrayrecord(res.control)
     return Message(content, reply_to=msg)
 
 

@@ -58,6 +58,7 @@ from ifl_hybrid.federated.strategies import (
     ClientUpdate,
     aggregate,
     client_seed,
+    mean_control,
     round_weights,
     sample_clients,
     server_step,
@@ -66,6 +67,7 @@ from ifl_hybrid.federated.strategies import (
 from ifl_hybrid.federated.validation import (
     Rejection,
     arm_reachable_box,
+    check_arrays,
     check_description,
     check_update,
     count_kinds,
@@ -147,6 +149,8 @@ class Coordinator:
         self._prior: dict[str, Any] | None = None
         self._pending: dict[int, dict[str, Any]] = {}
         self._velocity: dict[int, dict[str, np.ndarray]] = {}  # a round's server-momentum velocity, till saved
+        # a round's SCAFFOLD c and the clients' c_i, till saved
+        self._controls: dict[int, tuple[dict[str, np.ndarray], dict[str, dict[str, np.ndarray]]]] = {}
         self.startup_s: float | None = None
         self.faults = parse_faults(fed.faults)
         self.tracked = self._start_tracking(tracking, resume)
@@ -215,6 +219,21 @@ class Coordinator:
     def arrays(self) -> dict[str, np.ndarray]:
         """Copies of the global model's weights, by state-dict name."""
         return {k: v.detach().cpu().numpy().copy() for k, v in self.model.state_dict().items()}
+
+    def trainable_arrays(self) -> dict[str, np.ndarray]:
+        """The global arrays the clients train (every one but ``frozen_arrays``): what a control variate holds."""
+        fixed = set(self.frozen_arrays())
+        return {k: v for k, v in self.state.arrays.items() if k not in fixed}
+
+    def correction(self, client: str) -> dict[str, np.ndarray] | None:
+        """SCAFFOLD's c - c_i for ``client`` from the last aggregated round (c_i: the client's control of the
+        last round it trained, zeros before it has one; {} before the first round: no correction yet);
+        None without drift correction."""
+        if self.fed.drift_correction != "scaffold":
+            return None
+        c, own = self.state.control, self.state.client_controls.get(client, {})
+        return {k: (np.asarray(v, np.float64) - np.asarray(own[k], np.float64)).astype(np.float32)
+                if k in own else np.array(v, np.float32) for k, v in c.items()}
 
     def _load(self, arrays: dict[str, np.ndarray]) -> None:
         self.model.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in arrays.items()}, strict=True)
@@ -319,9 +338,13 @@ class Coordinator:
         """The updates that pass ``validation.check_update`` against this round's global arrays, and
         the rejections of the others (cube checks for the cube strategies only: others ignore cubes)."""
         good, bad = [], []
+        scaffold = self.fed.drift_correction == "scaffold"
         for u in updates:
             found = check_update(u.name, u.arrays, u.windows, u.cube, self.state.arrays,
                                  max_update_norm=self.fed.max_update_norm, **self._cube_checks())
+            if found is None and scaffold:
+                wrong = check_arrays(dict(u.control or {}), self.trainable_arrays())
+                found = Rejection(u.name, wrong[0], f"control variate: {wrong[1]}") if wrong else None
             (bad.append(found) if found else good.append(u))
         return good, bad
 
@@ -345,6 +368,9 @@ class Coordinator:
                         robust=c.robust, trim=c.trim, reference=self.state.arrays, dp_clip=c.dp_clip,
                         frozen=self.frozen_arrays())
         agg = self._server_step(server_round, agg)
+        if c.drift_correction == "scaffold":
+            clients = {**self.state.client_controls, **{u.name: dict(u.control or {}) for u in valid}}
+            self._controls[server_round] = (mean_control(agg, valid), clients)
         self._record_aggregate(server_round, valid, agg, round_s, record)
         if c.save_replies:
             self._save_replies(server_round, sorted(valid, key=lambda u: (u.index, u.name)), agg)
@@ -478,8 +504,10 @@ class Coordinator:
         row = self._pending.pop(server_round, {"round": server_round})
         if server_round % self.fed.eval_every == 0 or server_round == self.fed.rounds:
             row["test_mean_mae"] = float(self.evaluate_global()["mean_mae"])
+        control, clients = self._controls.pop(server_round, (self.state.control, self.state.client_controls))
         self.state = ServerState(server_round, {k: np.array(v) for k, v in arrays.items()}, self.fp,
-                                 [*self.state.rows, row], self._velocity.pop(server_round, self.state.velocity))
+                                 [*self.state.rows, row], self._velocity.pop(server_round, self.state.velocity),
+                                 control, clients)
         save_state(self.out, self.state)
         row["server_s"] = time.perf_counter() - t0
         write_metrics_csv(self.out / METRICS_FILE, self.state.rows)

@@ -163,8 +163,10 @@ class LocalTask:
 
 @dataclass
 class LocalResult:
-    """A client's reply: arrays (state dict as numpy), training windows, cube (2, 3) in m, metrics;
-    and what it keeps: Adam's state after the round (``training.adam_arrays``; None without training)."""
+    """A client's reply: arrays (state dict as numpy), training windows, cube (2, 3) in m, metrics; with
+    drift correction its control variate c_i (``control``: the loss's mean gradient over the round, by
+    parameter name); and what it keeps: Adam's state after the round (``training.adam_arrays``; None
+    without training)."""
 
     arrays: dict[str, np.ndarray]
     windows: int
@@ -173,6 +175,7 @@ class LocalResult:
     optimizer_state: dict[str, np.ndarray] | None = None
     fixed: tuple[str, ...] = ()
     """The arrays the server fixed and training never changes (a hybrid's linear stage: the model's buffers)."""
+    control: dict[str, np.ndarray] | None = None
 
 
 @functools.lru_cache(maxsize=4)
@@ -416,34 +419,40 @@ def _round_result(r: _Round, res: TrainResult, t_train: float, t_end: float, glo
                      "with node config allow-fault-injection=true)", spec.name, fault)
         fault = ""
     arrays, windows, cube = apply_fault(fault, arrays, len(r.split.train), r.cube, global_arrays, task.seed)
-    return LocalResult(arrays, windows, cube, metrics, res.optimizer_state, tuple(k for k, _ in model.named_buffers()))
+    return LocalResult(arrays, windows, cube, metrics, res.optimizer_state, tuple(k for k, _ in model.named_buffers()),
+                       res.mean_gradient)
 
 
 def train_round(task: LocalTask, spec: ClientSpec, global_arrays: dict[str, np.ndarray],
-                allow_faults: bool = False, optimizer_state: dict[str, np.ndarray] | None = None) -> LocalResult:
+                allow_faults: bool = False, optimizer_state: dict[str, np.ndarray] | None = None,
+                correction: dict[str, np.ndarray] | None = None) -> LocalResult:
     """One round on this client: from the global arrays to its trained arrays, windows and cube.
 
     ``allow_faults``: apply the task's injected fault (``faults_allowed``); otherwise a fault
     instruction is ignored and logged. ``optimizer_state``: the Adam state this client kept from
-    the last round it trained (``LocalResult.optimizer_state``; None: a fresh Adam)."""
+    the last round it trained (``LocalResult.optimizer_state``; None: a fresh Adam). ``correction``:
+    SCAFFOLD's c - c_i the server sent (``training.DriftCorrection``; None: no drift correction, and no
+    ``LocalResult.control``)."""
     r = _round_inputs(task, spec, global_arrays)
     t_train = time.time()
-    res = train_local(r.model, r.split.train, r.cfg, optimizer_state=optimizer_state)
+    res = train_local(r.model, r.split.train, r.cfg, optimizer_state=optimizer_state, correction=correction)
     return _round_result(r, res, t_train, time.time(), global_arrays, allow_faults)
 
 
 def train_round_batched(jobs: list[tuple[LocalTask, ClientSpec, dict[str, np.ndarray] | None]],
-                        global_arrays: dict[str, np.ndarray]) -> list[LocalResult]:
+                        global_arrays: dict[str, np.ndarray],
+                        corrections: list[dict[str, np.ndarray] | None] | None = None) -> list[LocalResult]:
     """The rounds of several clients from the same global arrays in one process, trained as one batched
-    model (``training_batched.train_batched``): ``jobs`` are (task, client, Adam state kept or None); the
-    replies equal ``train_round``'s to float32 rounding. For the simulation's server-side round executor
-    (``[federation] client-trainer = "batched"``), which injects no faults (``FederationConfig`` refuses both)."""
+    model (``training_batched.train_batched``): ``jobs`` are (task, client, Adam state kept or None),
+    ``corrections`` each one's drift correction (None: none); the replies equal ``train_round``'s to
+    float32 rounding. For the simulation's server-side round executor (``[federation] client-trainer =
+    "batched"``), which injects no faults (``FederationConfig`` refuses both)."""
     from ifl_hybrid.training_batched import train_batched
 
     rounds = [_round_inputs(task, spec, global_arrays) for task, spec, _ in jobs]
     t_train = time.time()
     results = train_batched([r.model for r in rounds], [r.split.train for r in rounds], [r.cfg for r in rounds],
-                            optimizer_states=[st for _, _, st in jobs])
+                            optimizer_states=[st for _, _, st in jobs], corrections=corrections)
     t_end = time.time()
     return [_round_result(r, res, t_train, t_end, global_arrays, allow_faults=False)
             for r, res in zip(rounds, results, strict=True)]

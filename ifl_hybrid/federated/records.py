@@ -14,6 +14,9 @@ from collections.abc import Mapping
 import numpy as np
 from flwr.app import Array, ArrayRecord
 
+CONTROL_KEY = "control"
+"""The ArrayRecord of a drift-corrected round (``federation.drift-correction``): c - c_i in a train message,
+the client's control variate c_i in its reply."""
 
 def to_arrayrecord(arrays: Mapping[str, np.ndarray]) -> ArrayRecord:
     """Numpy arrays (name -> array, any dtype and shape) as a Flower ArrayRecord, in the mapping's order."""

@@ -49,7 +49,7 @@ from ifl_hybrid.errors import ConfigError, IflHybridError
 from ifl_hybrid.experiment_log import Tracking
 from ifl_hybrid.federated.coordinator import Coordinator, FederatedRunError
 from ifl_hybrid.federated.local import LocalTask
-from ifl_hybrid.federated.records import from_arrayrecord, to_arrayrecord
+from ifl_hybrid.federated.records import CONTROL_KEY, from_arrayrecord, to_arrayrecord
 from ifl_hybrid.federated.strategies import ClientUpdate
 from ifl_hybrid.federated.validation import Rejection
 
@@ -133,8 +133,11 @@ class IflStrategy(FedAvg):
             if node is None:  # absent since the resume: its rejection comes with the round's replies
                 continue
             rec = ConfigRecord({TASK_KEY: json.dumps(asdict(task)), "server-round": r})
-            messages.append(Message(RecordDict({self.arrayrecord_key: arrays, self.configrecord_key: rec}),
-                                    message_type=MessageType.TRAIN, dst_node_id=node))
+            content = RecordDict({self.arrayrecord_key: arrays, self.configrecord_key: rec})
+            correction = self.coord.correction(self.coord.names[i])
+            if correction:  # drift correction: this client's c - c_i
+                content[CONTROL_KEY] = to_arrayrecord(correction)
+            messages.append(Message(content, message_type=MessageType.TRAIN, dst_node_id=node))
         return messages
 
     def _train_here(self, plan: list[tuple[int, LocalTask]], arrays: dict[str, np.ndarray]) -> list[ClientUpdate]:
@@ -147,13 +150,13 @@ class IflStrategy(FedAvg):
         keep = self.coord.fed.optimizer_state == "persistent"
         specs = self.coord.pool.clients if self.coord.pool is not None else []
         jobs = [(task, specs[i], self._adam.get(i) if keep else None) for i, task in plan]
-        results = train_round_batched(jobs, arrays)
+        results = train_round_batched(jobs, arrays, [self.coord.correction(self.coord.names[i]) for i, _ in plan])
         updates = []
         for (i, _), res in zip(plan, results, strict=True):
             if keep and res.optimizer_state:
                 self._adam[i] = res.optimizer_state
             updates.append(ClientUpdate(self.coord.names[i], i, res.arrays, int(res.windows), res.cube,
-                                        {"num-examples": int(res.windows), **res.metrics}))
+                                        {"num-examples": int(res.windows), **res.metrics}, res.control))
         return updates
 
     def _rejections(self, sent: list[int], replies: list[Message], waited_s: float) -> list[Rejection]:
@@ -275,8 +278,10 @@ class IflStrategy(FedAvg):
                 cube = m.content.config_records["cube"]
                 metrics = dict(m.content.metric_records["metrics"])
                 arrays = from_arrayrecord(m.content.array_records["arrays"])
+                records = m.content.array_records
+                control = from_arrayrecord(records[CONTROL_KEY]) if CONTROL_KEY in records else None
                 updates.append(ClientUpdate(name[node], pos[node], arrays, metrics.get("num-examples"),  # type: ignore[arg-type]
-                                            np.array([cube["lo"], cube["hi"]], dtype=float), metrics))
+                                            np.array([cube["lo"], cube["hi"]], dtype=float), metrics, control))
             except (KeyError, TypeError, ValueError) as exc:
                 rejected.append(Rejection(name[node], "format", f"malformed reply ({type(exc).__name__}: {exc})"))
         return self._aggregate(r, updates, time.perf_counter() - t0, rejected)

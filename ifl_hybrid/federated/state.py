@@ -1,8 +1,10 @@
 """The server's checkpoint: written atomically after every round, enough to resume exactly.
 
 ``RUN/state.npz`` holds the global arrays after round ``round`` (``w/<name>``, float32 as
-sent), the server momentum's velocity (``v/<name>``, float64; only with server-momentum or server-lr)
-and ``meta``: a JSON string with the round, the resolved config's fingerprint and
+sent), the server momentum's velocity (``v/<name>``, float64; only with server-momentum or server-lr),
+with drift correction SCAFFOLD's control variates (the round's c, ``c/<name>``, and each client's last
+c_i, ``ci/<j>/<name>`` for the j-th name of meta's ``client_controls``; float32 as sent) and ``meta``: a
+JSON string with the round, the resolved config's fingerprint and
 the per-round metric rows so far. Nothing else is needed to resume: client sampling,
 client seeds and online-learning segment counts derive from (seed, round). The file is
 written to a temporary name, fsynced and renamed (``atomic_io.write_bytes_atomic``), so an interrupted
@@ -67,6 +69,11 @@ class ServerState:
     rows: list[dict[str, Any]] = field(default_factory=list)
     velocity: dict[str, np.ndarray] = field(default_factory=dict)
     """The server momentum's velocity after ``round`` (``strategies.server_step``; empty without momentum)."""
+    control: dict[str, np.ndarray] = field(default_factory=dict)
+    """SCAFFOLD's c after ``round``: the weighted mean of the round's clients' control variates, by parameter
+    name (``strategies.mean_control``; empty without drift correction, or before the first round)."""
+    client_controls: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    """Each client's last control variate c_i (its mean gradient of the last round it trained), by client name."""
 
 
 def save_state(run_dir: str | os.PathLike[str], state: ServerState) -> Path:
@@ -74,10 +81,14 @@ def save_state(run_dir: str | os.PathLike[str], state: ServerState) -> Path:
     root = Path(run_dir)
     root.mkdir(parents=True, exist_ok=True)
     meta = {"format": FORMAT, "round": int(state.round), "fingerprint": state.fingerprint, "rows": state.rows,
-            "keys": list(state.arrays), "velocity_keys": list(state.velocity)}
+            "keys": list(state.arrays), "velocity_keys": list(state.velocity), "control_keys": list(state.control),
+            "client_controls": [[name, list(c)] for name, c in state.client_controls.items()]}
     buf = io.BytesIO()
     payload: dict[str, Any] = {f"w/{k}": np.asarray(v) for k, v in state.arrays.items()}
     payload |= {f"v/{k}": np.asarray(v, np.float64) for k, v in state.velocity.items()}
+    payload |= {f"c/{k}": np.asarray(v, np.float32) for k, v in state.control.items()}
+    payload |= {f"ci/{j}/{k}": np.asarray(v, np.float32) for j, c in enumerate(state.client_controls.values())
+                for k, v in c.items()}
     np.savez(buf, meta=np.array(json.dumps(meta, default=json_default)), **payload)
     return write_bytes_atomic(root / STATE_FILE, buf.getvalue())
 
@@ -92,11 +103,15 @@ def load_state(run_dir: str | os.PathLike[str]) -> ServerState:
             meta = json.loads(str(z["meta"]))
             arrays = {k: z[f"w/{k}"] for k in meta["keys"]}
             velocity = {k: z[f"v/{k}"] for k in meta.get("velocity_keys", [])}
+            control = {k: z[f"c/{k}"] for k in meta.get("control_keys", [])}
+            clients = {str(name): {k: z[f"ci/{j}/{k}"] for k in keys}
+                       for j, (name, keys) in enumerate(meta.get("client_controls", []))}
     except (OSError, KeyError, ValueError) as exc:
         raise DataFormatError(f"{path}: not a readable server state ({exc})") from exc
     if meta.get("format") != FORMAT:
         raise DataFormatError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
-    return ServerState(int(meta["round"]), arrays, str(meta["fingerprint"]), list(meta["rows"]), velocity)
+    return ServerState(int(meta["round"]), arrays, str(meta["fingerprint"]), list(meta["rows"]), velocity, control,
+                       clients)
 
 
 def write_metrics_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]]) -> Path:

@@ -30,6 +30,11 @@ The server's own step (``server_step``, FedAvgM; ``server-lr`` and ``server-mome
 treats the round's aggregate as a pseudo-gradient: d = w_agg - w_global, v <- beta v + d,
 w_global <- w_global + eta v (eta = 1, beta = 0: the aggregate itself).
 
+Drift correction (``federation.drift-correction = "scaffold"``; SCAFFOLD, Karimireddy et al. 2020): each
+client adds c - c_i to every local gradient, c_i its own mean gradient of the last round it trained and
+c = ``mean_control`` of the last round's clients, the same weights as the average; the correction turns a
+client's local steps toward the fleet's gradient, so clients with other motions stop pulling apart.
+
 Everything the server decides is derived from (run seed, round, client index), so a
 resumed run replays the same choices from the round number alone.
 """
@@ -60,6 +65,8 @@ class ClientUpdate:
         windows: training windows it trained on (Q_c).
         cube: its bounding cube, shape (2, 3) (min corner, max corner), m, in the arm's base frame.
         metrics: anything else it reported (train loss, seconds, ...).
+        control: with drift correction, its control variate c_i (its loss's mean gradient over the round, by
+            parameter name); None without.
     """
 
     name: str
@@ -68,6 +75,7 @@ class ClientUpdate:
     windows: int
     cube: np.ndarray
     metrics: Mapping[str, Any] = field(default_factory=dict)
+    control: Mapping[str, np.ndarray] | None = None
 
 
 def weight_cap(strategy: str, max_weight: float) -> float:
@@ -212,6 +220,18 @@ def server_step(reference: Mapping[str, np.ndarray], aggregated: Mapping[str, np
         vel[k] = v
         arrays[k] = (r.astype(np.float64) + lr * v).astype(r.dtype)
     return arrays, vel
+
+
+def mean_control(agg: Aggregate, updates: Sequence[ClientUpdate]) -> dict[str, np.ndarray]:
+    """SCAFFOLD's c of a round: the aggregated clients' control variates weighted as their weights were
+    (``agg.weights``, in ``agg.clients`` order), so c is the mean gradient of the objective the strategy's
+    average follows (FedAvg: windows; the cube strategies: cube overlap). Every update named in ``agg``
+    needs its ``control``."""
+    by_name = {u.name: u.control for u in updates}
+    controls = [by_name[n] for n in agg.clients]
+    if any(c is None for c in controls):
+        raise ConfigError("drift correction: an aggregated reply carries no control variate")
+    return weighted_average([dict(c) for c in controls if c is not None], agg.weights)
 
 
 def cap_weights(weights: Sequence[float] | np.ndarray, cap: float) -> np.ndarray:

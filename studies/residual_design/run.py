@@ -174,6 +174,8 @@ def main() -> int:
     p.add_argument("--fed-client-trainer", default="sequential", choices=("sequential", "batched"),
                    help="federation.client-trainer (batched: the simulation's clients trained as one batched model "
                    "in the server's process, their replies equal to float32 rounding; faster on a CPU)")
+    p.add_argument("--fed-drift-correction", default="none", choices=("none", "scaffold"),
+                   help="federation.drift-correction (scaffold: SCAFFOLD's control variates)")
     p.add_argument("--fed-modes", default="test", help="test (train on the training files, score on the test "
                    "files) and/or cv (each leave-files-out fold: train on the others, score on it), comma-separated")
     p.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results")
@@ -211,7 +213,8 @@ def main() -> int:
                           for k, (train, held) in enumerate(splits)]
         flags = ("--local-epochs", str(args.fed_local_epochs), "--optimizer-state", args.fed_optimizer_state,
                  "--batch-size", str(args.fed_batch_size), "--server-lr", str(args.fed_server_lr),
-                 "--server-momentum", str(args.fed_server_momentum), "--client-trainer", args.fed_client_trainer)
+                 "--server-momentum", str(args.fed_server_momentum), "--client-trainer", args.fed_client_trainer,
+                 "--drift-correction", args.fed_drift_correction)
         for mode, train, test, where in fed_modes if args.federated else []:
             if f"{set_name}/{mode}" not in done:
                 done[f"{set_name}/{mode}"] = run_federated(set_name, train, test, args.federated, where,
