@@ -19,7 +19,7 @@
   ``drift-correction = "scaffold"`` the message also carries ``control`` (ArrayRecord: c - c_i, the
   correction of its gradients; absent in its first round) and the reply its control variate c_i
   (``control``: its loss's mean gradient over the round); the server keeps each client's c_i, so the
-  client keeps nothing between rounds;
+  client keeps nothing between rounds.
 
 - ``query.describe`` (a secure round's first step): the round's training windows and cube, no training;
 - ``train`` under secure aggregation (SecAgg+'s collect stage, the task carrying every client's weight):
