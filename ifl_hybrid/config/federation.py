@@ -298,10 +298,10 @@ class FederationConfig:
             raise ConfigError(f"{head}: with dp-clip the weights are clipped and noised, but the mean gradient would "
                               "leave the robot unclipped and un-noised")
         if self.robust != "none":
-            raise ConfigError(f"federation.drift-correction = scaffold averages the control variates plainly; with "
+            raise ConfigError(f"{head} averages the control variates plainly; with "
                               f"robust {self.robust!r} one forged gradient would still steer every client")
         if self.strategy == "fedprox":
-            raise ConfigError("federation.drift-correction = scaffold corrects the drift FedProx's proximal term "
+            raise ConfigError(f"{head} corrects the drift FedProx's proximal term "
                               "damps: use fedavg (or a cube strategy) with it, not fedprox")
 
     def _check_secure(self) -> None:

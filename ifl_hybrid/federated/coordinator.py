@@ -338,12 +338,12 @@ class Coordinator:
         """The updates that pass ``validation.check_update`` against this round's global arrays, and
         the rejections of the others (cube checks for the cube strategies only: others ignore cubes)."""
         good, bad = [], []
-        scaffold = self.fed.drift_correction == "scaffold"
+        trainable = self.trainable_arrays() if self.fed.drift_correction == "scaffold" else None
         for u in updates:
             found = check_update(u.name, u.arrays, u.windows, u.cube, self.state.arrays,
                                  max_update_norm=self.fed.max_update_norm, **self._cube_checks())
-            if found is None and scaffold:
-                wrong = check_arrays(dict(u.control or {}), self.trainable_arrays())
+            if found is None and trainable is not None:
+                wrong = check_arrays(dict(u.control or {}), trainable)
                 found = Rejection(u.name, wrong[0], f"control variate: {wrong[1]}") if wrong else None
             (bad.append(found) if found else good.append(u))
         return good, bad
