@@ -119,6 +119,11 @@ def test_guard_keeps_nominal_where_the_fit_is_worse(left_arm, kind):
         plain = fit_identified_prior(left_arm, trajs, kind)
     g = guarded.fit_info["guard"]
     assert g["choice"]["w2"] == "nominal" and g["choice"]["s0"] != "nominal" and g["folds"] == 3
+    said = " ".join(str(w.message) for w in caught)  # each kept joint named with the model it keeps
+    for j, c in g["choice"].items():
+        if c != kind:
+            label = "friction-only (prior kind identified)" if c == "identified" else c
+            assert f"joint {j} keeps the {label} model" in said, (j, c, said)
     # independent of the statistics: leave-one-file-out by refitting on the files themselves
     held = {"fit": 0.0, "nominal": 0.0}
     for k, t in enumerate(trajs):

@@ -62,6 +62,8 @@ DEFAULT_RIDGE = 0.1
 """Weight of the nominal values, in reference samples (solve.py); chosen by leave-one-file-out
 on the real training files (docs/prior.md)."""
 FORMAT = "ifl_hybrid.identified-prior/1"
+GUARD_LABELS = {"identified": "friction-only (prior kind identified)"}
+"""How the guard's warning names a simpler model it keeps at a joint (the others by their kind: nominal)."""
 
 
 @dataclass
@@ -352,7 +354,7 @@ def solve_identification(stats_list: Sequence[IdentificationStatistics], arm: Ar
                                  friction_statistics(stats, beta), ridges["identified"], weighting, warn=False)
     kept = [(j, c) for j, c in zip(joints, choice, strict=True) if c != stats.kind]
     if kept:
-        parts = [f"joint {j} keeps the {c} model (held-out RMS {rms[c][i]:.3f} N m against "
+        parts = [f"joint {j} keeps the {GUARD_LABELS.get(c, c)} model (held-out RMS {rms[c][i]:.3f} N m against "
                  f"{rms[stats.kind][i]:.3f} for the fit)" for i, (j, c) in enumerate(zip(joints, choice, strict=True))
                  if c != stats.kind]
         warnings.warn(f"{stats.kind}: on {len(folds)} leave-one-fold-out folds the fit is worse than a simpler "
