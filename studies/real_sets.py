@@ -43,3 +43,14 @@ def cv_splits(name: str, data_root: Path = DATA_ROOT) -> list[tuple[list[Path], 
     """(training files, held-out fold) for each leave-files-out fold of ``set_folds``, in fold order."""
     folds = set_folds(name, data_root)
     return [([f for j, other in enumerate(folds) if j != k for f in other], fold) for k, fold in enumerate(folds)]
+
+
+def link_fleet(root: Path, train: list[Path], test: list[Path]) -> Path:
+    """``root`` as a ``federate`` fleet folder: train/ and test/ holding links to the ``train`` and ``test`` files."""
+    for sub, group in (("train", train), ("test", test)):
+        (root / sub).mkdir(parents=True, exist_ok=True)
+        for f in group:
+            link = root / sub / f.name
+            if not link.exists():
+                link.symlink_to(f.resolve())
+    return root

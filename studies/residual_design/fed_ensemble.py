@@ -30,25 +30,13 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from real_sets import DATA_ROOT, SETS, cv_splits, training_files
+from real_sets import DATA_ROOT, SETS, cv_splits, link_fleet, training_files
 
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import evaluate_checkpoint
 from ifl_hybrid.checkpoint import load_checkpoint, save_checkpoint
 from ifl_hybrid.models.ensemble import average_members
 from ifl_hybrid.provenance import run_metadata
-
-
-def fleet(out: Path, files: list[Path], held: list[Path]) -> Path:
-    """OUT/fleet: train/ and test/ folders of links to the real files (``federate``'s fleet layout)."""
-    root = out / "fleet"
-    for sub, group in (("train", files), ("test", held)):
-        (root / sub).mkdir(parents=True, exist_ok=True)
-        for f in group:
-            link = root / sub / f.name
-            if not link.exists():
-                link.symlink_to(f.resolve())
-    return root
 
 
 def federate(data: Path, run: Path, strategy: str, seed: int, n_clients: int, args: argparse.Namespace) -> None:
@@ -90,7 +78,7 @@ def main() -> int:
         if "cv" in args.modes:
             modes += [(f"cv-fold{k}", train, held) for k, (train, held) in enumerate(cv_splits(set_name))]
         for mode, train, held in modes:
-            data = fleet(args.out / "runs" / set_name / mode, train, held)
+            data = link_fleet(args.out / "runs" / set_name / mode / "fleet", train, held)
             for strategy in args.strategies.split(","):
                 key = f"{set_name}/{mode}/{strategy}"
                 entry = done.get(key, {"members": {}})

@@ -28,7 +28,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from real_sets import DATA_ROOT, SETS, cv_splits, training_files
+from real_sets import DATA_ROOT, SETS, cv_splits, link_fleet, training_files
 
 from ifl_hybrid.atomic_io import write_json_atomic
 from ifl_hybrid.centralised import train_on_files
@@ -113,13 +113,7 @@ def run_federated(set_name: str, files: list[Path], test: list[Path], rounds: in
     the ``test`` files."""
     from ifl_hybrid.cli import main as cli
 
-    fleet = out / f"fleet-{set_name}"
-    for sub, group in (("train", files), ("test", test)):
-        (fleet / sub).mkdir(parents=True, exist_ok=True)
-        for f in group:
-            link = fleet / sub / f.name
-            if not link.exists():
-                link.symlink_to(f.resolve())
+    fleet = link_fleet(out / f"fleet-{set_name}", files, test)
     res: dict[str, Any] = {}
     for strategy in ("fedavg", "fedcubenq"):
         run = out / f"fed-{set_name}-{strategy}"
